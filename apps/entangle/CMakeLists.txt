@@ -1,0 +1,2 @@
+add_executable(entangle main.cpp)
+target_link_libraries(entangle PRIVATE entangle::entangle CLI11::CLI11 entangle_warnings)

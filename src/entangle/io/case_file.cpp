@@ -1,0 +1,275 @@
+#include "entangle/io/case_file.hpp"
+
+#include <fmt/format.h>
+
+#include <array>
+#include <cmath>
+#include <map>
+#include <set>
+
+#include "entangle/core/error.hpp"
+
+namespace entangle::io {
+
+namespace {
+
+const std::array<std::string_view, kDofsPerNode> kComponentNames{"x", "y", "z", "g1x", "g1y", "g1z",
+                                                               "g2x", "g2y", "g2z"};
+
+/// Unknowns named by one `fix` token.
+std::vector<int> fix_token_components(const CheckedNode& token_node) {
+  const std::string token = token_node.as_choice(
+      {"all", "position", "section", "x", "y", "z", "g1x", "g1y", "g1z", "g2x", "g2y", "g2z"});
+  if (token == "all") return {0, 1, 2, 3, 4, 5, 6, 7, 8};
+  if (token == "position") return {0, 1, 2};
+  if (token == "section") return {3, 4, 5, 6, 7, 8};
+  for (int k = 0; k < kDofsPerNode; ++k)
+    if (kComponentNames[static_cast<std::size_t>(k)] == token) return {k};
+  return {};
+}
+
+Vec3 as_vec3(const CheckedNode& node) {
+  const auto a = node.as_array<3>();
+  return Vec3(a[0], a[1], a[2]);
+}
+
+void parse_fibres(const CheckedNode& node, CaseSpec& spec) {
+  node.expect_keys({"radius", "list"});
+  spec.default_radius = node.get_double("radius", 0.0, Range::non_negative());
+  const CheckedNode list = node.at("list");
+  if (!list.is_sequence() || list.size() == 0) list.fail("expected a non-empty list of fibres");
+  for (std::size_t i = 0; i < list.size(); ++i) {
+    const CheckedNode f = list[i];
+    f.expect_keys({"points", "elements", "radius"});
+    model::FibreGeometry g;
+    const CheckedNode points = f.at("points");
+    if (!points.is_sequence() || points.size() < 2) points.fail("expected a list of at least 2 points [x, y, z]");
+    for (std::size_t k = 0; k < points.size(); ++k) {
+      g.points.push_back(as_vec3(points[k]));
+      if (k > 0 && (g.points[k] - g.points[k - 1]).norm() == 0.0)
+        points[k].fail("repeats the previous point (a fibre segment must have a length)");
+    }
+    g.radius = f.has("radius") ? f.get_double("radius", Range::positive()) : spec.default_radius;
+    if (!(g.radius > 0.0))
+      f.fail("no radius: give fibres.radius (the default for every fibre) or a radius here");
+    double length = 0.0;
+    for (std::size_t k = 1; k < g.points.size(); ++k) length += (g.points[k] - g.points[k - 1]).norm();
+    // Default mesh: elements about 3 radii long, as the samples use.
+    const long long default_elements = std::max(1LL, std::llround(length / (3.0 * g.radius)));
+    g.elements = static_cast<int>(f.get_int("elements", default_elements, Range::closed(1, 1e7)));
+    spec.fibres.push_back(std::move(g));
+  }
+}
+
+BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
+                                   const std::vector<int>& first_node) {
+  e.expect_keys({"fibre", "end", "node", "fix", "displacement", "rotation", "force"});
+  BoundaryEntry b;
+  const int n_fibres = static_cast<int>(spec.fibres.size());
+  if (e.has("fibre")) {
+    b.fibre = static_cast<int>(e.at("fibre").as_int());
+    if (b.fibre < 0 || b.fibre >= n_fibres)
+      e.at("fibre").fail(fmt::format("fibre {} does not exist (the case has {} fibre{}: 0..{})", b.fibre,
+                                     n_fibres, n_fibres == 1 ? "" : "s", n_fibres - 1));
+  } else if (n_fibres > 1) {
+    e.fail("missing required key 'fibre' (the case has several fibres)");
+  }
+  const int n_nodes = spec.fibres[static_cast<std::size_t>(b.fibre)].elements + 1;
+  if (e.has("end") == e.has("node")) e.fail("give exactly one of 'end' (start|end) or 'node' (an index)");
+  if (e.has("end")) {
+    b.end = e.at("end").as_choice({"start", "end"});
+    b.node_in_fibre = b.end == "start" ? 0 : n_nodes - 1;
+  } else {
+    const long long k = e.at("node").as_int();
+    if (k < 0 || k >= n_nodes)
+      e.at("node").fail(fmt::format("node {} does not exist: fibre {} has nodes 0..{}", k, b.fibre, n_nodes - 1));
+    b.node_in_fibre = static_cast<int>(k);
+  }
+  model::NodeCondition& c = b.condition;
+  c.node = first_node[static_cast<std::size_t>(b.fibre)] + b.node_in_fibre;
+  std::array<bool, kDofsPerNode> fixed{};
+  bool has_fix = false;
+  if (auto fix = e.find("fix")) {
+    has_fix = true;
+    std::vector<CheckedNode> tokens;
+    if (fix->is_sequence()) {
+      if (fix->size() == 0) fix->fail("expected 'all' or a non-empty list of components");
+      for (std::size_t i = 0; i < fix->size(); ++i) tokens.push_back((*fix)[i]);
+    } else {
+      tokens.push_back(*fix);
+    }
+    for (const auto& t : tokens) {
+      b.fix.push_back(t.as_string());
+      for (int k : fix_token_components(t)) fixed[static_cast<std::size_t>(k)] = true;
+    }
+  }
+  if (auto d = e.find("displacement")) {
+    b.has_displacement = true;
+    c.displacement = as_vec3(*d);
+    if (!has_fix) {
+      fixed[0] = fixed[1] = fixed[2] = true;
+    } else {
+      for (int k = 0; k < 3; ++k)
+        if (c.displacement(k) != 0.0 && !fixed[static_cast<std::size_t>(k)])
+          d->fail(fmt::format("component {} is {} but '{}' is not in fix (a prescribed displacement applies "
+                              "to fixed components only)",
+                              kComponentNames[static_cast<std::size_t>(k)], c.displacement(k),
+                              kComponentNames[static_cast<std::size_t>(k)]));
+    }
+  }
+  if (auto r = e.find("rotation")) {
+    b.has_rotation = true;
+    c.rotation = as_vec3(*r);
+    if (!has_fix) {
+      for (int k = 3; k < 9; ++k) fixed[static_cast<std::size_t>(k)] = true;
+    } else {
+      bool any_director = false;
+      for (int k = 3; k < 9; ++k) any_director = any_director || fixed[static_cast<std::size_t>(k)];
+      if (!any_director) r->fail("a rotation prescribes the section directors, but fix holds none of them");
+    }
+  }
+  if (auto f = e.find("force")) {
+    b.has_force = true;
+    c.force = as_vec3(*f);
+    for (int k = 0; k < 3; ++k)
+      if (c.force(k) != 0.0 && fixed[static_cast<std::size_t>(k)])
+        f->fail(fmt::format("component {} of the force acts on a held component", kComponentNames[static_cast<std::size_t>(k)]));
+  }
+  if (!has_fix && !b.has_displacement && !b.has_rotation && !b.has_force)
+    e.fail("the entry does nothing: give fix, displacement, rotation or force");
+  c.prescribed = fixed;
+  return b;
+}
+
+void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
+  node.expect_keys({"increments", "min_step", "max_iterations", "residual_tolerance", "energy_tolerance",
+                    "line_search", "easy_iterations", "growth"});
+  s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
+  s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
+  s.max_iterations = static_cast<int>(node.get_int("max_iterations", s.max_iterations, Range::closed(1, 1000)));
+  s.residual_tolerance = node.get_double("residual_tolerance", s.residual_tolerance, Range::open(0.0, 1.0));
+  s.energy_tolerance = node.get_double("energy_tolerance", s.energy_tolerance, Range::half_open(0.0, 1.0));
+  s.line_search = node.get_bool("line_search", s.line_search);
+  s.easy_iterations = static_cast<int>(node.get_int("easy_iterations", s.easy_iterations, Range::closed(1, 1000)));
+  s.growth = node.get_double("growth", s.growth, Range::closed(1.0, 10.0));
+}
+
+}  // namespace
+
+CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSource> source) {
+  const CheckedNode root(root_node, source, "");
+  if (root.is_null()) root.fail("the case file is empty");
+  root.expect_keys({"material", "fibres", "boundary", "loading", "output"});
+  CaseSpec spec;
+  spec.file = source->file;
+  if (auto m = root.find("material")) {
+    m->expect_keys({"young_modulus", "poisson_ratio"});
+    spec.material.young_modulus = m->get_double("young_modulus", spec.material.young_modulus, Range::positive());
+    spec.material.poisson_ratio = m->get_double("poisson_ratio", spec.material.poisson_ratio, Range::half_open(0.0, 0.5));
+  }
+  parse_fibres(root.at("fibres"), spec);
+  std::vector<int> first_node;
+  int nodes = 0;
+  for (const auto& f : spec.fibres) {
+    first_node.push_back(nodes);
+    nodes += f.elements + 1;
+  }
+  if (auto b = root.find("boundary")) {
+    if (!b->is_sequence()) b->fail("expected a list of boundary entries");
+    std::map<int, std::string> taken;  // global unknown -> path of the entry that holds it
+    for (std::size_t i = 0; i < b->size(); ++i) {
+      BoundaryEntry entry = parse_boundary_entry((*b)[i], spec, first_node);
+      for (int k = 0; k < kDofsPerNode; ++k) {
+        if (!entry.condition.prescribed[static_cast<std::size_t>(k)]) continue;
+        const int d = model::dof_index(entry.condition.node, k);
+        if (auto it = taken.find(d); it != taken.end())
+          (*b)[i].fail(fmt::format("component {} of this node is already held by {}",
+                                   kComponentNames[static_cast<std::size_t>(k)], it->second));
+        taken[d] = (*b)[i].path();
+      }
+      spec.boundary.push_back(std::move(entry));
+    }
+  }
+  if (auto l = root.find("loading")) parse_loading(*l, spec.loading);
+  if (auto o = root.find("output")) {
+    o->expect_keys({"directory", "every"});
+    spec.output.directory = o->get_string("directory", spec.output.directory);
+    if (spec.output.directory.empty()) o->at("directory").fail("must not be empty");
+    spec.output.every = static_cast<int>(o->get_int("every", spec.output.every, Range::closed(1, 1e9)));
+  }
+  return spec;
+}
+
+CaseSpec load_case(const std::string& file, const std::vector<std::string>& overrides) {
+  auto source = std::make_shared<YamlSource>();
+  source->file = file;
+  YAML::Node root = load_yaml_file(file);
+  for (const auto& o : overrides) apply_override(root, o, *source);
+  return parse_case(root, source);
+}
+
+YAML::Node to_yaml(const CaseSpec& spec) {
+  YAML::Node root;
+  root["material"]["young_modulus"] = spec.material.young_modulus;
+  root["material"]["poisson_ratio"] = spec.material.poisson_ratio;
+  root["fibres"]["radius"] = spec.default_radius;
+  for (const auto& f : spec.fibres) {
+    YAML::Node fibre;
+    for (const auto& p : f.points) {
+      YAML::Node point;
+      point.SetStyle(YAML::EmitterStyle::Flow);
+      for (int k = 0; k < 3; ++k) point.push_back(p(k));
+      fibre["points"].push_back(point);
+    }
+    fibre["elements"] = f.elements;
+    fibre["radius"] = f.radius;
+    root["fibres"]["list"].push_back(fibre);
+  }
+  auto vec = [](const Vec3& v) {
+    YAML::Node n;
+    n.SetStyle(YAML::EmitterStyle::Flow);
+    for (int k = 0; k < 3; ++k) n.push_back(v(k));
+    return n;
+  };
+  for (const auto& b : spec.boundary) {
+    YAML::Node e;
+    e.SetStyle(YAML::EmitterStyle::Flow);
+    e["fibre"] = b.fibre;
+    if (!b.end.empty()) {
+      e["end"] = b.end;
+    } else {
+      e["node"] = b.node_in_fibre;
+    }
+    if (!b.fix.empty()) {
+      YAML::Node fix;
+      fix.SetStyle(YAML::EmitterStyle::Flow);
+      for (const auto& t : b.fix) fix.push_back(t);
+      e["fix"] = fix;
+    }
+    if (b.has_displacement) e["displacement"] = vec(b.condition.displacement);
+    if (b.has_rotation) e["rotation"] = vec(b.condition.rotation);
+    if (b.has_force) e["force"] = vec(b.condition.force);
+    root["boundary"].push_back(e);
+  }
+  if (spec.boundary.empty()) root["boundary"] = YAML::Node(YAML::NodeType::Sequence);
+  const auto& s = spec.loading;
+  root["loading"]["increments"] = s.increments;
+  root["loading"]["min_step"] = s.min_step;
+  root["loading"]["max_iterations"] = s.max_iterations;
+  root["loading"]["residual_tolerance"] = s.residual_tolerance;
+  root["loading"]["energy_tolerance"] = s.energy_tolerance;
+  root["loading"]["line_search"] = s.line_search;
+  root["loading"]["easy_iterations"] = s.easy_iterations;
+  root["loading"]["growth"] = s.growth;
+  root["output"]["directory"] = spec.output.directory;
+  root["output"]["every"] = spec.output.every;
+  return root;
+}
+
+std::vector<model::NodeCondition> node_conditions(const CaseSpec& spec) {
+  std::vector<model::NodeCondition> out;
+  for (const auto& b : spec.boundary) out.push_back(b.condition);
+  return out;
+}
+
+}  // namespace entangle::io

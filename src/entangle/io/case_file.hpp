@@ -1,0 +1,61 @@
+#pragma once
+/// @file
+/// The case file: YAML -> validated, typed description of a run (docs/case-format.md).
+/// Every check that can be made without computing is made here, so that a bad case fails
+/// before any output is written.
+
+#include <yaml-cpp/yaml.h>
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "entangle/beam/material.hpp"
+#include "entangle/io/checked_yaml.hpp"
+#include "entangle/model/boundary.hpp"
+#include "entangle/model/fibre_model.hpp"
+#include "entangle/solver/incremental_solver.hpp"
+
+namespace entangle::io {
+
+/// One `boundary:` entry as written, with the node it resolves to.
+struct BoundaryEntry {
+  int fibre = 0;
+  std::string end;      ///< "start", "end" or "" when `node` was given
+  int node_in_fibre = 0;
+  std::vector<std::string> fix;  ///< the fix tokens as given ("all", "x", "section", ...)
+  bool has_displacement = false, has_rotation = false, has_force = false;
+  model::NodeCondition condition;  ///< resolved: global node, prescribed unknowns, values
+};
+
+/// `output:` block.
+struct OutputSpec {
+  std::string directory = "out";
+  int every = 1;  ///< write the ParaView files every this many increments (and the last one)
+};
+
+/// A whole case, resolved (every default filled in).
+struct CaseSpec {
+  std::string file;
+  beam::Material material;
+  double default_radius = 0.0;
+  std::vector<model::FibreGeometry> fibres;
+  std::vector<BoundaryEntry> boundary;
+  solver::SolverSettings loading;
+  OutputSpec output;
+};
+
+/// Reads and checks a case document. Throws InputError (`file:line: key.path: message`).
+CaseSpec parse_case(const YAML::Node& root, std::shared_ptr<const YamlSource> source);
+
+/// Loads `file`, applies the `--set key.path=value` overrides and parses it.
+CaseSpec load_case(const std::string& file, const std::vector<std::string>& overrides);
+
+/// The resolved case as YAML (written to case.resolved.yaml); parse_case of it gives the same
+/// CaseSpec.
+YAML::Node to_yaml(const CaseSpec& spec);
+
+/// The node conditions of all boundary entries, in order.
+std::vector<model::NodeCondition> node_conditions(const CaseSpec& spec);
+
+}  // namespace entangle::io

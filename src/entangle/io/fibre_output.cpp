@@ -1,0 +1,73 @@
+#include "entangle/io/fibre_output.hpp"
+
+#include <fmt/format.h>
+
+#include <filesystem>
+#include <fstream>
+#include <stdexcept>
+
+namespace entangle::io {
+
+PolyData fibre_poly_data(const model::FibreModel& model, const VecX& state) {
+  PolyData data;
+  const int n = model.n_nodes();
+  data.points.reserve(static_cast<std::size_t>(n));
+  DataArray radius{"radius", 1, {}};
+  DataArray displacement{"displacement", 3, {}};
+  DataArray g1{"g1", 3, {}};
+  DataArray g2{"g2", 3, {}};
+  IntArray fibre_id{"fibre_id", {}};
+  const VecX& ref = model.reference();
+  for (std::size_t f = 0; f < model.fibres().size(); ++f) {
+    const model::Fibre& fibre = model.fibres()[f];
+    std::vector<int> line;
+    for (int k = 0; k < fibre.n_nodes; ++k) {
+      const int node = fibre.first_node + k;
+      line.push_back(static_cast<int>(data.points.size()));
+      data.points.push_back(state.segment<3>(model::dof_index(node, 0)));
+      radius.values.push_back(fibre.radius);
+      for (int c = 0; c < 3; ++c) {
+        displacement.values.push_back(state(model::dof_index(node, c)) - ref(model::dof_index(node, c)));
+        g1.values.push_back(state(model::dof_index(node, 3 + c)));
+        g2.values.push_back(state(model::dof_index(node, 6 + c)));
+      }
+    }
+    data.polylines.push_back(std::move(line));
+    fibre_id.values.push_back(static_cast<int>(f));
+  }
+  data.point_data = {std::move(radius), std::move(displacement), std::move(g1), std::move(g2)};
+  data.cell_int_data = {std::move(fibre_id)};
+  return data;
+}
+
+void write_text_atomically(const std::string& path, const std::string& text) {
+  const std::string tmp = path + ".tmp";
+  {
+    std::ofstream out(tmp, std::ios::binary | std::ios::trunc);
+    if (!out) throw std::runtime_error("cannot write " + path);
+    out << text;
+    if (!out.flush()) throw std::runtime_error("cannot write " + path);
+  }
+  std::error_code ec;
+  std::filesystem::rename(tmp, path, ec);
+  if (ec) {
+    std::filesystem::remove(tmp, ec);
+    throw std::runtime_error("cannot write " + path);
+  }
+}
+
+void write_nodes_csv(const std::string& path, const model::FibreModel& model, const VecX& state) {
+  std::string text = "fibre,node,s,x,y,z\n";
+  for (std::size_t f = 0; f < model.fibres().size(); ++f) {
+    const model::Fibre& fibre = model.fibres()[f];
+    for (int k = 0; k < fibre.n_nodes; ++k) {
+      const int node = fibre.first_node + k;
+      text += fmt::format("{},{},{:.17g},{:.17g},{:.17g},{:.17g}\n", f, k,
+                          fibre.arc_length[static_cast<std::size_t>(k)], state(model::dof_index(node, 0)),
+                          state(model::dof_index(node, 1)), state(model::dof_index(node, 2)));
+    }
+  }
+  write_text_atomically(path, text);
+}
+
+}  // namespace entangle::io

@@ -1,0 +1,24 @@
+#pragma once
+/// @file
+/// Output of fibre states: ParaView poly data and the nodes table (docs/outputs.md).
+
+#include <string>
+
+#include "entangle/core/types.hpp"
+#include "entangle/io/vtk_writer.hpp"
+#include "entangle/model/fibre_model.hpp"
+
+namespace entangle::io {
+
+/// Fibres as polylines through their nodes, with point data `radius`, `displacement`
+/// (centroid), `g1`, `g2` (current section directors) and cell data `fibre_id`. ParaView's
+/// Tube filter with "vary radius: by absolute scalar" on `radius` shows the real fibres.
+PolyData fibre_poly_data(const model::FibreModel& model, const VecX& state);
+
+/// Writes `fibre,node,s,x,y,z` (s = reference arc length) for every node, atomically.
+void write_nodes_csv(const std::string& path, const model::FibreModel& model, const VecX& state);
+
+/// Writes `text` to `path` through a temporary file and a rename.
+void write_text_atomically(const std::string& path, const std::string& text);
+
+}  // namespace entangle::io

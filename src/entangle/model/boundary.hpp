@@ -1,0 +1,62 @@
+#pragma once
+/// @file
+/// Boundary conditions on single nodes: held or prescribed unknowns (position components,
+/// section directors via a prescribed rotation) and dead loads; reactions.
+
+#include <array>
+#include <vector>
+
+#include "entangle/core/types.hpp"
+#include "entangle/model/fibre_model.hpp"
+
+namespace entangle::model {
+
+/// One boundary entry, already resolved to a node. Values are totals, reached at load
+/// factor 1; at load factor t a prescribed displacement is t * displacement, a prescribed
+/// rotation is the rotation vector t * rotation applied to the reference directors, a load is
+/// t * force.
+struct NodeCondition {
+  int node = 0;
+  /// Which of the node's 9 unknowns are prescribed (x, y, z, g1x..g1z, g2x..g2z).
+  std::array<bool, kDofsPerNode> prescribed{};
+  Vec3 displacement = Vec3::Zero();  ///< applies to the prescribed position components
+  Vec3 rotation = Vec3::Zero();      ///< applies to the prescribed director components
+  Vec3 force = Vec3::Zero();         ///< dead load on the centroid
+  /// Whether this entry holds or prescribes anything (it then gets reaction columns).
+  bool constrains() const;
+};
+
+/// The conditions of a run, with the map from global unknowns to the free unknowns that the
+/// solver sees.
+class BoundaryConditions {
+ public:
+  /// Throws std::invalid_argument if two conditions prescribe the same unknown or a node does
+  /// not exist (the case reader reports these with file and line before this is reached).
+  BoundaryConditions(const FibreModel& model, std::vector<NodeCondition> conditions);
+
+  const std::vector<NodeCondition>& conditions() const { return conditions_; }
+  /// Free index of each global unknown, -1 where prescribed.
+  const std::vector<int>& free_index() const { return free_index_; }
+  int n_free() const { return n_free_; }
+  /// Global indices of the prescribed unknowns.
+  const std::vector<int>& prescribed_dofs() const { return prescribed_dofs_; }
+
+  /// Writes the prescribed values at load factor `t` into the global state `x`.
+  void apply_prescribed(double t, const VecX& reference, VecX& x) const;
+  /// External dead loads at load factor `t` as a global vector.
+  VecX external_force(double t, int n_dofs) const;
+
+  /// Force and moment (about the centroid) that the support of condition `i` exerts on the
+  /// fibre, from the global internal force `f_int`, external load `f_ext` and state `x`: the
+  /// force is the reaction on the position unknowns, the moment sum_a g_a x r_a from the
+  /// reactions r_a on the directors.
+  std::array<double, 6> reaction(int i, const VecX& f_int, const VecX& f_ext, const VecX& x) const;
+
+ private:
+  std::vector<NodeCondition> conditions_;
+  std::vector<int> free_index_;
+  std::vector<int> prescribed_dofs_;
+  int n_free_ = 0;
+};
+
+}  // namespace entangle::model

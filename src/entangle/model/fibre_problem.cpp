@@ -1,0 +1,151 @@
+#include "entangle/model/fibre_problem.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+#include "entangle/beam/beam_element.hpp"
+
+namespace entangle::model {
+
+namespace {
+/// Elements evaluated together before their results are summed in order.
+constexpr int kBlock = 1024;
+}  // namespace
+
+FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& boundary)
+    : model_(model), boundary_(boundary) {
+  const auto& elements = model.elements();
+  element_global_dofs_.reserve(elements.size() * 18);
+  std::vector<int> element_free_dofs;
+  element_free_dofs.reserve(elements.size() * 18);
+  for (const auto& e : elements) {
+    for (int node : {e.node_a, e.node_b}) {
+      for (int k = 0; k < kDofsPerNode; ++k) {
+        const int d = dof_index(node, k);
+        element_global_dofs_.push_back(d);
+        element_free_dofs.push_back(boundary.free_index()[static_cast<std::size_t>(d)]);
+      }
+    }
+  }
+  assembler_ = std::make_unique<solver::SparseAssembler>(boundary.n_free(), 18, element_free_dofs);
+  // Round-off level of the residual: a strain is computed to about machine epsilon, so an
+  // element force carries an error of about eps E A; summed over the elements.
+  double area_max = 0.0;
+  for (const auto& f : model.fibres()) area_max = std::max(area_max, f.radius * f.radius * 3.141592653589793);
+  residual_floor_ = 100.0 * 2.220446049250313e-16 * model.material().young_modulus * area_max *
+                    std::sqrt(static_cast<double>(std::max<std::size_t>(1, elements.size())));
+  force_floor_ = residual_floor_;
+  state_ = model.reference();
+  internal_force_ = VecX::Zero(model.n_dofs());
+  external_force_ = VecX::Zero(model.n_dofs());
+}
+
+VecX FibreProblem::initial_unknowns() const {
+  VecX u(size());
+  const VecX& ref = model_.reference();
+  for (int d = 0; d < model_.n_dofs(); ++d) {
+    const int f = boundary_.free_index()[static_cast<std::size_t>(d)];
+    if (f >= 0) u(f) = ref(d);
+  }
+  return u;
+}
+
+VecX FibreProblem::full_state(const VecX& u, double t) const {
+  VecX x = model_.reference();
+  for (int d = 0; d < model_.n_dofs(); ++d) {
+    const int f = boundary_.free_index()[static_cast<std::size_t>(d)];
+    if (f >= 0) x(d) = u(f);
+  }
+  boundary_.apply_prescribed(t, model_.reference(), x);
+  return x;
+}
+
+double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX& f_int, VecX* coupled) {
+  const auto& elements = model_.elements();
+  const auto& fibres = model_.fibres();
+  const VecX& ref = model_.reference();
+  const int n_elements = static_cast<int>(elements.size());
+  const beam::Need need = (tangent || dx) ? beam::Need::tangent : beam::Need::force;
+  f_int.setZero(model_.n_dofs());
+  if (tangent) assembler_->zero();
+  const std::vector<int>& free_index = boundary_.free_index();
+  double energy = 0.0;
+  std::vector<beam::ElementOutput> block(static_cast<std::size_t>(std::min(kBlock, n_elements)));
+  for (int start = 0; start < n_elements; start += kBlock) {
+    const int count = std::min(kBlock, n_elements - start);
+#pragma omp parallel for schedule(static)
+    for (int i = 0; i < count; ++i) {
+      const int e = start + i;
+      const int* dofs = element_global_dofs_.data() + 18 * static_cast<std::size_t>(e);
+      beam::ElementVector q_ref;
+      beam::ElementVector q;
+      for (int k = 0; k < 18; ++k) {
+        q_ref(k) = ref(dofs[k]);
+        q(k) = x(dofs[k]);
+      }
+      const double radius = fibres[static_cast<std::size_t>(elements[static_cast<std::size_t>(e)].fibre)].radius;
+      block[static_cast<std::size_t>(i)] = beam::beam_element(q_ref, q, radius, model_.material(), need);
+    }
+    // Fixed-order sums: the result does not depend on the number of threads.
+    for (int i = 0; i < count; ++i) {
+      const int e = start + i;
+      const beam::ElementOutput& out = block[static_cast<std::size_t>(i)];
+      const int* dofs = element_global_dofs_.data() + 18 * static_cast<std::size_t>(e);
+      energy += out.energy;
+      for (int k = 0; k < 18; ++k) f_int(dofs[k]) += out.force(k);
+      if (tangent) assembler_->add(e, out.stiffness.data());
+      if (dx) {
+        for (int c = 0; c < 18; ++c) {
+          const double dxc = (*dx)(dofs[c]);
+          if (dxc == 0.0 || free_index[static_cast<std::size_t>(dofs[c])] >= 0) continue;
+          for (int r = 0; r < 18; ++r) {
+            const int fr = free_index[static_cast<std::size_t>(dofs[r])];
+            if (fr >= 0) (*coupled)(fr) += out.stiffness(r, c) * dxc;
+          }
+        }
+      }
+    }
+  }
+  return energy;
+}
+
+solver::Evaluation FibreProblem::evaluate(const VecX& u, double t, const solver::EvaluationRequest& request) {
+  const VecX x = full_state(u, t);
+  VecX f_int;
+  VecX dx;
+  solver::Evaluation ev;
+  const VecX f_ext = boundary_.external_force(t, model_.n_dofs());
+  if (request.load_target) {
+    const double t_next = *request.load_target;
+    dx = full_state(u, t_next) - x;  // non-zero only on prescribed unknowns
+    ev.load_change = VecX::Zero(size());
+  }
+  assemble(x, request.tangent, request.load_target ? &dx : nullptr, f_int,
+           request.load_target ? &ev.load_change : nullptr);
+  ev.residual.resize(size());
+  const std::vector<int>& free_index = boundary_.free_index();
+  for (int d = 0; d < model_.n_dofs(); ++d) {
+    const int f = free_index[static_cast<std::size_t>(d)];
+    if (f >= 0) ev.residual(f) = f_int(d) - f_ext(d);
+  }
+  if (request.load_target) {
+    const VecX df = boundary_.external_force(*request.load_target, model_.n_dofs()) - f_ext;
+    for (int d = 0; d < model_.n_dofs(); ++d) {
+      const int f = free_index[static_cast<std::size_t>(d)];
+      if (f >= 0) ev.load_change(f) -= df(d);
+    }
+  }
+  ev.force_scale = std::max({f_int.norm(), f_ext.norm(), force_floor_});
+  ev.residual_floor = residual_floor_;
+  if (request.tangent) ev.tangent = &assembler_->matrix();
+  return ev;
+}
+
+void FibreProblem::commit(const VecX& u, double t) {
+  state_ = full_state(u, t);
+  external_force_ = boundary_.external_force(t, model_.n_dofs());
+  energy_ = assemble(state_, false, nullptr, internal_force_, nullptr);
+  load_factor_ = t;
+}
+
+}  // namespace entangle::model

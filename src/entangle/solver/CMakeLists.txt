@@ -1,0 +1,1 @@
+target_sources(entangle_lib PRIVATE sparse_assembler.cpp linear_solver.cpp incremental_solver.cpp)

@@ -1,0 +1,163 @@
+#include "entangle/solver/incremental_solver.hpp"
+
+#include <fmt/format.h>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdlib>
+
+#include "entangle/core/error.hpp"
+
+namespace entangle::solver {
+
+namespace {
+
+struct NewtonOutcome {
+  bool converged = false;
+  int iterations = 0;
+  double residual = 0.0;
+  std::string why;
+};
+
+bool finite(const VecX& v) { return v.allFinite(); }
+
+/// Energy line search (Bonet and Wood, Nonlinear Continuum Mechanics, 2008, sect. 9.5):
+/// s(a) = du . r(u + a du) is the slope of the potential along du, s(0) < 0 for a descent
+/// direction. The full step is kept when |s(1)| <= 0.5 |s(0)|; otherwise the step is the
+/// root of s interpolated linearly, a few times, kept within [0.1, 1]. The residual norm is
+/// not used as merit: for slender beams it may rise on the way to the solution.
+double line_search(IncrementalProblem& problem, const VecX& u, const VecX& du, double t,
+                   double slope_at_zero) {
+  const double s0 = slope_at_zero;
+  if (!(s0 < 0.0)) return 1.0;
+  double step = 1.0;
+  for (int trial = 0; trial < 4; ++trial) {
+    const Evaluation ev = problem.evaluate(u + step * du, t, EvaluationRequest{});
+    const double s = du.dot(ev.residual);
+    if (!std::isfinite(s)) {
+      step *= 0.5;
+      continue;
+    }
+    if (std::abs(s) <= 0.5 * std::abs(s0)) return step;
+    // Linear model of s between 0 and `step`: s(a) = s0 + (s - s0) a / step.
+    const double root = (s - s0) != 0.0 ? -s0 * step / (s - s0) : step;
+    if (!(root > 0.0) || root >= step) return step;  // s still falling: the full step is best
+    step = std::max(0.1, root);
+  }
+  return step;
+}
+
+/// One increment from (u, t_old) to t_new. On success `u` holds the converged state.
+NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_old, double t_new,
+                               const VecX* secant, const SolverSettings& settings,
+                               LinearSolver& linear, std::string& method) {
+  NewtonOutcome out;
+  Evaluation ev;
+  VecX du;
+  if (secant) {
+    // Secant predictor: extrapolate the path through the last two converged states. On a
+    // smooth path it lands far closer to equilibrium than the tangent, which for slender
+    // beams under large rotations predicts large spurious stretches.
+    u += *secant;
+  } else {
+    // Tangent predictor: move the prescribed values and loads to t_new linearly.
+    EvaluationRequest predictor_request{true, &t_new};
+    ev = problem.evaluate(u, t_old, predictor_request);
+    if (!finite(ev.residual)) return {false, 0, NAN, "non-finite residual at the start"};
+    if (!linear.factorize(*ev.tangent)) return {false, 0, NAN, "singular tangent"};
+    method = linear.last_method();
+    du = linear.solve(-(ev.residual + ev.load_change));
+    if (!finite(du)) return {false, 0, NAN, "non-finite predictor"};
+    u += du;
+  }
+
+  double first_energy = 0.0;
+  const EvaluationRequest request{true, nullptr};
+  for (int iteration = 1; iteration <= settings.max_iterations; ++iteration) {
+    ev = problem.evaluate(u, t_new, request);
+    const double norm = ev.residual.norm();
+    out.iterations = iteration;
+    out.residual = norm;
+    if (std::getenv("ENTANGLE_TRACE")) fmt::print(stderr, "  it {} r {:.3e} scale {:.3e}\n", iteration, norm, ev.force_scale);
+    if (!std::isfinite(norm)) return {false, iteration, norm, "non-finite residual"};
+    if (norm <= settings.residual_tolerance * ev.force_scale || norm <= ev.residual_floor) {
+      out.converged = true;
+      return out;
+    }
+    if (!linear.factorize(*ev.tangent)) return {false, iteration, norm, "singular tangent"};
+    method = linear.last_method();
+    du = linear.solve(-ev.residual);
+    if (!finite(du)) return {false, iteration, norm, "non-finite correction"};
+    const double energy = std::abs(du.dot(ev.residual));
+    if (std::getenv("ENTANGLE_TRACE")) fmt::print(stderr, "     energy {:.3e} first {:.3e}\n", energy, first_energy);
+    first_energy = std::max(first_energy, energy);
+    if (energy <= settings.energy_tolerance * first_energy && iteration > 1) {
+      u += du;
+      out.converged = true;
+      return out;
+    }
+    double step = 1.0;
+    if (settings.line_search) step = line_search(problem, u, du, t_new, du.dot(ev.residual));
+    u += step * du;
+  }
+  out.why = fmt::format("no convergence in {} iterations (residual {:.3e})", settings.max_iterations,
+                        out.residual);
+  return out;
+}
+
+}  // namespace
+
+void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSettings& settings,
+                         LinearSolver& linear_solver,
+                         const std::function<void(const IncrementReport&)>& on_increment,
+                         double start) {
+  const double max_step = 1.0 / settings.increments;
+  double t = start;
+  double step = max_step;
+  int easy_in_a_row = 0;
+  int increment = 0;
+  int cutbacks_here = 0;
+  int total_cutbacks = 0;
+  VecX u_committed = u;
+  VecX u_previous;           // the converged state before u_committed
+  double t_previous = -1.0;  // its load factor; < 0 while there is none
+  std::string method;
+  while (t < 1.0 - 1e-12) {
+    step = std::min(step, 1.0 - t);
+    const double t_new = (1.0 - t - step < 1e-12) ? 1.0 : t + step;
+    VecX secant;
+    const bool use_secant = t_previous >= 0.0 && cutbacks_here == 0;
+    if (use_secant) secant = (u_committed - u_previous) * ((t_new - t) / (t - t_previous));
+    NewtonOutcome outcome = newton_increment(problem, u, t, t_new, use_secant ? &secant : nullptr,
+                                             settings, linear_solver, method);
+    if (!outcome.converged) {
+      u = u_committed;
+      ++cutbacks_here;
+      ++total_cutbacks;
+      easy_in_a_row = 0;
+      step *= 0.5;
+      if (step < settings.min_step) {
+        throw SolverError(fmt::format(
+            "cannot go past load factor {:.6g}: {} after {} cut-backs (step {:.3g} < "
+            "loading.min_step = {:.3g}); try more loading.increments, or a smaller load",
+            t, outcome.why, cutbacks_here, step, settings.min_step));
+      }
+      continue;
+    }
+    t_previous = t;
+    t = t_new;
+    ++increment;
+    problem.commit(u, t);
+    u_previous = u_committed;
+    u_committed = u;
+    on_increment({increment, t, outcome.iterations, outcome.residual, cutbacks_here, total_cutbacks, method});
+    cutbacks_here = 0;
+    if (outcome.iterations <= settings.easy_iterations) {
+      if (++easy_in_a_row >= 2) step = std::min(step * settings.growth, max_step);
+    } else {
+      easy_in_a_row = 0;
+    }
+  }
+}
+
+}  // namespace entangle::solver

@@ -1,0 +1,76 @@
+#pragma once
+/// @file
+/// Incremental loading with Newton-Raphson: a generic driver that knows nothing about fibres.
+/// The problem gives residuals and tangents at (free unknowns u, load factor t); the driver
+/// steps t from 0 to 1, with a tangent predictor, line search, cut-back on divergence and
+/// growth after easy increments.
+
+#include <functional>
+#include <memory>
+#include <string>
+
+#include "entangle/core/types.hpp"
+#include "entangle/solver/linear_solver.hpp"
+#include "entangle/solver/sparse_assembler.hpp"
+
+namespace entangle::solver {
+
+/// What an evaluation must produce.
+struct EvaluationRequest {
+  bool tangent = false;
+  /// When set, also the linearized change of the residual if the load went from t to
+  /// `*load_target` with u held: K_(free,prescribed) dx_prescribed - df_ext.
+  const double* load_target = nullptr;
+};
+
+/// What an evaluation returns (the tangent, when requested, stays owned by the problem).
+struct Evaluation {
+  VecX residual;                         ///< f_int - f_ext on the free unknowns
+  double force_scale = 0.0;              ///< a norm of the forces in play, for relative tolerances
+  double residual_floor = 0.0;           ///< round-off level of the residual: below it, converged
+  const SparseMatrix* tangent = nullptr;  ///< d residual / du
+  VecX load_change;                      ///< see EvaluationRequest::load_target
+};
+
+/// A quasi-static problem r(u, t) = 0.
+class IncrementalProblem {
+ public:
+  virtual ~IncrementalProblem() = default;
+  virtual int size() const = 0;
+  virtual Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) = 0;
+  /// A converged state at load factor t.
+  virtual void commit(const VecX& u, double t) = 0;
+};
+
+/// Newton and increment settings (case keys `loading.*`, docs/case-format.md).
+struct SolverSettings {
+  int increments = 20;              ///< initial number of increments; the largest step is 1/increments
+  double min_step = 1e-6;           ///< smallest load-factor step before giving up
+  int max_iterations = 25;          ///< Newton iterations per increment before a cut-back
+  double residual_tolerance = 1e-8;  ///< ||r|| <= tol * force scale
+  double energy_tolerance = 1e-16;   ///< |du . r| <= tol * the increment's first |du . r|
+  bool line_search = true;
+  int easy_iterations = 4;          ///< increments converging within this many iterations are easy
+  double growth = 1.5;              ///< step growth after two easy increments in a row
+};
+
+/// What the driver reports after each converged increment.
+struct IncrementReport {
+  int increment = 0;       ///< 1-based count of converged increments
+  double load_factor = 0;  ///< t reached
+  int iterations = 0;      ///< Newton iterations of this increment
+  double residual = 0;     ///< final residual norm
+  int cutbacks = 0;        ///< cut-backs before this increment converged
+  int total_cutbacks = 0;
+  std::string linear_method;
+};
+
+/// Steps the load factor from `start` to 1. Calls `on_increment` after each converged
+/// increment (after `problem.commit`). Throws SolverError when the step falls below
+/// `min_step`; the last committed state is then the last converged one.
+void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSettings& settings,
+                         LinearSolver& linear_solver,
+                         const std::function<void(const IncrementReport&)>& on_increment,
+                         double start = 0.0);
+
+}  // namespace entangle::solver

@@ -1,0 +1,39 @@
+#pragma once
+/// @file
+/// Assembly of element matrices into a global sparse matrix whose pattern is built once.
+
+#include <Eigen/SparseCore>
+
+#include <span>
+#include <vector>
+
+#include "entangle/core/types.hpp"
+
+namespace entangle::solver {
+
+using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
+
+/// Builds the compressed-column pattern of sum_e P_e^T K_e P_e for elements whose local
+/// unknowns map to global rows (-1: an unknown that is not in the system, e.g. prescribed),
+/// and the position of every local entry in the value array, so that assembly is a plain
+/// scatter. Both triangles are stored (the LU fallback needs them).
+class SparseAssembler {
+ public:
+  /// `element_dofs` holds `dofs_per_element` global indices per element, flat.
+  SparseAssembler(int n_rows, int dofs_per_element, std::span<const int> element_dofs);
+
+  int n_rows() const { return static_cast<int>(matrix_.rows()); }
+  int dofs_per_element() const { return dofs_per_element_; }
+  /// Sets every stored value to zero (keeps the pattern).
+  void zero() { std::fill(matrix_.valuePtr(), matrix_.valuePtr() + matrix_.nonZeros(), 0.0); }
+  /// Adds the local matrix of element `e` (column-major, dofs_per_element^2 values).
+  void add(int e, const double* local);
+  const SparseMatrix& matrix() const { return matrix_; }
+
+ private:
+  int dofs_per_element_;
+  SparseMatrix matrix_;
+  std::vector<int> positions_;  ///< per element, per local (row, col): value index or -1
+};
+
+}  // namespace entangle::solver
