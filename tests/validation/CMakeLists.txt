@@ -1,1 +1,2 @@
-
+entangle_add_test(test_analytic validation support/test_analytic.cpp)
+entangle_add_test(test_beam_validation validation test_beam_validation.cpp)

@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <limits>
 
 #include "entangle/beam/beam_element.hpp"
 
@@ -28,11 +29,23 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
     }
   }
   assembler_ = std::make_unique<solver::SparseAssembler>(boundary.n_free(), 18, element_free_dofs);
-  // Round-off level of the residual: a strain is computed to about machine epsilon, so an
-  // element force carries an error of about eps E A; summed over the elements.
+  // Round-off level of the residual. Positions are absolute, so the axial base vector
+  // (x_b - x_a) / h carries an error of about eps |x| / h, hence a stress error of about
+  // eps (lambda + 2 mu) |x| / h and an element force error of that times the area; summed
+  // over the elements like random errors, with a margin of 10.
   double area_max = 0.0;
   for (const auto& f : model.fibres()) area_max = std::max(area_max, f.radius * f.radius * 3.141592653589793);
-  residual_floor_ = 100.0 * 2.220446049250313e-16 * model.material().young_modulus * area_max *
+  double extent = 0.0;
+  double h_min = std::numeric_limits<double>::infinity();
+  const VecX& ref = model.reference();
+  for (int n = 0; n < model.n_nodes(); ++n)
+    extent = std::max(extent, ref.segment<3>(dof_index(n, 0)).lpNorm<Eigen::Infinity>());
+  for (const auto& e : elements)
+    h_min = std::min(h_min, (ref.segment<3>(dof_index(e.node_b, 0)) - ref.segment<3>(dof_index(e.node_a, 0))).norm());
+  const beam::Material& m = model.material();
+  const double modulus = m.lame_lambda() + 2.0 * m.shear_modulus();
+  residual_floor_ = 10.0 * std::numeric_limits<double>::epsilon() * modulus * area_max *
+                    std::max(1.0, extent / h_min) *
                     std::sqrt(static_cast<double>(std::max<std::size_t>(1, elements.size())));
   force_floor_ = residual_floor_;
   state_ = model.reference();

@@ -1,10 +1,10 @@
 #include "entangle/solver/incremental_solver.hpp"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
-#include <cstdlib>
 
 #include "entangle/core/error.hpp"
 
@@ -78,7 +78,7 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     const double norm = ev.residual.norm();
     out.iterations = iteration;
     out.residual = norm;
-    if (std::getenv("ENTANGLE_TRACE")) fmt::print(stderr, "  it {} r {:.3e} scale {:.3e}\n", iteration, norm, ev.force_scale);
+    spdlog::debug("    newton {:2d}  residual {:.3e}  force scale {:.3e}", iteration, norm, ev.force_scale);
     if (!std::isfinite(norm)) return {false, iteration, norm, "non-finite residual"};
     if (norm <= settings.residual_tolerance * ev.force_scale || norm <= ev.residual_floor) {
       out.converged = true;
@@ -89,7 +89,6 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     du = linear.solve(-ev.residual);
     if (!finite(du)) return {false, iteration, norm, "non-finite correction"};
     const double energy = std::abs(du.dot(ev.residual));
-    if (std::getenv("ENTANGLE_TRACE")) fmt::print(stderr, "     energy {:.3e} first {:.3e}\n", energy, first_energy);
     first_energy = std::max(first_energy, energy);
     if (energy <= settings.energy_tolerance * first_energy && iteration > 1) {
       u += du;
