@@ -15,3 +15,14 @@ endfunction()
 
 add_subdirectory(unit)
 add_subdirectory(validation)
+add_subdirectory(cli)
+
+# Every example case runs to completion (CI runs them); their physics is checked by the
+# validation tests.
+file(GLOB example_cases CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.yaml)
+foreach(example ${example_cases})
+  get_filename_component(example_name ${example} NAME_WE)
+  add_test(NAME example_${example_name}
+    COMMAND entangle run ${example} -o ${CMAKE_CURRENT_BINARY_DIR}/examples/${example_name} -q)
+  set_tests_properties(example_${example_name} PROPERTIES LABELS validation)
+endforeach()

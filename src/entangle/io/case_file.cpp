@@ -57,6 +57,13 @@ void parse_fibres(const CheckedNode& node, CaseSpec& spec) {
     // Default mesh: elements about 3 radii long, as the samples use.
     const long long default_elements = std::max(1LL, std::llround(length / (3.0 * g.radius)));
     g.elements = static_cast<int>(f.get_int("elements", default_elements, Range::closed(1, 1e7)));
+    // Meshing checks what the reader cannot see point by point (a centreline that turns back
+    // on itself has no tangent there).
+    try {
+      const model::FibreModel mesh({g}, spec.material);
+    } catch (const std::invalid_argument&) {
+      points.fail("the centreline turns back on itself (two consecutive segments are opposite)");
+    }
     spec.fibres.push_back(std::move(g));
   }
 }
@@ -67,10 +74,11 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
   BoundaryEntry b;
   const int n_fibres = static_cast<int>(spec.fibres.size());
   if (e.has("fibre")) {
-    b.fibre = static_cast<int>(e.at("fibre").as_int());
-    if (b.fibre < 0 || b.fibre >= n_fibres)
-      e.at("fibre").fail(fmt::format("fibre {} does not exist (the case has {} fibre{}: 0..{})", b.fibre,
+    const long long fibre = e.at("fibre").as_int();
+    if (fibre < 0 || fibre >= n_fibres)
+      e.at("fibre").fail(fmt::format("fibre {} does not exist (the case has {} fibre{}: 0..{})", fibre,
                                      n_fibres, n_fibres == 1 ? "" : "s", n_fibres - 1));
+    b.fibre = static_cast<int>(fibre);
   } else if (n_fibres > 1) {
     e.fail("missing required key 'fibre' (the case has several fibres)");
   }
@@ -202,8 +210,7 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
 
 CaseSpec load_case(const std::string& file, const std::vector<std::string>& overrides) {
   auto source = std::make_shared<YamlSource>();
-  source->file = file;
-  YAML::Node root = load_yaml_file(file);
+  YAML::Node root = load_yaml_file(file, *source);
   for (const auto& o : overrides) apply_override(root, o, *source);
   return parse_case(root, source);
 }

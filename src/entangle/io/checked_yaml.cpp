@@ -316,6 +316,11 @@ std::string Range::describe() const {
 // ---- Loading ------------------------------------------------------------------------------
 
 YAML::Node load_yaml_file(const std::string& file) {
+  YamlSource source;
+  return load_yaml_file(file, source);
+}
+
+YAML::Node load_yaml_file(const std::string& file, YamlSource& source) {
   std::error_code error;
   if (std::filesystem::is_directory(file, error)) throw InputError(file + ": cannot open file");
   std::ifstream stream(file, std::ios::binary);
@@ -323,7 +328,9 @@ YAML::Node load_yaml_file(const std::string& file) {
   std::ostringstream text;
   text << stream.rdbuf();
   if (stream.bad()) throw InputError(file + ": cannot read file");
-  return load_yaml_string(text.str(), file);
+  source.file = file;
+  source.text = text.str();
+  return load_yaml_string(source.text, file);
 }
 
 YAML::Node load_yaml_string(const std::string& text, const std::string& source_name) {
@@ -499,7 +506,31 @@ CheckedNode CheckedNode::operator[](std::size_t i) const {
     fail("expected a list of at least " + std::to_string(i + 1) + " elements, got " +
          std::to_string(length));
   }
-  return CheckedNode(node_[i], source_, sequence_child_path(path_, i));
+  const YAML::Node element = node_[i];
+  YAML::Mark mark = mark_of(element);
+  if (element.IsNull() && !mark.is_null() && !mark_.is_null() && !source_->text.empty()) {
+    // yaml-cpp marks an empty element at the next token: walk back to the bare `-`.
+    std::vector<std::string_view> lines;
+    std::string_view text(source_->text);
+    for (std::size_t start = 0; start <= text.size();) {
+      const std::size_t end = std::min(text.find('\n', start), text.size());
+      lines.push_back(text.substr(start, end - start));
+      start = end + 1;
+    }
+    for (int line = std::min(mark.line, static_cast<int>(lines.size()) - 1); line >= mark_.line; --line) {
+      std::string_view content = lines[static_cast<std::size_t>(line)];
+      content = content.substr(0, content.find('#'));
+      while (!content.empty() && (content.back() == ' ' || content.back() == '\t' || content.back() == '\r'))
+        content.remove_suffix(1);
+      while (!content.empty() && (content.front() == ' ' || content.front() == '\t')) content.remove_prefix(1);
+      if (content == "-") {
+        mark.line = line;
+        mark.column = 0;
+        break;
+      }
+    }
+  }
+  return CheckedNode(element, source_, sequence_child_path(path_, i), mark);
 }
 
 double CheckedNode::as_double() const {

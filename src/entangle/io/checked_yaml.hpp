@@ -46,11 +46,16 @@ struct Range {
 struct YamlSource {
   std::string file;
   std::set<std::string> overridden_paths;
+  /// The document's text, when known: lets an empty list element (a bare `-`, whose node
+  /// yaml-cpp places at the next token) be reported at its own line.
+  std::string text;
 };
 
 /// Loads a YAML file; a missing file or a syntax error becomes an InputError
 /// `FILE:LINE: parse error: ...` (or `FILE: cannot open: ...`).
 YAML::Node load_yaml_file(const std::string& file);
+/// The same, also keeping the text in `source` (source.file is set to `file`).
+YAML::Node load_yaml_file(const std::string& file, YamlSource& source);
 
 /// Parses a YAML document from text (used for embedded defaults and tests); errors name
 /// `source_name`.

@@ -50,6 +50,9 @@ FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Mat
     fibre.first_node = n_nodes_;
     const std::vector<Vec3> nodes = resample(geometry.points, geometry.elements, fibre.arc_length);
     fibre.n_nodes = static_cast<int>(nodes.size());
+    for (std::size_t k = 1; k < nodes.size(); ++k)
+      if ((nodes[k] - nodes[k - 1]).norm() <= 1e-12 * fibre.arc_length.back())
+        throw std::invalid_argument("FibreModel: an element has zero length (the fibre folds back)");
     // Node tangents: the mean of the adjacent unit chords.
     std::vector<Vec3> tangents(nodes.size());
     for (std::size_t k = 0; k < nodes.size(); ++k) {

@@ -1,0 +1,411 @@
+/// @file
+/// Tests of the `entangle` program as a user runs it (the built binary, ENTANGLE_BINARY, in a
+/// fresh temporary folder):
+///  - every malformed case exits with code 2 and one line on stderr naming the file, the line
+///    and the key, before any computation, and leaves no output folder behind;
+///  - `check`, `--version`, `--set`;
+///  - a valid run writes its files; case.resolved.yaml runs again to the same history; the
+///    thread count does not change the results.
+
+#include <gtest/gtest.h>
+#include <sys/wait.h>
+#include <unistd.h>
+
+#include <algorithm>
+#include <cstddef>
+#include <cstdlib>
+#include <filesystem>
+#include <fstream>
+#include <nlohmann/json.hpp>
+#include <sstream>
+#include <string>
+#include <vector>
+
+#include "entangle/core/version.hpp"
+
+namespace {
+
+namespace fs = std::filesystem;
+
+/// `text` quoted for the shell.
+std::string shell_quote(const std::string& text) {
+  std::string out = "'";
+  for (const char c : text) {
+    if (c == '\'') {
+      out += "'\\''";
+    } else {
+      out += c;
+    }
+  }
+  return out + "'";
+}
+
+std::string read_file(const fs::path& path) {
+  std::ifstream stream(path, std::ios::binary);
+  std::ostringstream text;
+  text << stream.rdbuf();
+  return text.str();
+}
+
+std::vector<std::string> lines_of(const std::string& text) {
+  std::vector<std::string> lines;
+  std::istringstream stream(text);
+  for (std::string line; std::getline(stream, line);) lines.push_back(line);
+  return lines;
+}
+
+/// The text with the last comma-separated column of every line removed (history.csv's
+/// wall_time, the only column that may differ between two runs).
+std::string without_last_column(const std::string& csv) {
+  std::string out;
+  for (const std::string& line : lines_of(csv)) {
+    const std::size_t comma = line.rfind(',');
+    out += (comma == std::string::npos ? line : line.substr(0, comma)) + "\n";
+  }
+  return out;
+}
+
+std::string replaced(std::string text, const std::string& from, const std::string& to) {
+  const std::size_t at = text.find(from);
+  if (at == std::string::npos) {
+    ADD_FAILURE() << "'" << from << "' is not in the case text";
+    return text;
+  }
+  return text.replace(at, from.size(), to);
+}
+
+struct Result {
+  int exit_code = -1;
+  std::string out;  ///< stdout
+  std::string err;  ///< stderr
+};
+
+/// A fresh temporary folder per test, removed afterwards; runs the program in it.
+class CliTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
+    std::string name = std::string(info->test_suite_name()) + "_" + info->name();
+    for (char& c : name)
+      if (c == '/') c = '_';
+    dir_ = fs::temp_directory_path() / ("entangle_test_cli_" + std::to_string(::getpid()) + "_" + name);
+    fs::remove_all(dir_);
+    fs::create_directories(dir_);
+  }
+  void TearDown() override {
+    std::error_code ignored;
+    fs::remove_all(dir_, ignored);
+  }
+
+  fs::path path(const std::string& name) const { return dir_ / name; }
+
+  void write(const std::string& name, const std::string& text) const {
+    std::ofstream stream(dir_ / name, std::ios::binary);
+    stream << text;
+  }
+
+  /// Runs `entangle ARGS` in the folder, stdout and stderr to files.
+  Result run(const std::string& args) const {
+    const fs::path out = dir_ / "stdout.txt";
+    const fs::path err = dir_ / "stderr.txt";
+    const std::string command = "cd " + shell_quote(dir_.string()) + " && " + shell_quote(ENTANGLE_BINARY) + " " +
+                                args + " >" + shell_quote(out.string()) + " 2>" + shell_quote(err.string()) +
+                                " </dev/null";
+    const int status = std::system(command.c_str());
+    Result r;
+    r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
+    r.out = read_file(out);
+    r.err = read_file(err);
+    fs::remove(out);
+    fs::remove(err);
+    return r;
+  }
+
+  fs::path dir_;
+};
+
+/// Expects exactly one line (ending with a newline) in `text`.
+void expect_one_line(const std::string& text) {
+  EXPECT_FALSE(text.empty()) << "expected one line, got nothing";
+  EXPECT_EQ(std::count(text.begin(), text.end(), '\n'), 1) << "expected one line, got:\n" << text;
+  if (!text.empty()) {
+    EXPECT_EQ(text.back(), '\n') << text;
+  }
+}
+
+// A tiny valid case: one fibre, 4 elements, 2 increments. Lines: 1 material, 2 fibres,
+// 3 radius, 4 list, 5 points, 6 elements, 7 boundary, 8 first entry, 9 second entry, 10 loading.
+const std::string kTinyCase = R"(material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
+fibres:
+  radius: 0.01
+  list:
+    - points: [[0, 0, 0], [1, 0, 0]]
+      elements: 4
+boundary:
+  - {fibre: 0, end: start, fix: all}
+  - {fibre: 0, end: end, force: [0, -1e-6, 0]}
+loading: {increments: 2}
+)";
+
+// ---- Malformed cases ----------------------------------------------------------------------
+
+struct BadCase {
+  std::string name;
+  std::string text;
+  int line;            ///< the line the message must name
+  std::string needle;  ///< the key path (or the key) the message must name
+};
+
+std::ostream& operator<<(std::ostream& os, const BadCase& c) { return os << c.name; }
+
+std::vector<BadCase> bad_cases() {
+  const std::string& t = kTinyCase;
+  return {
+      {"missing_fibres", "material: {young_modulus: 1.0e4}\nloading: {increments: 2}\n", 1,
+       "missing required key 'fibres'"},
+      {"missing_fibres_list", "material: {young_modulus: 1.0e4}\nfibres:\n  radius: 0.01\n", 2,
+       "fibres: missing required key 'list'"},
+      {"wrong_type", replaced(t, "young_modulus: 1.0e4", "young_modulus: stiff"), 1,
+       "material.young_modulus: expected a number"},
+      {"wrong_type_integer", replaced(t, "elements: 4", "elements: 2.5"), 6,
+       "fibres.list[0].elements: expected an integer"},
+      {"unknown_key", replaced(t, "young_modulus", "youngs_modulus"), 1,
+       "material.youngs_modulus: unknown key 'youngs_modulus' (did you mean 'young_modulus'?)"},
+      {"unknown_top_level_key", t + "solver: {increments: 2}\n", 11, "solver: unknown key 'solver'"},
+      {"poisson_ratio_out_of_range", replaced(t, "poisson_ratio: 0.3", "poisson_ratio: 0.5"), 1,
+       "material.poisson_ratio: must be in [0, 0.5)"},
+      {"increments_out_of_range", replaced(t, "increments: 2", "increments: 0"), 10, "loading.increments: must be"},
+      {"negative_radius", replaced(t, "radius: 0.01", "radius: -0.01"), 3, "fibres.radius: must be >= 0"},
+      {"negative_fibre_radius", replaced(t, "      elements: 4", "      radius: -1"), 6,
+       "fibres.list[0].radius: must be > 0"},
+      {"fibre_does_not_exist", replaced(t, "{fibre: 0, end: end", "{fibre: 1, end: end"), 9,
+       "boundary[1].fibre: fibre 1 does not exist"},
+      {"node_does_not_exist", replaced(t, "{fibre: 0, end: end", "{fibre: 0, node: 5"), 9,
+       "boundary[1].node: node 5 does not exist"},
+      {"end_not_start_or_end", replaced(t, "end: end", "end: middle"), 9, "boundary[1].end: must be one of: start, end"},
+      {"both_end_and_node", replaced(t, "end: end", "end: end, node: 2"), 9, "boundary[1]: give exactly one of"},
+      {"entry_does_nothing", replaced(t, ", force: [0, -1e-6, 0]", ""), 9, "boundary[1]: the entry does nothing"},
+      {"displacement_not_fixed", replaced(t, "force: [0, -1e-6, 0]", "fix: [x], displacement: [0, 0.1, 0]"), 9,
+       "boundary[1].displacement: component y"},
+      {"force_on_held_component", replaced(t, "force: [0, -1e-6, 0]", "fix: [y], force: [0, -1e-6, 0]"), 9,
+       "boundary[1].force: component y"},
+      {"component_held_twice", replaced(t, "{fibre: 0, end: end, force: [0, -1e-6, 0]}", "{fibre: 0, node: 0, fix: [z]}"),
+       9, "boundary[1]: component z of this node is already held by boundary[0]"},
+      {"fix_token_not_allowed", replaced(t, "fix: all", "fix: [x, rotate]"), 8, "boundary[0].fix[1]: must be one of"},
+      {"one_point", replaced(t, "[[0, 0, 0], [1, 0, 0]]", "[[0, 0, 0]]"), 5,
+       "fibres.list[0].points: expected a list of at least 2 points"},
+      {"repeated_point",
+       replaced(t, "    - points: [[0, 0, 0], [1, 0, 0]]\n",
+                "    - points:\n        - [0, 0, 0]\n        - [1, 0, 0]\n        - [1, 0, 0]\n"),
+       8, "fibres.list[0].points[2]: repeats the previous point"},
+      // A fibre that turns back along itself: caught by the reader, not by the run.
+      {"fibre_folds_back", replaced(t, "[[0, 0, 0], [1, 0, 0]]", "[[0, 0, 0], [1, 0, 0], [0, 0, 0]]"), 5,
+       "fibres.list[0].points"},
+      // An empty list element is reported at its own line.
+      {"empty_boundary_entry",
+       replaced(t, "  - {fibre: 0, end: start, fix: all}\n", "  -\n\n  - {fibre: 0, end: start, fix: all}\n"), 8,
+       "boundary[0]: "},
+      {"not_yaml", "fibres: [unclosed", 1, "parse error"},
+      {"not_yaml_bad_indentation", "fibres:\n  radius: 1\n list: 2\n", 3, "parse error"},
+      {"empty_file", "", 1, "the case file is empty"},
+  };
+}
+
+class BadInput : public CliTest, public ::testing::WithParamInterface<BadCase> {};
+
+TEST_P(BadInput, RunExitsWithTwoAndOneLineAndNoOutputFolder) {
+  const BadCase& c = GetParam();
+  write("case.yaml", c.text);
+  const Result r = run("run case.yaml -o out");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("case.yaml:" + std::to_string(c.line) + ":"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(c.needle), std::string::npos) << "expected '" << c.needle << "' in: " << r.err;
+  EXPECT_FALSE(fs::exists(path("out"))) << "an output folder was left behind";
+  EXPECT_TRUE(r.out.empty()) << r.out;
+}
+
+TEST_P(BadInput, CheckExitsWithTwoAndTheSameLine) {
+  const BadCase& c = GetParam();
+  write("case.yaml", c.text);
+  const Result r = run("check case.yaml");
+  EXPECT_EQ(r.exit_code, 2) << r.err;
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("case.yaml:" + std::to_string(c.line) + ":"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find(c.needle), std::string::npos) << "expected '" << c.needle << "' in: " << r.err;
+}
+
+INSTANTIATE_TEST_SUITE_P(Cli, BadInput, ::testing::ValuesIn(bad_cases()),
+                         [](const ::testing::TestParamInfo<BadCase>& param_info) { return param_info.param.name; });
+
+TEST_F(CliTest, MissingCaseFile) {
+  const Result r = run("run missing.yaml -o out");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("missing.yaml: cannot open file"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+TEST_F(CliTest, CaseFileThatIsAFolder) {
+  fs::create_directories(path("case.yaml"));
+  const Result r = run("run case.yaml -o out");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("case.yaml: cannot open file"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+TEST_F(CliTest, BadCaseLeavesNoFolderNamedByTheCase) {
+  // Without -o the output folder is the case's output.directory: it must not appear either.
+  write("case.yaml", kTinyCase + "output: {directory: results, every: 0}\n");
+  const Result r = run("run case.yaml");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("case.yaml:11: output.every: must be"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("results")));
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+TEST_F(CliTest, SetWithAnUnknownKey) {
+  write("case.yaml", kTinyCase);
+  const Result r = run("run case.yaml -o out --set material.youngs_modulus=3");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("--set: material.youngs_modulus: unknown key 'youngs_modulus'"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+TEST_F(CliTest, SetOutOfRangeAndMalformed) {
+  write("case.yaml", kTinyCase);
+  Result r = run("run case.yaml -o out --set loading.increments=0");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("--set: loading.increments: must be"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+
+  r = run("run case.yaml -o out --set loading.increments");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("--set: malformed override"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+TEST_F(CliTest, BadCommandLineExitsWithTwo) {
+  write("case.yaml", kTinyCase);
+  Result r = run("run case.yaml -o out --threads 0");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("--threads"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+  r = run("frobnicate case.yaml");
+  EXPECT_EQ(r.exit_code, 2);
+  r = run("run");
+  EXPECT_EQ(r.exit_code, 2);
+}
+
+// ---- check, --version -------------------------------------------------------------------
+
+TEST_F(CliTest, CheckTheCantileverExample) {
+  const Result r = run("check " + shell_quote(std::string(ENTANGLE_SOURCE_DIR) + "/examples/cantilever.yaml"));
+  EXPECT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("ok"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out"))) << "check writes nothing";
+}
+
+TEST_F(CliTest, Version) {
+  const Result r = run("--version");
+  EXPECT_EQ(r.exit_code, 0);
+  EXPECT_NE((r.out + r.err).find(std::string("entangle ") + entangle::version()), std::string::npos)
+      << r.out << r.err;
+}
+
+// ---- A valid run --------------------------------------------------------------------------
+
+TEST_F(CliTest, ValidRunWritesItsFiles) {
+  write("case.yaml", kTinyCase);
+  const Result r = run("run case.yaml -o out --threads 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const fs::path out = path("out");
+
+  const std::vector<std::string> history = lines_of(read_file(out / "history.csv"));
+  ASSERT_GE(history.size(), 3u) << "a header and at least two increments";
+  EXPECT_EQ(history[0].rfind("increment,load_factor,newton_iterations,residual,reaction_0_fx,reaction_0_fy,"
+                             "reaction_0_fz,reaction_0_mx,reaction_0_my,reaction_0_mz",
+                             0),
+            0u)
+      << history[0];
+  EXPECT_EQ(history[0].substr(history[0].rfind(',') + 1), "wall_time") << history[0];
+  EXPECT_EQ(history.back().rfind(std::to_string(history.size() - 1) + ",1,", 0), 0u)
+      << "the last row reaches load factor 1: " << history.back();
+
+  const std::vector<std::string> nodes = lines_of(read_file(out / "nodes.csv"));
+  ASSERT_EQ(nodes.size(), 6u) << "a header and 5 nodes";
+  EXPECT_EQ(nodes[0], "fibre,node,s,x,y,z");
+  EXPECT_EQ(nodes[1].rfind("0,0,0,", 0), 0u) << nodes[1];
+
+  EXPECT_TRUE(fs::is_regular_file(out / "fibres.pvd"));
+  EXPECT_NE(read_file(out / "fibres.pvd").find("vtk/fibres_000000.vtp"), std::string::npos);
+  ASSERT_TRUE(fs::is_regular_file(out / "vtk" / "fibres_000000.vtp"));
+  EXPECT_NE(read_file(out / "vtk" / "fibres_000000.vtp").find("<VTKFile"), std::string::npos);
+  EXPECT_TRUE(fs::is_regular_file(out / "case.resolved.yaml"));
+
+  const nlohmann::json meta = nlohmann::json::parse(read_file(out / "metadata.json"));
+  ASSERT_TRUE(meta.is_object());
+  for (const char* key : {"version", "git_commit", "command_line", "threads", "wall_time_s", "exit_status"})
+    EXPECT_TRUE(meta.contains(key)) << key;
+  EXPECT_EQ(meta.value("version", ""), entangle::version());
+  EXPECT_TRUE(meta["git_commit"].is_string());
+  EXPECT_NE(meta.value("command_line", "").find("run case.yaml -o out --threads 1"), std::string::npos)
+      << meta.value("command_line", "");
+  EXPECT_EQ(meta.value("threads", -1), 1);
+  EXPECT_TRUE(meta["wall_time_s"].is_number());
+  EXPECT_GE(meta.value("wall_time_s", -1.0), 0.0);
+  EXPECT_EQ(meta.value("exit_status", -1), 0);
+
+  // The resolved case is itself a valid case.
+  const Result check = run("check out/case.resolved.yaml");
+  EXPECT_EQ(check.exit_code, 0) << check.err;
+}
+
+TEST_F(CliTest, ResolvedCaseRunsToTheSameHistory) {
+  write("case.yaml", kTinyCase);
+  const Result first = run("run case.yaml -o out");
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  const Result second = run("run out/case.resolved.yaml -o again");
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  const std::string a = read_file(path("out") / "history.csv");
+  const std::string b = read_file(path("again") / "history.csv");
+  ASSERT_FALSE(a.empty());
+  EXPECT_EQ(without_last_column(a), without_last_column(b));
+  EXPECT_EQ(read_file(path("out") / "nodes.csv"), read_file(path("again") / "nodes.csv"));
+  // Resolving again changes nothing.
+  EXPECT_EQ(read_file(path("out") / "case.resolved.yaml"), read_file(path("again") / "case.resolved.yaml"));
+}
+
+TEST_F(CliTest, ThreadCountDoesNotChangeTheResults) {
+  write("case.yaml", kTinyCase);
+  const Result one = run("run case.yaml -o t1 --threads 1");
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const Result two = run("run case.yaml -o t2 --threads 2");
+  ASSERT_EQ(two.exit_code, 0) << two.err;
+  const std::string a = read_file(path("t1") / "history.csv");
+  ASSERT_FALSE(a.empty());
+  EXPECT_EQ(without_last_column(a), without_last_column(read_file(path("t2") / "history.csv")));
+  EXPECT_EQ(read_file(path("t1") / "nodes.csv"), read_file(path("t2") / "nodes.csv"));
+  EXPECT_EQ(nlohmann::json::parse(read_file(path("t2") / "metadata.json")).value("threads", -1), 2);
+}
+
+TEST_F(CliTest, ThreadCountDoesNotChangeTheCantilever) {
+  // A larger case (40 elements, 20 increments), so that the parallel assembly splits work.
+  const std::string example = shell_quote(std::string(ENTANGLE_SOURCE_DIR) + "/examples/cantilever.yaml");
+  const Result one = run("run " + example + " -o t1 --threads 1");
+  ASSERT_EQ(one.exit_code, 0) << one.err;
+  const Result two = run("run " + example + " -o t2 --threads 2");
+  ASSERT_EQ(two.exit_code, 0) << two.err;
+  const std::string a = read_file(path("t1") / "history.csv");
+  ASSERT_FALSE(a.empty());
+  EXPECT_EQ(without_last_column(a), without_last_column(read_file(path("t2") / "history.csv")));
+  EXPECT_EQ(read_file(path("t1") / "nodes.csv"), read_file(path("t2") / "nodes.csv"));
+}
+
+}  // namespace
