@@ -1,0 +1,93 @@
+// Unit tests of the fibre assembly: meshing, reference frames, boundary conditions, and the
+// bitwise independence of the assembled residual and tangent from the thread count.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <random>
+
+#include "entangle/model/boundary.hpp"
+#include "entangle/model/fibre_model.hpp"
+#include "entangle/model/fibre_problem.hpp"
+
+namespace entangle::model {
+namespace {
+
+TEST(FibreModel, MeshesPolylinesWithOrthonormalTwistFreeFrames) {
+  const std::vector<Vec3> polyline{{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {1, 1, 2}};
+  const FibreModel model({{polyline, 8, 0.05}, {{{0, 0, 1}, {0, 2, 1}}, 3, 0.02}}, beam::Material{});
+  ASSERT_EQ(model.n_nodes(), 9 + 4);
+  ASSERT_EQ(model.elements().size(), 8u + 3u);
+  const Fibre& f = model.fibres()[0];
+  EXPECT_NEAR(f.arc_length.back(), 4.0, 1e-14);
+  const VecX& ref = model.reference();
+  for (int node = 0; node < model.n_nodes(); ++node) {
+    const Vec3 g1 = ref.segment<3>(dof_index(node, 3));
+    const Vec3 g2 = ref.segment<3>(dof_index(node, 6));
+    EXPECT_NEAR(g1.norm(), 1.0, 1e-14);
+    EXPECT_NEAR(g2.norm(), 1.0, 1e-14);
+    EXPECT_NEAR(g1.dot(g2), 0.0, 1e-14);
+  }
+  // Nodes equally spaced in arc length: node 2 of fibre 0 is at the first corner.
+  EXPECT_LT((ref.segment<3>(dof_index(2, 0)) - Vec3(1, 0, 0)).norm(), 1e-14);
+  // The second fibre starts at node 9 with g1 = x (the axis least aligned with y).
+  EXPECT_LT((ref.segment<3>(dof_index(9, 3)) - Vec3(1, 0, 0)).norm(), 1e-14);
+  EXPECT_EQ(model.fibre_of_node(9), 1);
+}
+
+TEST(BoundaryConditions, PrescribedValuesAndFreeNumbering) {
+  const FibreModel model({{{{0, 0, 0}, {1, 0, 0}}, 2, 0.01}}, beam::Material{});
+  NodeCondition clamp;
+  clamp.node = 0;
+  clamp.prescribed.fill(true);
+  NodeCondition end;
+  end.node = 2;
+  end.prescribed[1] = true;  // y
+  end.displacement = Vec3(0, 0.5, 0);
+  for (int k = 3; k < 9; ++k) end.prescribed[static_cast<std::size_t>(k)] = true;
+  end.rotation = Vec3(0.5 * 3.141592653589793, 0, 0);
+  const BoundaryConditions bc(model, {clamp, end});
+  EXPECT_EQ(bc.n_free(), 27 - 9 - 7);
+  VecX x = model.reference();
+  bc.apply_prescribed(0.5, model.reference(), x);
+  EXPECT_DOUBLE_EQ(x(dof_index(2, 1)), 0.25);
+  // Half of a quarter turn about x: g1 = y turns towards z by 45 degrees.
+  EXPECT_NEAR(x(dof_index(2, 4)), std::sqrt(0.5), 1e-15);
+  EXPECT_NEAR(x(dof_index(2, 5)), std::sqrt(0.5), 1e-15);
+  EXPECT_THROW(BoundaryConditions(model, {clamp, clamp}), std::invalid_argument);
+}
+
+TEST(FibreProblem, AssemblyIsBitwiseIndependentOfThreads) {
+  // 1500 elements: more than one block of parallel kernels.
+  std::vector<FibreGeometry> fibres;
+  for (int f = 0; f < 15; ++f) fibres.push_back({{Vec3(0, 0.1 * f, 0), Vec3(1, 0.1 * f, 0.2)}, 100, 0.01});
+  const FibreModel model(fibres, beam::Material{1e4, 0.3});
+  std::vector<NodeCondition> conditions;
+  for (const auto& f : model.fibres()) {
+    NodeCondition c;
+    c.node = f.first_node;
+    c.prescribed.fill(true);
+    conditions.push_back(c);
+  }
+  const BoundaryConditions bc(model, conditions);
+  FibreProblem problem(model, bc);
+  std::mt19937 rng(1);
+  std::normal_distribution<double> noise(0.0, 1e-3);
+  VecX u = problem.initial_unknowns();
+  for (int i = 0; i < u.size(); ++i) u(i) += noise(rng);
+  const int saved = omp_get_max_threads();
+  omp_set_num_threads(1);
+  const solver::Evaluation one = problem.evaluate(u, 1.0, {true, nullptr});
+  const solver::SparseMatrix tangent_one = *one.tangent;
+  omp_set_num_threads(2);
+  const solver::Evaluation two = problem.evaluate(u, 1.0, {true, nullptr});
+  omp_set_num_threads(saved);
+  ASSERT_GT(one.residual.norm(), 0.0);
+  EXPECT_EQ((one.residual - two.residual).cwiseAbs().maxCoeff(), 0.0);
+  ASSERT_EQ(tangent_one.nonZeros(), two.tangent->nonZeros());
+  for (Eigen::Index k = 0; k < tangent_one.nonZeros(); ++k)
+    ASSERT_EQ(tangent_one.valuePtr()[k], two.tangent->valuePtr()[k]) << "entry " << k;
+}
+
+}  // namespace
+}  // namespace entangle::model

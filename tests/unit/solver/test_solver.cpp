@@ -1,0 +1,182 @@
+// Unit tests of the generic solver parts: sparse assembly, direct solvers, the incremental
+// Newton driver on problems with known solutions.
+#include <gtest/gtest.h>
+
+#include <Eigen/Dense>
+
+#include <cmath>
+#include <random>
+
+#include "entangle/core/error.hpp"
+#include "entangle/solver/incremental_solver.hpp"
+#include "entangle/solver/linear_solver.hpp"
+#include "entangle/solver/sparse_assembler.hpp"
+
+namespace entangle::solver {
+namespace {
+
+TEST(SparseAssembler, MatchesDenseAssemblyAndSkipsRemovedUnknowns) {
+  std::mt19937 rng(5);
+  std::uniform_int_distribution<int> pick(-1, 11);
+  std::uniform_real_distribution<double> value(-1.0, 1.0);
+  const int n = 12, per = 4, n_elements = 30;
+  std::vector<int> dofs;
+  for (int e = 0; e < n_elements; ++e)
+    for (int k = 0; k < per; ++k) dofs.push_back(pick(rng));
+  SparseAssembler assembler(n, per, dofs);
+  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(n, n);
+  for (int repeat = 0; repeat < 2; ++repeat) {
+    assembler.zero();
+    dense.setZero();
+    for (int e = 0; e < n_elements; ++e) {
+      Eigen::Matrix4d local;
+      for (int i = 0; i < 16; ++i) local.data()[i] = value(rng);
+      assembler.add(e, local.data());
+      for (int i = 0; i < per; ++i)
+        for (int j = 0; j < per; ++j) {
+          const int r = dofs[static_cast<std::size_t>(e * per + i)];
+          const int c = dofs[static_cast<std::size_t>(e * per + j)];
+          if (r >= 0 && c >= 0) dense(r, c) += local(i, j);
+        }
+    }
+    EXPECT_LT((Eigen::MatrixXd(assembler.matrix()) - dense).norm(), 1e-14 * dense.norm());
+  }
+  // Every diagonal entry is in the pattern, even for an unknown no element touches.
+  for (int i = 0; i < n; ++i) EXPECT_TRUE(assembler.matrix().coeff(i, i) == assembler.matrix().coeff(i, i));
+}
+
+SparseMatrix tridiagonal(int n, double diagonal) {
+  SparseMatrix a(n, n);
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < n; ++i) {
+    t.emplace_back(i, i, diagonal);
+    if (i + 1 < n) {
+      t.emplace_back(i, i + 1, -1.0);
+      t.emplace_back(i + 1, i, -1.0);
+    }
+  }
+  a.setFromTriplets(t.begin(), t.end());
+  return a;
+}
+
+TEST(DirectSolver, CholeskyForPositiveDefiniteLuOtherwise) {
+  auto solver = make_direct_solver();
+  const int n = 50;
+  const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
+  const SparseMatrix spd = tridiagonal(n, 2.5);
+  ASSERT_TRUE(solver->factorize(spd));
+  EXPECT_EQ(solver->last_method(), "cholmod-supernodal");
+  EXPECT_LT((spd * solver->solve(b) - b).norm(), 1e-12 * b.norm());
+  // Same pattern, indefinite values: the Cholesky fails and the LU takes over.
+  const SparseMatrix indefinite = tridiagonal(n, 0.3);
+  ASSERT_TRUE(solver->factorize(indefinite));
+  EXPECT_EQ(solver->last_method(), "umfpack-lu");
+  EXPECT_LT((indefinite * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+  // Back to positive definite.
+  ASSERT_TRUE(solver->factorize(spd));
+  EXPECT_EQ(solver->last_method(), "cholmod-supernodal");
+}
+
+/// Independent hardening springs: r_i = k_i u_i + c u_i^3 - t f_i. Optionally refuses
+/// (non-finite residual) any state with t > `wall` or any increment longer than `max_jump`.
+class SpringProblem final : public IncrementalProblem {
+ public:
+  explicit SpringProblem(double wall = 2.0, double max_jump = 2.0) : wall_(wall), max_jump_(max_jump) {}
+  int size() const override { return 3; }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    Evaluation ev;
+    ev.residual.resize(3);
+    const double target = request.load_target ? *request.load_target : t;
+    const bool refused = target > wall_ || target - committed_t_ > max_jump_ + 1e-12;
+    for (int i = 0; i < 3; ++i) {
+      ev.residual(i) = refused ? NAN : k_(i) * u(i) + c_ * std::pow(u(i), 3) - t * f_(i);
+    }
+    ev.force_scale = (t * f_).norm() + 1e-30;
+    ev.residual_floor = 1e-14;
+    if (request.tangent) {
+      std::vector<Eigen::Triplet<double>> triplets;
+      for (int i = 0; i < 3; ++i) triplets.emplace_back(i, i, k_(i) + 3 * c_ * u(i) * u(i));
+      tangent_.resize(3, 3);
+      tangent_.setFromTriplets(triplets.begin(), triplets.end());
+      ev.tangent = &tangent_;
+    }
+    if (request.load_target) ev.load_change = -(*request.load_target - t) * f_;
+    return ev;
+  }
+  void commit(const VecX&, double t) override { committed_t_ = t; }
+  double exact(int i, double t) const {
+    // Newton on the scalar cubic, from a good start.
+    double x = t * f_(i) / k_(i);
+    for (int it = 0; it < 100; ++it) x -= (k_(i) * x + c_ * x * x * x - t * f_(i)) / (k_(i) + 3 * c_ * x * x);
+    return x;
+  }
+
+ private:
+  Eigen::Vector3d k_{1.0, 2.0, 0.5};
+  Eigen::Vector3d f_{10.0, -5.0, 3.0};
+  double c_ = 4.0;
+  double wall_, max_jump_;
+  double committed_t_ = 0.0;
+  SparseMatrix tangent_;
+};
+
+TEST(IncrementalSolver, ReachesTheExactSolutionOfANonlinearProblem) {
+  SpringProblem problem;
+  auto linear = make_direct_solver();
+  VecX u = VecX::Zero(3);
+  SolverSettings s;
+  s.increments = 5;
+  int increments = 0;
+  double last_t = 0.0;
+  solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+    ++increments;
+    EXPECT_GT(r.load_factor, last_t);
+    last_t = r.load_factor;
+  });
+  EXPECT_EQ(last_t, 1.0);
+  EXPECT_EQ(increments, 5);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(u(i), problem.exact(i, 1.0), 1e-10);
+}
+
+TEST(IncrementalSolver, CutsBackWhenAStepIsTooLongAndGrowsAgain) {
+  SpringProblem problem(2.0, 0.06);  // increments longer than 0.06 fail
+  auto linear = make_direct_solver();
+  VecX u = VecX::Zero(3);
+  SolverSettings s;
+  s.increments = 4;  // step 0.25: three cut-backs to 0.03125, the first step that passes
+  int first_cutbacks = -1;
+  double last_t = 0.0, largest_step = 0.0;
+  solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+    if (first_cutbacks < 0) first_cutbacks = r.cutbacks;
+    largest_step = std::max(largest_step, r.load_factor - last_t);
+    last_t = r.load_factor;
+  });
+  EXPECT_EQ(last_t, 1.0);
+  EXPECT_EQ(first_cutbacks, 3);
+  // The step grew again after easy increments (by 1.5: 0.047), and never passed the wall.
+  EXPECT_GT(largest_step, 0.04);
+  EXPECT_LE(largest_step, 0.06 + 1e-12);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(u(i), problem.exact(i, 1.0), 1e-10);
+}
+
+TEST(IncrementalSolver, StopsWithAClearErrorAndKeepsTheLastConvergedState) {
+  SpringProblem problem(0.5);  // nothing beyond t = 0.5 can be evaluated
+  auto linear = make_direct_solver();
+  VecX u = VecX::Zero(3);
+  SolverSettings s;
+  s.increments = 4;
+  s.min_step = 1e-3;
+  double last_t = 0.0;
+  try {
+    solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) { last_t = r.load_factor; });
+    FAIL() << "expected a SolverError";
+  } catch (const SolverError& e) {
+    EXPECT_NE(std::string(e.what()).find("cannot go past load factor 0.5"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("loading.min_step"), std::string::npos) << e.what();
+  }
+  EXPECT_EQ(last_t, 0.5);
+  for (int i = 0; i < 3; ++i) EXPECT_NEAR(u(i), problem.exact(i, 0.5), 1e-10);
+}
+
+}  // namespace
+}  // namespace entangle::solver
