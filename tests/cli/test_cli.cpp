@@ -409,3 +409,35 @@ TEST_F(CliTest, ThreadCountDoesNotChangeTheCantilever) {
 }
 
 }  // namespace
+
+// A run that cannot go on: exit code 3, the reason on stderr, and the last converged state
+// written (history rows so far, nodes.csv, the ParaView step, metadata with the reason).
+TEST_F(CliTest, SolverFailureSavesTheLastConvergedState) {
+  // Large rotation of a slender fibre in few, capped Newton iterations: the first small
+  // increment converges, the rest cannot within loading.max_iterations = 3.
+  write("case.yaml", R"(material: {young_modulus: 1.0e4, poisson_ratio: 0.0}
+fibres:
+  radius: 0.001
+  list:
+    - points: [[0, 0, 0], [1, 0, 0]]
+      elements: 20
+boundary:
+  - {fibre: 0, end: start, fix: all}
+  - {fibre: 0, end: end, force: [0, -1.0e-6, 0]}
+loading: {increments: 1, max_iterations: 3, min_step: 0.01}
+)");
+  const Result r = run("run case.yaml -o out");
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("cannot go past load factor"), std::string::npos) << r.err;
+  const fs::path out = path("out");
+  const nlohmann::json meta = nlohmann::json::parse(read_file(out / "metadata.json"));
+  EXPECT_EQ(meta.value("exit_status", -1), 3);
+  EXPECT_NE(meta.value("message", "").find("cannot go past load factor"), std::string::npos);
+  const double reached = meta.value("load_factor", -1.0);
+  EXPECT_GE(reached, 0.0);
+  EXPECT_LT(reached, 1.0);
+  const std::vector<std::string> history = lines_of(read_file(out / "history.csv"));
+  EXPECT_EQ(static_cast<int>(history.size()) - 1, meta.value("increments", -1));
+  EXPECT_EQ(lines_of(read_file(out / "nodes.csv")).size(), 22u);
+  EXPECT_TRUE(fs::is_regular_file(out / "fibres.pvd"));
+}
