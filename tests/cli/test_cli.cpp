@@ -76,19 +76,20 @@ std::string replaced(std::string text, const std::string& from, const std::strin
 
 struct Result {
   int exit_code = -1;
-  std::string out;  ///< stdout
-  std::string err;  ///< stderr
+  std::string out; ///< stdout
+  std::string err; ///< stderr
 };
 
 /// A fresh temporary folder per test, removed afterwards; runs the program in it.
 class CliTest : public ::testing::Test {
- protected:
+protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     std::string name = std::string(info->test_suite_name()) + "_" + info->name();
     for (char& c : name)
       if (c == '/') c = '_';
-    dir_ = fs::temp_directory_path() / ("entangle_test_cli_" + std::to_string(::getpid()) + "_" + name);
+    dir_ = fs::temp_directory_path() /
+           ("entangle_test_cli_" + std::to_string(::getpid()) + "_" + name);
     fs::remove_all(dir_);
     fs::create_directories(dir_);
   }
@@ -108,9 +109,9 @@ class CliTest : public ::testing::Test {
   Result run(const std::string& args) const {
     const fs::path out = dir_ / "stdout.txt";
     const fs::path err = dir_ / "stderr.txt";
-    const std::string command = "cd " + shell_quote(dir_.string()) + " && " + shell_quote(ENTANGLE_BINARY) + " " +
-                                args + " >" + shell_quote(out.string()) + " 2>" + shell_quote(err.string()) +
-                                " </dev/null";
+    const std::string command =
+        "cd " + shell_quote(dir_.string()) + " && " + shell_quote(ENTANGLE_BINARY) + " " + args +
+        " >" + shell_quote(out.string()) + " 2>" + shell_quote(err.string()) + " </dev/null";
     const int status = std::system(command.c_str());
     Result r;
     r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -152,11 +153,13 @@ loading: {increments: 2}
 struct BadCase {
   std::string name;
   std::string text;
-  int line;            ///< the line the message must name
-  std::string needle;  ///< the key path (or the key) the message must name
+  int line;           ///< the line the message must name
+  std::string needle; ///< the key path (or the key) the message must name
 };
 
-std::ostream& operator<<(std::ostream& os, const BadCase& c) { return os << c.name; }
+std::ostream& operator<<(std::ostream& os, const BadCase& c) {
+  return os << c.name;
+}
 
 std::vector<BadCase> bad_cases() {
   const std::string& t = kTinyCase;
@@ -171,27 +174,37 @@ std::vector<BadCase> bad_cases() {
        "fibres.list[0].elements: expected an integer"},
       {"unknown_key", replaced(t, "young_modulus", "youngs_modulus"), 1,
        "material.youngs_modulus: unknown key 'youngs_modulus' (did you mean 'young_modulus'?)"},
-      {"unknown_top_level_key", t + "solver: {increments: 2}\n", 11, "solver: unknown key 'solver'"},
+      {"unknown_top_level_key", t + "solver: {increments: 2}\n", 11,
+       "solver: unknown key 'solver'"},
       {"poisson_ratio_out_of_range", replaced(t, "poisson_ratio: 0.3", "poisson_ratio: 0.5"), 1,
        "material.poisson_ratio: must be in [0, 0.5)"},
-      {"increments_out_of_range", replaced(t, "increments: 2", "increments: 0"), 10, "loading.increments: must be"},
-      {"negative_radius", replaced(t, "radius: 0.01", "radius: -0.01"), 3, "fibres.radius: must be >= 0"},
+      {"increments_out_of_range", replaced(t, "increments: 2", "increments: 0"), 10,
+       "loading.increments: must be"},
+      {"negative_radius", replaced(t, "radius: 0.01", "radius: -0.01"), 3,
+       "fibres.radius: must be >= 0"},
       {"negative_fibre_radius", replaced(t, "      elements: 4", "      radius: -1"), 6,
        "fibres.list[0].radius: must be > 0"},
       {"fibre_does_not_exist", replaced(t, "{fibre: 0, end: end", "{fibre: 1, end: end"), 9,
        "boundary[1].fibre: fibre 1 does not exist"},
       {"node_does_not_exist", replaced(t, "{fibre: 0, end: end", "{fibre: 0, node: 5"), 9,
        "boundary[1].node: node 5 does not exist"},
-      {"end_not_start_or_end", replaced(t, "end: end", "end: middle"), 9, "boundary[1].end: must be one of: start, end"},
-      {"both_end_and_node", replaced(t, "end: end", "end: end, node: 2"), 9, "boundary[1]: give exactly one of"},
-      {"entry_does_nothing", replaced(t, ", force: [0, -1e-6, 0]", ""), 9, "boundary[1]: the entry does nothing"},
-      {"displacement_not_fixed", replaced(t, "force: [0, -1e-6, 0]", "fix: [x], displacement: [0, 0.1, 0]"), 9,
+      {"end_not_start_or_end", replaced(t, "end: end", "end: middle"), 9,
+       "boundary[1].end: must be one of: start, end"},
+      {"both_end_and_node", replaced(t, "end: end", "end: end, node: 2"), 9,
+       "boundary[1]: give exactly one of"},
+      {"entry_does_nothing", replaced(t, ", force: [0, -1e-6, 0]", ""), 9,
+       "boundary[1]: the entry does nothing"},
+      {"displacement_not_fixed",
+       replaced(t, "force: [0, -1e-6, 0]", "fix: [x], displacement: [0, 0.1, 0]"), 9,
        "boundary[1].displacement: component y"},
-      {"force_on_held_component", replaced(t, "force: [0, -1e-6, 0]", "fix: [y], force: [0, -1e-6, 0]"), 9,
+      {"force_on_held_component",
+       replaced(t, "force: [0, -1e-6, 0]", "fix: [y], force: [0, -1e-6, 0]"), 9,
        "boundary[1].force: component y"},
-      {"component_held_twice", replaced(t, "{fibre: 0, end: end, force: [0, -1e-6, 0]}", "{fibre: 0, node: 0, fix: [z]}"),
+      {"component_held_twice",
+       replaced(t, "{fibre: 0, end: end, force: [0, -1e-6, 0]}", "{fibre: 0, node: 0, fix: [z]}"),
        9, "boundary[1]: component z of this node is already held by boundary[0]"},
-      {"fix_token_not_allowed", replaced(t, "fix: all", "fix: [x, rotate]"), 8, "boundary[0].fix[1]: must be one of"},
+      {"fix_token_not_allowed", replaced(t, "fix: all", "fix: [x, rotate]"), 8,
+       "boundary[0].fix[1]: must be one of"},
       {"one_point", replaced(t, "[[0, 0, 0], [1, 0, 0]]", "[[0, 0, 0]]"), 5,
        "fibres.list[0].points: expected a list of at least 2 points"},
       {"repeated_point",
@@ -199,12 +212,14 @@ std::vector<BadCase> bad_cases() {
                 "    - points:\n        - [0, 0, 0]\n        - [1, 0, 0]\n        - [1, 0, 0]\n"),
        8, "fibres.list[0].points[2]: repeats the previous point"},
       // A fibre that turns back along itself: caught by the reader, not by the run.
-      {"fibre_folds_back", replaced(t, "[[0, 0, 0], [1, 0, 0]]", "[[0, 0, 0], [1, 0, 0], [0, 0, 0]]"), 5,
+      {"fibre_folds_back",
+       replaced(t, "[[0, 0, 0], [1, 0, 0]]", "[[0, 0, 0], [1, 0, 0], [0, 0, 0]]"), 5,
        "fibres.list[0].points"},
       // An empty list element is reported at its own line.
       {"empty_boundary_entry",
-       replaced(t, "  - {fibre: 0, end: start, fix: all}\n", "  -\n\n  - {fibre: 0, end: start, fix: all}\n"), 8,
-       "boundary[0]: "},
+       replaced(t, "  - {fibre: 0, end: start, fix: all}\n",
+                "  -\n\n  - {fibre: 0, end: start, fix: all}\n"),
+       8, "boundary[0]: "},
       {"not_yaml", "fibres: [unclosed", 1, "parse error"},
       {"not_yaml_bad_indentation", "fibres:\n  radius: 1\n list: 2\n", 3, "parse error"},
       {"empty_file", "", 1, "the case file is empty"},
@@ -220,7 +235,8 @@ TEST_P(BadInput, RunExitsWithTwoAndOneLineAndNoOutputFolder) {
   EXPECT_EQ(r.exit_code, 2) << r.err;
   expect_one_line(r.err);
   EXPECT_NE(r.err.find("case.yaml:" + std::to_string(c.line) + ":"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find(c.needle), std::string::npos) << "expected '" << c.needle << "' in: " << r.err;
+  EXPECT_NE(r.err.find(c.needle), std::string::npos)
+      << "expected '" << c.needle << "' in: " << r.err;
   EXPECT_FALSE(fs::exists(path("out"))) << "an output folder was left behind";
   EXPECT_TRUE(r.out.empty()) << r.out;
 }
@@ -232,11 +248,14 @@ TEST_P(BadInput, CheckExitsWithTwoAndTheSameLine) {
   EXPECT_EQ(r.exit_code, 2) << r.err;
   expect_one_line(r.err);
   EXPECT_NE(r.err.find("case.yaml:" + std::to_string(c.line) + ":"), std::string::npos) << r.err;
-  EXPECT_NE(r.err.find(c.needle), std::string::npos) << "expected '" << c.needle << "' in: " << r.err;
+  EXPECT_NE(r.err.find(c.needle), std::string::npos)
+      << "expected '" << c.needle << "' in: " << r.err;
 }
 
 INSTANTIATE_TEST_SUITE_P(Cli, BadInput, ::testing::ValuesIn(bad_cases()),
-                         [](const ::testing::TestParamInfo<BadCase>& param_info) { return param_info.param.name; });
+                         [](const ::testing::TestParamInfo<BadCase>& param_info) {
+                           return param_info.param.name;
+                         });
 
 TEST_F(CliTest, MissingCaseFile) {
   const Result r = run("run missing.yaml -o out");
@@ -271,7 +290,9 @@ TEST_F(CliTest, SetWithAnUnknownKey) {
   const Result r = run("run case.yaml -o out --set material.youngs_modulus=3");
   EXPECT_EQ(r.exit_code, 2);
   expect_one_line(r.err);
-  EXPECT_NE(r.err.find("--set: material.youngs_modulus: unknown key 'youngs_modulus'"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("--set: material.youngs_modulus: unknown key 'youngs_modulus'"),
+            std::string::npos)
+      << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
 }
 
@@ -306,7 +327,8 @@ TEST_F(CliTest, BadCommandLineExitsWithTwo) {
 // ---- check, --version -------------------------------------------------------------------
 
 TEST_F(CliTest, CheckTheCantileverExample) {
-  const Result r = run("check " + shell_quote(std::string(ENTANGLE_SOURCE_DIR) + "/examples/cantilever.yaml"));
+  const Result r =
+      run("check " + shell_quote(std::string(ENTANGLE_SOURCE_DIR) + "/examples/cantilever.yaml"));
   EXPECT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("ok"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("out"))) << "check writes nothing";
@@ -329,9 +351,10 @@ TEST_F(CliTest, ValidRunWritesItsFiles) {
 
   const std::vector<std::string> history = lines_of(read_file(out / "history.csv"));
   ASSERT_GE(history.size(), 3u) << "a header and at least two increments";
-  EXPECT_EQ(history[0].rfind("increment,load_factor,newton_iterations,residual,reaction_0_fx,reaction_0_fy,"
-                             "reaction_0_fz,reaction_0_mx,reaction_0_my,reaction_0_mz",
-                             0),
+  EXPECT_EQ(history[0].rfind(
+                "increment,load_factor,newton_iterations,residual,reaction_0_fx,reaction_0_fy,"
+                "reaction_0_fz,reaction_0_mx,reaction_0_my,reaction_0_mz",
+                0),
             0u)
       << history[0];
   EXPECT_EQ(history[0].substr(history[0].rfind(',') + 1), "wall_time") << history[0];
@@ -351,11 +374,13 @@ TEST_F(CliTest, ValidRunWritesItsFiles) {
 
   const nlohmann::json meta = nlohmann::json::parse(read_file(out / "metadata.json"));
   ASSERT_TRUE(meta.is_object());
-  for (const char* key : {"version", "git_commit", "command_line", "threads", "wall_time_s", "exit_status"})
+  for (const char* key :
+       {"version", "git_commit", "command_line", "threads", "wall_time_s", "exit_status"})
     EXPECT_TRUE(meta.contains(key)) << key;
   EXPECT_EQ(meta.value("version", ""), entangle::version());
   EXPECT_TRUE(meta["git_commit"].is_string());
-  EXPECT_NE(meta.value("command_line", "").find("run case.yaml -o out --threads 1"), std::string::npos)
+  EXPECT_NE(meta.value("command_line", "").find("run case.yaml -o out --threads 1"),
+            std::string::npos)
       << meta.value("command_line", "");
   EXPECT_EQ(meta.value("threads", -1), 1);
   EXPECT_TRUE(meta["wall_time_s"].is_number());
@@ -379,7 +404,8 @@ TEST_F(CliTest, ResolvedCaseRunsToTheSameHistory) {
   EXPECT_EQ(without_last_column(a), without_last_column(b));
   EXPECT_EQ(read_file(path("out") / "nodes.csv"), read_file(path("again") / "nodes.csv"));
   // Resolving again changes nothing.
-  EXPECT_EQ(read_file(path("out") / "case.resolved.yaml"), read_file(path("again") / "case.resolved.yaml"));
+  EXPECT_EQ(read_file(path("out") / "case.resolved.yaml"),
+            read_file(path("again") / "case.resolved.yaml"));
 }
 
 TEST_F(CliTest, ThreadCountDoesNotChangeTheResults) {
@@ -397,7 +423,8 @@ TEST_F(CliTest, ThreadCountDoesNotChangeTheResults) {
 
 TEST_F(CliTest, ThreadCountDoesNotChangeTheCantilever) {
   // A larger case (40 elements, 20 increments), so that the parallel assembly splits work.
-  const std::string example = shell_quote(std::string(ENTANGLE_SOURCE_DIR) + "/examples/cantilever.yaml");
+  const std::string example =
+      shell_quote(std::string(ENTANGLE_SOURCE_DIR) + "/examples/cantilever.yaml");
   const Result one = run("run " + example + " -o t1 --threads 1");
   ASSERT_EQ(one.exit_code, 0) << one.err;
   const Result two = run("run " + example + " -o t2 --threads 2");
@@ -408,7 +435,7 @@ TEST_F(CliTest, ThreadCountDoesNotChangeTheCantilever) {
   EXPECT_EQ(read_file(path("t1") / "nodes.csv"), read_file(path("t2") / "nodes.csv"));
 }
 
-}  // namespace
+} // namespace
 
 // A run that cannot go on: exit code 3, the reason on stderr, and the last converged state
 // written (history rows so far, nodes.csv, the ParaView step, metadata with the reason).

@@ -35,13 +35,15 @@ TEST(Elastica, TipLoadAllLambdasWithin1e3) {
   const int tip = model.n_nodes() - 1;
   for (int lambda = 1; lambda <= 10; ++lambda) {
     const double force = lambda * ei / (length * length);
-    const auto result = run_fibres(model, {clamp(0), load(tip, Vec3(0, -force, 0))}, settings(4 + 2 * lambda));
+    const auto result =
+        run_fibres(model, {clamp(0), load(tip, Vec3(0, -force, 0))}, settings(4 + 2 * lambda));
     const auto exact = reference::elastica_tip_load(lambda);
     const Vec3 x = node_position(result.state, tip);
     const double u = (length - x.x()) / length;
     const double w = -x.y() / length;
     // Tip rotation: the section normal g1 x g2 against the undeformed axis.
-    const Vec3 normal = director(result.state, tip, 1).cross(director(result.state, tip, 2)).normalized();
+    const Vec3 normal =
+        director(result.state, tip, 1).cross(director(result.state, tip, 2)).normalized();
     const double theta = std::atan2(-normal.y(), normal.x());
     EXPECT_NEAR(u / exact.u_over_l, 1.0, 1e-3) << "lambda " << lambda;
     EXPECT_NEAR(w / exact.w_over_l, 1.0, 1e-3) << "lambda " << lambda;
@@ -59,7 +61,8 @@ TEST(SmallDeflection, CantileverForPoissonRatios) {
   for (double nu : {0.0, 0.3, 0.49}) {
     const beam::Material material{young, nu};
     const double ei = young * second_moment(radius);
-    const double kga = reference::timoshenko_shear_coefficient_circle(nu) * material.shear_modulus() * area(radius);
+    const double kga = reference::timoshenko_shear_coefficient_circle(nu) *
+                       material.shear_modulus() * area(radius);
     const model::FibreModel model({straight_fibre(length, radius, 40)}, material);
     const int tip = model.n_nodes() - 1;
     const double force = 1e-4 * ei / (length * length);
@@ -86,10 +89,12 @@ TEST(MeshConvergence, SecondOrderTipDeflection) {
     deflection.push_back(node_position(result.state, tip).y());
   }
   for (std::size_t k = 0; k + 2 < deflection.size(); ++k) {
-    const double order = std::log2((deflection[k] - deflection[k + 1]) / (deflection[k + 1] - deflection[k + 2]));
+    const double order =
+        std::log2((deflection[k] - deflection[k + 1]) / (deflection[k + 1] - deflection[k + 2]));
     EXPECT_NEAR(order, 2.0, 0.2) << "meshes " << k;
   }
-  const double exact = reference::cantilever_small_deflection(force, length, ei, material.shear_modulus() * area(radius));
+  const double exact = reference::cantilever_small_deflection(
+      force, length, ei, material.shear_modulus() * area(radius));
   EXPECT_NEAR(deflection.back() / exact, 1.0, 1e-3);
 }
 
@@ -130,7 +135,7 @@ TEST(Torsion, ReactionTorqueIsGJTwistOverL) {
   const double gj = material.shear_modulus() * pi * std::pow(radius, 4) / 2.0;
   const model::FibreModel model({straight_fibre(length, radius, 20)}, material);
   const int tip = model.n_nodes() - 1;
-  const double twist = 0.5;  // r * twist / L = 0.005
+  const double twist = 0.5; // r * twist / L = 0.005
   model::NodeCondition end;
   end.node = tip;
   for (int k = 3; k < 9; ++k) end.prescribed[static_cast<std::size_t>(k)] = true;
@@ -235,5 +240,5 @@ TEST(Objectivity, RigidMotionLeavesNoReactions) {
   }
 }
 
-}  // namespace
-}  // namespace entangle::validation
+} // namespace
+} // namespace entangle::validation

@@ -20,7 +20,8 @@ constexpr int kMaxSectionPoints = 64;
 // Voigt order of the strain: the two section directions 0, 1, then the axis 2, then the
 // engineering shears (1,2), (0,2), (0,1).
 constexpr int kAxial = 2;
-constexpr std::array<std::array<int, 2>, 6> kVoigtPairs{{{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}}};
+constexpr std::array<std::array<int, 2>, 6> kVoigtPairs{
+    {{0, 0}, {1, 1}, {2, 2}, {1, 2}, {0, 2}, {0, 1}}};
 
 /// St Venant-Kirchhoff elasticity in convected components, as a 6 x 6 Voigt matrix acting on
 /// engineering strains: C^{ijkl} = lambda G^ij G^kl + mu (G^ik G^jl + G^il G^jk).
@@ -32,7 +33,8 @@ Mat6 voigt_elasticity(const Eigen::Matrix3d& ginv, double lambda, double mu) {
     for (int b = a; b < 6; ++b) {
       const int k = kVoigtPairs[b][0];
       const int l = kVoigtPairs[b][1];
-      d(a, b) = lambda * ginv(i, j) * ginv(k, l) + mu * (ginv(i, k) * ginv(j, l) + ginv(i, l) * ginv(j, k));
+      d(a, b) = lambda * ginv(i, j) * ginv(k, l) +
+                mu * (ginv(i, k) * ginv(j, l) + ginv(i, l) * ginv(j, k));
       d(b, a) = d(a, b);
     }
   }
@@ -49,13 +51,14 @@ Eigen::Matrix3d base_vectors(const Mat36& coeff, const ElementVector& q) {
   return g;
 }
 
-}  // namespace
+} // namespace
 
 ElementOutput beam_element(const ElementVector& reference, const ElementVector& current,
                            double radius, const Material& material, Need need,
                            const std::vector<SectionPoint>& rule) {
   const int n_points = static_cast<int>(rule.size());
-  if (n_points > kMaxSectionPoints) throw std::invalid_argument("beam_element: section rule too large");
+  if (n_points > kMaxSectionPoints)
+    throw std::invalid_argument("beam_element: section rule too large");
   const double length = (reference.segment<3>(9) - reference.segment<3>(0)).norm();
   const double lambda = material.lame_lambda();
   const double mu = material.shear_modulus();
@@ -124,7 +127,8 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
     const Vec6 s = elasticity[p] * strain_mean_axial;
     fluct_modulus[p] = young * ginv[p](2, 2) * ginv[p](2, 2);
     const double fluct = strain[p](kAxial) - axial_mean;
-    out.energy += weight[p] * (0.5 * strain_mean_axial.dot(s) + 0.5 * fluct_modulus[p] * fluct * fluct);
+    out.energy +=
+        weight[p] * (0.5 * strain_mean_axial.dot(s) + 0.5 * fluct_modulus[p] * fluct * fluct);
     if (need == Need::energy) continue;
     stress[p] = s;
     stress_axial_mean += weight[p] * s(kAxial);
@@ -137,8 +141,9 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
       const int i = kVoigtPairs[a][0];
       const int j = kVoigtPairs[a][1];
       for (int node_vec = 0; node_vec < 6; ++node_vec) {
-        const Eigen::Vector3d row = (i == j) ? Eigen::Vector3d(c(i, node_vec) * g.col(i))
-                                             : Eigen::Vector3d(c(i, node_vec) * g.col(j) + c(j, node_vec) * g.col(i));
+        const Eigen::Vector3d row =
+            (i == j) ? Eigen::Vector3d(c(i, node_vec) * g.col(i))
+                     : Eigen::Vector3d(c(i, node_vec) * g.col(j) + c(j, node_vec) * g.col(i));
         b.block<1, 3>(a, 3 * node_vec) = row.transpose();
       }
     }
@@ -174,4 +179,4 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
   return out;
 }
 
-}  // namespace entangle::beam
+} // namespace entangle::beam

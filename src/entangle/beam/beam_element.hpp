@@ -52,4 +52,4 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
                            double radius, const Material& material, Need need,
                            const std::vector<SectionPoint>& rule = default_section_rule());
 
-}  // namespace entangle::beam
+} // namespace entangle::beam

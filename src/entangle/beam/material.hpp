@@ -7,8 +7,8 @@ namespace entangle::beam {
 
 /// Elastic constants of the fibres.
 struct Material {
-  double young_modulus = 1.0e4;  ///< E, > 0
-  double poisson_ratio = 0.3;    ///< nu, in [0, 0.5)
+  double young_modulus = 1.0e4; ///< E, > 0
+  double poisson_ratio = 0.3;   ///< nu, in [0, 0.5)
 
   /// Lame's first parameter lambda = E nu / ((1 + nu)(1 - 2 nu)).
   double lame_lambda() const {
@@ -18,4 +18,4 @@ struct Material {
   double shear_modulus() const { return young_modulus / (2.0 * (1.0 + poisson_ratio)); }
 };
 
-}  // namespace entangle::beam
+} // namespace entangle::beam

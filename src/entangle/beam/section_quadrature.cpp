@@ -33,10 +33,11 @@ void gauss_legendre(int n, std::vector<double>& nodes, std::vector<double>& weig
   }
 }
 
-}  // namespace
+} // namespace
 
 std::vector<SectionPoint> disk_quadrature(int n_radial, int n_angular) {
-  if (n_radial < 1 || n_angular < 1) throw std::invalid_argument("disk_quadrature: need >= 1 point");
+  if (n_radial < 1 || n_angular < 1)
+    throw std::invalid_argument("disk_quadrature: need >= 1 point");
   std::vector<double> nodes;
   std::vector<double> weights;
   gauss_legendre(n_radial, nodes, weights);
@@ -49,8 +50,8 @@ std::vector<SectionPoint> disk_quadrature(int n_radial, int n_angular) {
     for (int j = 0; j < n_angular; ++j) {
       // Offset by half a step so that no point sits on the xi1 axis (symmetric either way).
       const double angle = 2.0 * std::numbers::pi * (j + 0.5) / n_angular;
-      points.push_back({r * std::cos(angle), r * std::sin(angle),
-                        wr * 2.0 * std::numbers::pi / n_angular});
+      points.push_back(
+          {r * std::cos(angle), r * std::sin(angle), wr * 2.0 * std::numbers::pi / n_angular});
     }
   }
   return points;
@@ -61,4 +62,4 @@ const std::vector<SectionPoint>& default_section_rule() {
   return rule;
 }
 
-}  // namespace entangle::beam
+} // namespace entangle::beam

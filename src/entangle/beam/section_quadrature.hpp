@@ -22,4 +22,4 @@ std::vector<SectionPoint> disk_quadrature(int n_radial, int n_angular);
 /// the Green-Lagrange energy of a section whose strain is quadratic in (xi1, xi2).
 const std::vector<SectionPoint>& default_section_rule();
 
-}  // namespace entangle::beam
+} // namespace entangle::beam

@@ -16,4 +16,4 @@ using MatX = Eigen::MatrixXd;
 /// seed eq. (2) and (5).
 inline constexpr int kDofsPerNode = 9;
 
-}  // namespace entangle
+} // namespace entangle

@@ -11,4 +11,4 @@ std::string version();
 /// Short git commit the build was configured from ("unknown" outside a git checkout).
 std::string git_commit();
 
-}  // namespace entangle
+} // namespace entangle

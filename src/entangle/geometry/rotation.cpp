@@ -46,4 +46,4 @@ Vec3 parallel_transport(const Vec3& v, const Vec3& from, const Vec3& to) {
   return rotation_matrix(axis / s * std::atan2(s, c)) * v;
 }
 
-}  // namespace entangle::geometry
+} // namespace entangle::geometry

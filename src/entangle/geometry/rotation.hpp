@@ -19,4 +19,4 @@ Vec3 parallel_transport(const Vec3& v, const Vec3& from, const Vec3& to);
 /// global axis least aligned with `t` (ties broken in the order x, y, z).
 Vec3 any_perpendicular(const Vec3& t);
 
-}  // namespace entangle::geometry
+} // namespace entangle::geometry

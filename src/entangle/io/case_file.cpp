@@ -13,8 +13,8 @@ namespace entangle::io {
 
 namespace {
 
-const std::array<std::string_view, kDofsPerNode> kComponentNames{"x", "y", "z", "g1x", "g1y", "g1z",
-                                                               "g2x", "g2y", "g2z"};
+const std::array<std::string_view, kDofsPerNode> kComponentNames{"x",   "y",   "z",   "g1x", "g1y",
+                                                                 "g1z", "g2x", "g2y", "g2z"};
 
 /// Unknowns named by one `fix` token.
 std::vector<int> fix_token_components(const CheckedNode& token_node) {
@@ -43,7 +43,8 @@ void parse_fibres(const CheckedNode& node, CaseSpec& spec) {
     f.expect_keys({"points", "elements", "radius"});
     model::FibreGeometry g;
     const CheckedNode points = f.at("points");
-    if (!points.is_sequence() || points.size() < 2) points.fail("expected a list of at least 2 points [x, y, z]");
+    if (!points.is_sequence() || points.size() < 2)
+      points.fail("expected a list of at least 2 points [x, y, z]");
     for (std::size_t k = 0; k < points.size(); ++k) {
       g.points.push_back(as_vec3(points[k]));
       if (k > 0 && (g.points[k] - g.points[k - 1]).norm() == 0.0)
@@ -53,7 +54,8 @@ void parse_fibres(const CheckedNode& node, CaseSpec& spec) {
     if (!(g.radius > 0.0))
       f.fail("no radius: give fibres.radius (the default for every fibre) or a radius here");
     double length = 0.0;
-    for (std::size_t k = 1; k < g.points.size(); ++k) length += (g.points[k] - g.points[k - 1]).norm();
+    for (std::size_t k = 1; k < g.points.size(); ++k)
+      length += (g.points[k] - g.points[k - 1]).norm();
     // Default mesh: elements about 3 radii long, as the samples use.
     const long long default_elements = std::max(1LL, std::llround(length / (3.0 * g.radius)));
     g.elements = static_cast<int>(f.get_int("elements", default_elements, Range::closed(1, 1e7)));
@@ -76,21 +78,23 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
   if (e.has("fibre")) {
     const long long fibre = e.at("fibre").as_int();
     if (fibre < 0 || fibre >= n_fibres)
-      e.at("fibre").fail(fmt::format("fibre {} does not exist (the case has {} fibre{}: 0..{})", fibre,
-                                     n_fibres, n_fibres == 1 ? "" : "s", n_fibres - 1));
+      e.at("fibre").fail(fmt::format("fibre {} does not exist (the case has {} fibre{}: 0..{})",
+                                     fibre, n_fibres, n_fibres == 1 ? "" : "s", n_fibres - 1));
     b.fibre = static_cast<int>(fibre);
   } else if (n_fibres > 1) {
     e.fail("missing required key 'fibre' (the case has several fibres)");
   }
   const int n_nodes = spec.fibres[static_cast<std::size_t>(b.fibre)].elements + 1;
-  if (e.has("end") == e.has("node")) e.fail("give exactly one of 'end' (start|end) or 'node' (an index)");
+  if (e.has("end") == e.has("node"))
+    e.fail("give exactly one of 'end' (start|end) or 'node' (an index)");
   if (e.has("end")) {
     b.end = e.at("end").as_choice({"start", "end"});
     b.node_in_fibre = b.end == "start" ? 0 : n_nodes - 1;
   } else {
     const long long k = e.at("node").as_int();
     if (k < 0 || k >= n_nodes)
-      e.at("node").fail(fmt::format("node {} does not exist: fibre {} has nodes 0..{}", k, b.fibre, n_nodes - 1));
+      e.at("node").fail(
+          fmt::format("node {} does not exist: fibre {} has nodes 0..{}", k, b.fibre, n_nodes - 1));
     b.node_in_fibre = static_cast<int>(k);
   }
   model::NodeCondition& c = b.condition;
@@ -119,10 +123,11 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
     } else {
       for (int k = 0; k < 3; ++k)
         if (c.displacement(k) != 0.0 && !fixed[static_cast<std::size_t>(k)])
-          d->fail(fmt::format("component {} is {} but '{}' is not in fix (a prescribed displacement applies "
-                              "to fixed components only)",
-                              kComponentNames[static_cast<std::size_t>(k)], c.displacement(k),
-                              kComponentNames[static_cast<std::size_t>(k)]));
+          d->fail(fmt::format(
+              "component {} is {} but '{}' is not in fix (a prescribed displacement applies "
+              "to fixed components only)",
+              kComponentNames[static_cast<std::size_t>(k)], c.displacement(k),
+              kComponentNames[static_cast<std::size_t>(k)]));
     }
   }
   if (auto r = e.find("rotation")) {
@@ -133,7 +138,8 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
     } else {
       bool any_director = false;
       for (int k = 3; k < 9; ++k) any_director = any_director || fixed[static_cast<std::size_t>(k)];
-      if (!any_director) r->fail("a rotation prescribes the section directors, but fix holds none of them");
+      if (!any_director)
+        r->fail("a rotation prescribes the section directors, but fix holds none of them");
     }
   }
   if (auto f = e.find("force")) {
@@ -141,7 +147,8 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
     c.force = as_vec3(*f);
     for (int k = 0; k < 3; ++k)
       if (c.force(k) != 0.0 && fixed[static_cast<std::size_t>(k)])
-        f->fail(fmt::format("component {} of the force acts on a held component", kComponentNames[static_cast<std::size_t>(k)]));
+        f->fail(fmt::format("component {} of the force acts on a held component",
+                            kComponentNames[static_cast<std::size_t>(k)]));
   }
   if (!has_fix && !b.has_displacement && !b.has_rotation && !b.has_force)
     e.fail("the entry does nothing: give fix, displacement, rotation or force");
@@ -150,19 +157,23 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
 }
 
 void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
-  node.expect_keys({"increments", "min_step", "max_iterations", "residual_tolerance", "energy_tolerance",
-                    "line_search", "easy_iterations", "growth"});
+  node.expect_keys({"increments", "min_step", "max_iterations", "residual_tolerance",
+                    "energy_tolerance", "line_search", "easy_iterations", "growth"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
-  s.max_iterations = static_cast<int>(node.get_int("max_iterations", s.max_iterations, Range::closed(1, 1000)));
-  s.residual_tolerance = node.get_double("residual_tolerance", s.residual_tolerance, Range::open(0.0, 1.0));
-  s.energy_tolerance = node.get_double("energy_tolerance", s.energy_tolerance, Range::half_open(0.0, 1.0));
+  s.max_iterations =
+      static_cast<int>(node.get_int("max_iterations", s.max_iterations, Range::closed(1, 1000)));
+  s.residual_tolerance =
+      node.get_double("residual_tolerance", s.residual_tolerance, Range::open(0.0, 1.0));
+  s.energy_tolerance =
+      node.get_double("energy_tolerance", s.energy_tolerance, Range::half_open(0.0, 1.0));
   s.line_search = node.get_bool("line_search", s.line_search);
-  s.easy_iterations = static_cast<int>(node.get_int("easy_iterations", s.easy_iterations, Range::closed(1, 1000)));
+  s.easy_iterations =
+      static_cast<int>(node.get_int("easy_iterations", s.easy_iterations, Range::closed(1, 1000)));
   s.growth = node.get_double("growth", s.growth, Range::closed(1.0, 10.0));
 }
 
-}  // namespace
+} // namespace
 
 CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSource> source) {
   const CheckedNode root(root_node, source, "");
@@ -172,8 +183,10 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
   spec.file = source->file;
   if (auto m = root.find("material")) {
     m->expect_keys({"young_modulus", "poisson_ratio"});
-    spec.material.young_modulus = m->get_double("young_modulus", spec.material.young_modulus, Range::positive());
-    spec.material.poisson_ratio = m->get_double("poisson_ratio", spec.material.poisson_ratio, Range::half_open(0.0, 0.5));
+    spec.material.young_modulus =
+        m->get_double("young_modulus", spec.material.young_modulus, Range::positive());
+    spec.material.poisson_ratio =
+        m->get_double("poisson_ratio", spec.material.poisson_ratio, Range::half_open(0.0, 0.5));
   }
   parse_fibres(root.at("fibres"), spec);
   std::vector<int> first_node;
@@ -184,7 +197,7 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
   }
   if (auto b = root.find("boundary")) {
     if (!b->is_sequence()) b->fail("expected a list of boundary entries");
-    std::map<int, std::string> taken;  // global unknown -> path of the entry that holds it
+    std::map<int, std::string> taken; // global unknown -> path of the entry that holds it
     for (std::size_t i = 0; i < b->size(); ++i) {
       BoundaryEntry entry = parse_boundary_entry((*b)[i], spec, first_node);
       for (int k = 0; k < kDofsPerNode; ++k) {
@@ -203,7 +216,8 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
     o->expect_keys({"directory", "every"});
     spec.output.directory = o->get_string("directory", spec.output.directory);
     if (spec.output.directory.empty()) o->at("directory").fail("must not be empty");
-    spec.output.every = static_cast<int>(o->get_int("every", spec.output.every, Range::closed(1, 1e9)));
+    spec.output.every =
+        static_cast<int>(o->get_int("every", spec.output.every, Range::closed(1, 1e9)));
   }
   return spec;
 }
@@ -279,4 +293,4 @@ std::vector<model::NodeCondition> node_conditions(const CaseSpec& spec) {
   return out;
 }
 
-}  // namespace entangle::io
+} // namespace entangle::io

@@ -21,17 +21,17 @@ namespace entangle::io {
 /// One `boundary:` entry as written, with the node it resolves to.
 struct BoundaryEntry {
   int fibre = 0;
-  std::string end;      ///< "start", "end" or "" when `node` was given
+  std::string end; ///< "start", "end" or "" when `node` was given
   int node_in_fibre = 0;
-  std::vector<std::string> fix;  ///< the fix tokens as given ("all", "x", "section", ...)
+  std::vector<std::string> fix; ///< the fix tokens as given ("all", "x", "section", ...)
   bool has_displacement = false, has_rotation = false, has_force = false;
-  model::NodeCondition condition;  ///< resolved: global node, prescribed unknowns, values
+  model::NodeCondition condition; ///< resolved: global node, prescribed unknowns, values
 };
 
 /// `output:` block.
 struct OutputSpec {
   std::string directory = "out";
-  int every = 1;  ///< write the ParaView files every this many increments (and the last one)
+  int every = 1; ///< write the ParaView files every this many increments (and the last one)
 };
 
 /// A whole case, resolved (every default filled in).
@@ -58,4 +58,4 @@ YAML::Node to_yaml(const CaseSpec& spec);
 /// The node conditions of all boundary entries, in order.
 std::vector<model::NodeCondition> node_conditions(const CaseSpec& spec);
 
-}  // namespace entangle::io
+} // namespace entangle::io

@@ -24,7 +24,7 @@ constexpr std::string_view kOverrideLocation = "--set";
 /// Longest user text quoted in a message before it is cut with "...".
 constexpr std::size_t kMaxExcerptLength = 60;
 /// Largest magnitude up to which every integer is exactly representable as a double.
-constexpr double kMaxExactInteger = 9007199254740992.0;  // 2^53
+constexpr double kMaxExactInteger = 9007199254740992.0; // 2^53
 
 /// `text` with line breaks and other control characters escaped, so a message stays one line.
 std::string one_line(std::string_view text) {
@@ -56,7 +56,9 @@ std::string excerpt(std::string_view text) {
   return printable;
 }
 
-std::string in_quotes(std::string_view text) { return "'" + excerpt(text) + "'"; }
+std::string in_quotes(std::string_view text) {
+  return "'" + excerpt(text) + "'";
+}
 
 /// What a node is, for "expected X, got Y" messages.
 std::string describe_value(const YAML::Node& node) {
@@ -290,7 +292,7 @@ std::vector<OverrideStep> plan_override(const YAML::Node& root,
   return steps;
 }
 
-}  // namespace
+} // namespace
 
 // ---- Range --------------------------------------------------------------------------------
 
@@ -406,8 +408,7 @@ CheckedNode::CheckedNode(YAML::Node node, std::shared_ptr<const YamlSource> sour
                          std::string path, YAML::Mark mark)
     : node_(std::move(node)),
       source_(source ? std::move(source) : std::make_shared<const YamlSource>()),
-      path_(std::move(path)),
-      mark_(mark) {}
+      path_(std::move(path)), mark_(mark) {}
 
 CheckedNode& CheckedNode::operator=(const CheckedNode& other) {
   node_.reset(other.node_);
@@ -447,17 +448,25 @@ void CheckedNode::fail(const std::string& message) const {
   throw InputError(text + message);
 }
 
-bool CheckedNode::is_map() const { return node_.IsMap(); }
-bool CheckedNode::is_sequence() const { return node_.IsSequence(); }
-bool CheckedNode::is_scalar() const { return node_.IsScalar(); }
-bool CheckedNode::is_null() const { return node_.IsNull(); }
+bool CheckedNode::is_map() const {
+  return node_.IsMap();
+}
+bool CheckedNode::is_sequence() const {
+  return node_.IsSequence();
+}
+bool CheckedNode::is_scalar() const {
+  return node_.IsScalar();
+}
+bool CheckedNode::is_null() const {
+  return node_.IsNull();
+}
 
 void CheckedNode::expect_keys(std::initializer_list<std::string_view> allowed) const {
   expect_keys(to_strings(allowed));
 }
 
 void CheckedNode::expect_keys(const std::vector<std::string>& allowed) const {
-  if (is_null()) return;  // an empty section, e.g. `output:` with nothing below it
+  if (is_null()) return; // an empty section, e.g. `output:` with nothing below it
   if (!is_map()) fail("expected a map");
   std::set<std::string> seen;
   for (auto it = node_.begin(); it != node_.end(); ++it) {
@@ -474,7 +483,9 @@ void CheckedNode::expect_keys(const std::vector<std::string>& allowed) const {
   }
 }
 
-bool CheckedNode::has(std::string_view key) const { return find(key).has_value(); }
+bool CheckedNode::has(std::string_view key) const {
+  return find(key).has_value();
+}
 
 CheckedNode CheckedNode::at(std::string_view key) const {
   std::optional<CheckedNode> child = find(key);
@@ -517,12 +528,15 @@ CheckedNode CheckedNode::operator[](std::size_t i) const {
       lines.push_back(text.substr(start, end - start));
       start = end + 1;
     }
-    for (int line = std::min(mark.line, static_cast<int>(lines.size()) - 1); line >= mark_.line; --line) {
+    for (int line = std::min(mark.line, static_cast<int>(lines.size()) - 1); line >= mark_.line;
+         --line) {
       std::string_view content = lines[static_cast<std::size_t>(line)];
       content = content.substr(0, content.find('#'));
-      while (!content.empty() && (content.back() == ' ' || content.back() == '\t' || content.back() == '\r'))
+      while (!content.empty() &&
+             (content.back() == ' ' || content.back() == '\t' || content.back() == '\r'))
         content.remove_suffix(1);
-      while (!content.empty() && (content.front() == ' ' || content.front() == '\t')) content.remove_prefix(1);
+      while (!content.empty() && (content.front() == ' ' || content.front() == '\t'))
+        content.remove_prefix(1);
       if (content == "-") {
         mark.line = line;
         mark.column = 0;
@@ -666,4 +680,4 @@ std::optional<std::string> closest_match(std::string_view word,
   return best;
 }
 
-}  // namespace entangle::io
+} // namespace entangle::io

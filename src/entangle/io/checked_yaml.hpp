@@ -31,9 +31,11 @@ struct Range {
 
   static Range positive() { return {0.0, std::numeric_limits<double>::infinity(), false, true}; }
   static Range non_negative() { return {0.0, std::numeric_limits<double>::infinity(), true, true}; }
-  static Range at_least(double v) { return {v, std::numeric_limits<double>::infinity(), true, true}; }
+  static Range at_least(double v) {
+    return {v, std::numeric_limits<double>::infinity(), true, true};
+  }
   static Range closed(double a, double b) { return {a, b, true, true}; }
-  static Range half_open(double a, double b) { return {a, b, true, false}; }  ///< [a, b)
+  static Range half_open(double a, double b) { return {a, b, true, false}; } ///< [a, b)
   static Range open(double a, double b) { return {a, b, false, false}; }
 
   bool contains(double v) const;
@@ -69,7 +71,7 @@ void apply_override(YAML::Node& root, const std::string& assignment, YamlSource&
 
 /// A read-only view of one node of a case file, with its key path for messages.
 class CheckedNode {
- public:
+public:
   CheckedNode(YAML::Node node, std::shared_ptr<const YamlSource> source, std::string path);
   CheckedNode(const CheckedNode& other) = default;
   /// Makes this a view of `other`'s node. (Assigning a YAML::Node would instead overwrite
@@ -99,21 +101,20 @@ class CheckedNode {
   std::optional<CheckedNode> find(std::string_view key) const;
 
   /// Sequence access: the element path is `PATH[i]`.
-  std::size_t size() const;  ///< fails if not a sequence
+  std::size_t size() const; ///< fails if not a sequence
   CheckedNode operator[](std::size_t i) const;
 
   /// Scalar conversions of this node; each fails with "expected a number, got 'abc'" etc.
   double as_double() const;
-  double as_double(const Range& range) const;  ///< also checks the range ("must be > 0, got -3")
-  long long as_int() const;                    ///< rejects non-integers such as 2.5
+  double as_double(const Range& range) const; ///< also checks the range ("must be > 0, got -3")
+  long long as_int() const;                   ///< rejects non-integers such as 2.5
   long long as_int(const Range& range) const;
   bool as_bool() const;
   std::string as_string() const;
   /// A string that must be one of `choices`; fails with the allowed list and a hint.
   std::string as_choice(std::initializer_list<std::string_view> choices) const;
   /// A sequence of exactly N numbers.
-  template <std::size_t N>
-  std::array<double, N> as_array() const {
+  template <std::size_t N> std::array<double, N> as_array() const {
     std::array<double, N> out{};
     if (!is_sequence() || size() != N) fail("expected a list of " + std::to_string(N) + " numbers");
     for (std::size_t i = 0; i < N; ++i) out[i] = (*this)[i].as_double();
@@ -124,7 +125,7 @@ class CheckedNode {
 
   /// Convenience: optional keys with defaults, and required keys with ranges.
   double get_double(std::string_view key, double fallback, const Range& range = {}) const;
-  double get_double(std::string_view key, const Range& range) const;  ///< required
+  double get_double(std::string_view key, const Range& range) const; ///< required
   long long get_int(std::string_view key, long long fallback, const Range& range = {}) const;
   bool get_bool(std::string_view key, bool fallback) const;
   std::string get_string(std::string_view key, const std::string& fallback) const;
@@ -133,7 +134,7 @@ class CheckedNode {
 
   const YAML::Node& raw() const { return node_; }
 
- private:
+private:
   /// A map child is located at its key's line: yaml-cpp gives an empty value (`key:`) the
   /// line of the next token, which would point messages at the wrong line.
   CheckedNode(YAML::Node node, std::shared_ptr<const YamlSource> source, std::string path,
@@ -153,4 +154,4 @@ std::size_t edit_distance(std::string_view a, std::string_view b);
 std::optional<std::string> closest_match(std::string_view word,
                                          const std::vector<std::string>& candidates);
 
-}  // namespace entangle::io
+} // namespace entangle::io

@@ -27,7 +27,8 @@ PolyData fibre_poly_data(const model::FibreModel& model, const VecX& state) {
       data.points.push_back(state.segment<3>(model::dof_index(node, 0)));
       radius.values.push_back(fibre.radius);
       for (int c = 0; c < 3; ++c) {
-        displacement.values.push_back(state(model::dof_index(node, c)) - ref(model::dof_index(node, c)));
+        displacement.values.push_back(state(model::dof_index(node, c)) -
+                                      ref(model::dof_index(node, c)));
         g1.values.push_back(state(model::dof_index(node, 3 + c)));
         g2.values.push_back(state(model::dof_index(node, 6 + c)));
       }
@@ -63,11 +64,12 @@ void write_nodes_csv(const std::string& path, const model::FibreModel& model, co
     for (int k = 0; k < fibre.n_nodes; ++k) {
       const int node = fibre.first_node + k;
       text += fmt::format("{},{},{:.17g},{:.17g},{:.17g},{:.17g}\n", f, k,
-                          fibre.arc_length[static_cast<std::size_t>(k)], state(model::dof_index(node, 0)),
-                          state(model::dof_index(node, 1)), state(model::dof_index(node, 2)));
+                          fibre.arc_length[static_cast<std::size_t>(k)],
+                          state(model::dof_index(node, 0)), state(model::dof_index(node, 1)),
+                          state(model::dof_index(node, 2)));
     }
   }
   write_text_atomically(path, text);
 }
 
-}  // namespace entangle::io
+} // namespace entangle::io

@@ -21,4 +21,4 @@ void write_nodes_csv(const std::string& path, const model::FibreModel& model, co
 /// Writes `text` to `path` through a temporary file and a rename.
 void write_text_atomically(const std::string& path, const std::string& text);
 
-}  // namespace entangle::io
+} // namespace entangle::io

@@ -36,12 +36,24 @@ void append_integer(std::string& out, std::int64_t value) {
 void append_escaped(std::string& out, std::string_view text) {
   for (const char c : text) {
     switch (c) {
-      case '&': out += "&amp;"; break;
-      case '<': out += "&lt;"; break;
-      case '>': out += "&gt;"; break;
-      case '"': out += "&quot;"; break;
-      case '\'': out += "&apos;"; break;
-      default: out += c; break;
+    case '&':
+      out += "&amp;";
+      break;
+    case '<':
+      out += "&lt;";
+      break;
+    case '>':
+      out += "&gt;";
+      break;
+    case '"':
+      out += "&quot;";
+      break;
+    case '\'':
+      out += "&apos;";
+      break;
+    default:
+      out += c;
+      break;
     }
   }
 }
@@ -121,15 +133,14 @@ void validate(const std::string& path, const PolyData& data) {
     if (array.values.size() != num_cells) {
       fail(path, "cell data array " + in_quotes(array.name) + " has " +
                      std::to_string(array.values.size()) + " values, expected " +
-                     std::to_string(num_cells) + " (one per cell: " +
-                     std::to_string(data.vertices.size()) + " vertices + " +
+                     std::to_string(num_cells) +
+                     " (one per cell: " + std::to_string(data.vertices.size()) + " vertices + " +
                      std::to_string(data.polylines.size()) + " polylines)");
     }
   }
 }
 
-void open_data_array(std::string& out, const char* type, std::string_view name,
-                     int components) {
+void open_data_array(std::string& out, const char* type, std::string_view name, int components) {
   out += "        <DataArray type=\"";
   out += type;
   out += "\" Name=\"";
@@ -139,7 +150,9 @@ void open_data_array(std::string& out, const char* type, std::string_view name,
   out += "\" format=\"ascii\">\n";
 }
 
-void close_data_array(std::string& out) { out += "        </DataArray>\n"; }
+void close_data_array(std::string& out) {
+  out += "        </DataArray>\n";
+}
 
 // One tuple per line keeps files diffable and easy to inspect by eye.
 void append_doubles(std::string& out, const std::vector<double>& values, int components) {
@@ -315,7 +328,7 @@ void write_atomically(const std::string& path, const std::string& text, const ch
   }
 }
 
-}  // namespace
+} // namespace
 
 void write_vtp(const std::string& path, const PolyData& data) {
   validate(path, data);
@@ -351,4 +364,4 @@ void PvdCollection::write() const {
   write_atomically(path_, out, "PvdCollection::write");
 }
 
-}  // namespace entangle::io
+} // namespace entangle::io

@@ -13,7 +13,8 @@ bool NodeCondition::constrains() const {
   return false;
 }
 
-BoundaryConditions::BoundaryConditions(const FibreModel& model, std::vector<NodeCondition> conditions)
+BoundaryConditions::BoundaryConditions(const FibreModel& model,
+                                       std::vector<NodeCondition> conditions)
     : conditions_(std::move(conditions)) {
   std::vector<bool> taken(static_cast<std::size_t>(model.n_dofs()), false);
   for (const auto& c : conditions_) {
@@ -78,4 +79,4 @@ std::array<double, 6> BoundaryConditions::reaction(int i, const VecX& f_int, con
   return out;
 }
 
-}  // namespace entangle::model
+} // namespace entangle::model

@@ -19,9 +19,9 @@ struct NodeCondition {
   int node = 0;
   /// Which of the node's 9 unknowns are prescribed (x, y, z, g1x..g1z, g2x..g2z).
   std::array<bool, kDofsPerNode> prescribed{};
-  Vec3 displacement = Vec3::Zero();  ///< applies to the prescribed position components
-  Vec3 rotation = Vec3::Zero();      ///< applies to the prescribed director components
-  Vec3 force = Vec3::Zero();         ///< dead load on the centroid
+  Vec3 displacement = Vec3::Zero(); ///< applies to the prescribed position components
+  Vec3 rotation = Vec3::Zero();     ///< applies to the prescribed director components
+  Vec3 force = Vec3::Zero();        ///< dead load on the centroid
   /// Whether this entry holds or prescribes anything (it then gets reaction columns).
   bool constrains() const;
 };
@@ -29,7 +29,7 @@ struct NodeCondition {
 /// The conditions of a run, with the map from global unknowns to the free unknowns that the
 /// solver sees.
 class BoundaryConditions {
- public:
+public:
   /// Throws std::invalid_argument if two conditions prescribe the same unknown or a node does
   /// not exist (the case reader reports these with file and line before this is reached).
   BoundaryConditions(const FibreModel& model, std::vector<NodeCondition> conditions);
@@ -52,11 +52,11 @@ class BoundaryConditions {
   /// reactions r_a on the directors.
   std::array<double, 6> reaction(int i, const VecX& f_int, const VecX& f_ext, const VecX& x) const;
 
- private:
+private:
   std::vector<NodeCondition> conditions_;
   std::vector<int> free_index_;
   std::vector<int> prescribed_dofs_;
   int n_free_ = 0;
 };
 
-}  // namespace entangle::model
+} // namespace entangle::model

@@ -10,7 +10,8 @@ namespace entangle::model {
 namespace {
 
 /// Points at `n_elements + 1` equally spaced arc lengths along a polyline.
-std::vector<Vec3> resample(const std::vector<Vec3>& polyline, int n_elements, std::vector<double>& s_out) {
+std::vector<Vec3> resample(const std::vector<Vec3>& polyline, int n_elements,
+                           std::vector<double>& s_out) {
   std::vector<double> cumulative(polyline.size(), 0.0);
   for (std::size_t i = 1; i < polyline.size(); ++i)
     cumulative[i] = cumulative[i - 1] + (polyline[i] - polyline[i - 1]).norm();
@@ -31,14 +32,15 @@ std::vector<Vec3> resample(const std::vector<Vec3>& polyline, int n_elements, st
   return nodes;
 }
 
-}  // namespace
+} // namespace
 
 FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Material& material)
     : material_(material) {
   int total_nodes = 0;
   for (const auto& f : fibres) {
     if (f.points.size() < 2 || f.elements < 1 || !(f.radius > 0.0))
-      throw std::invalid_argument("FibreModel: a fibre needs >= 2 points, >= 1 element, radius > 0");
+      throw std::invalid_argument(
+          "FibreModel: a fibre needs >= 2 points, >= 1 element, radius > 0");
     total_nodes += f.elements + 1;
   }
   reference_.resize(kDofsPerNode * total_nodes);
@@ -52,7 +54,8 @@ FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Mat
     fibre.n_nodes = static_cast<int>(nodes.size());
     for (std::size_t k = 1; k < nodes.size(); ++k)
       if ((nodes[k] - nodes[k - 1]).norm() <= 1e-12 * fibre.arc_length.back())
-        throw std::invalid_argument("FibreModel: an element has zero length (the fibre folds back)");
+        throw std::invalid_argument(
+            "FibreModel: an element has zero length (the fibre folds back)");
     // Node tangents: the mean of the adjacent unit chords.
     std::vector<Vec3> tangents(nodes.size());
     for (std::size_t k = 0; k < nodes.size(); ++k) {
@@ -80,4 +83,4 @@ FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Mat
   }
 }
 
-}  // namespace entangle::model
+} // namespace entangle::model

@@ -13,7 +13,7 @@ namespace entangle::model {
 /// The geometry of one fibre as given: a centreline polyline, the number of elements to mesh
 /// it into (>= 1) and the section radius.
 struct FibreGeometry {
-  std::vector<Vec3> points;  ///< >= 2 points, consecutive points distinct
+  std::vector<Vec3> points; ///< >= 2 points, consecutive points distinct
   int elements = 1;
   double radius = 0.0;
 };
@@ -23,7 +23,7 @@ struct Fibre {
   double radius = 0.0;
   int first_node = 0;
   int n_nodes = 0;
-  std::vector<double> arc_length;  ///< reference arc length of each node from the start
+  std::vector<double> arc_length; ///< reference arc length of each node from the start
 };
 
 /// A two-node element joining consecutive nodes of one fibre.
@@ -34,11 +34,13 @@ struct Element {
 };
 
 /// Index of unknown `component` (0..8: x, y, z, g1x, g1y, g1z, g2x, g2y, g2z) of `node`.
-inline int dof_index(int node, int component) { return kDofsPerNode * node + component; }
+inline int dof_index(int node, int component) {
+  return kDofsPerNode * node + component;
+}
 
 /// The meshed assembly and its reference configuration. Immutable once built.
 class FibreModel {
- public:
+public:
   /// Meshes every fibre: nodes equally spaced in arc length along the polyline; reference
   /// directors perpendicular to the mean of the adjacent element chords, carried from node to
   /// node by parallel transport (no reference twist), right-handed: g1 x g2 = tangent.
@@ -54,7 +56,7 @@ class FibreModel {
   /// The fibre that owns `node`.
   int fibre_of_node(int node) const { return node_fibre_[static_cast<std::size_t>(node)]; }
 
- private:
+private:
   std::vector<Fibre> fibres_;
   std::vector<Element> elements_;
   std::vector<int> node_fibre_;
@@ -63,4 +65,4 @@ class FibreModel {
   int n_nodes_ = 0;
 };
 
-}  // namespace entangle::model
+} // namespace entangle::model

@@ -11,7 +11,7 @@ namespace entangle::model {
 namespace {
 /// Elements evaluated together before their results are summed in order.
 constexpr int kBlock = 1024;
-}  // namespace
+} // namespace
 
 FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& boundary)
     : model_(model), boundary_(boundary) {
@@ -34,14 +34,17 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
   // eps (lambda + 2 mu) |x| / h and an element force error of that times the area; summed
   // over the elements like random errors, with a margin of 10.
   double area_max = 0.0;
-  for (const auto& f : model.fibres()) area_max = std::max(area_max, f.radius * f.radius * 3.141592653589793);
+  for (const auto& f : model.fibres())
+    area_max = std::max(area_max, f.radius * f.radius * 3.141592653589793);
   double extent = 0.0;
   double h_min = std::numeric_limits<double>::infinity();
   const VecX& ref = model.reference();
   for (int n = 0; n < model.n_nodes(); ++n)
     extent = std::max(extent, ref.segment<3>(dof_index(n, 0)).lpNorm<Eigen::Infinity>());
   for (const auto& e : elements)
-    h_min = std::min(h_min, (ref.segment<3>(dof_index(e.node_b, 0)) - ref.segment<3>(dof_index(e.node_a, 0))).norm());
+    h_min = std::min(
+        h_min,
+        (ref.segment<3>(dof_index(e.node_b, 0)) - ref.segment<3>(dof_index(e.node_a, 0))).norm());
   const beam::Material& m = model.material();
   const double modulus = m.lame_lambda() + 2.0 * m.shear_modulus();
   residual_floor_ = 10.0 * std::numeric_limits<double>::epsilon() * modulus * area_max *
@@ -73,7 +76,8 @@ VecX FibreProblem::full_state(const VecX& u, double t) const {
   return x;
 }
 
-double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX& f_int, VecX* coupled) {
+double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX& f_int,
+                              VecX* coupled) {
   const auto& elements = model_.elements();
   const auto& fibres = model_.fibres();
   const VecX& ref = model_.reference();
@@ -96,8 +100,10 @@ double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX&
         q_ref(k) = ref(dofs[k]);
         q(k) = x(dofs[k]);
       }
-      const double radius = fibres[static_cast<std::size_t>(elements[static_cast<std::size_t>(e)].fibre)].radius;
-      block[static_cast<std::size_t>(i)] = beam::beam_element(q_ref, q, radius, model_.material(), need);
+      const double radius =
+          fibres[static_cast<std::size_t>(elements[static_cast<std::size_t>(e)].fibre)].radius;
+      block[static_cast<std::size_t>(i)] =
+          beam::beam_element(q_ref, q, radius, model_.material(), need);
     }
     // Fixed-order sums: the result does not depend on the number of threads.
     for (int i = 0; i < count; ++i) {
@@ -122,7 +128,8 @@ double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX&
   return energy;
 }
 
-solver::Evaluation FibreProblem::evaluate(const VecX& u, double t, const solver::EvaluationRequest& request) {
+solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,
+                                          const solver::EvaluationRequest& request) {
   const VecX x = full_state(u, t);
   VecX f_int;
   VecX dx;
@@ -130,7 +137,7 @@ solver::Evaluation FibreProblem::evaluate(const VecX& u, double t, const solver:
   const VecX f_ext = boundary_.external_force(t, model_.n_dofs());
   if (request.load_target) {
     const double t_next = *request.load_target;
-    dx = full_state(u, t_next) - x;  // non-zero only on prescribed unknowns
+    dx = full_state(u, t_next) - x; // non-zero only on prescribed unknowns
     ev.load_change = VecX::Zero(size());
   }
   assemble(x, request.tangent, request.load_target ? &dx : nullptr, f_int,
@@ -161,4 +168,4 @@ void FibreProblem::commit(const VecX& u, double t) {
   load_factor_ = t;
 }
 
-}  // namespace entangle::model
+} // namespace entangle::model

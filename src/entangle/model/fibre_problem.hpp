@@ -16,11 +16,12 @@ namespace entangle::model {
 /// u and the values prescribed at load factor t. Elements are evaluated in parallel in fixed
 /// blocks and summed in element order, so results are bitwise the same for any thread count.
 class FibreProblem final : public solver::IncrementalProblem {
- public:
+public:
   FibreProblem(const FibreModel& model, const BoundaryConditions& boundary);
 
   int size() const override { return boundary_.n_free(); }
-  solver::Evaluation evaluate(const VecX& u, double t, const solver::EvaluationRequest& request) override;
+  solver::Evaluation evaluate(const VecX& u, double t,
+                              const solver::EvaluationRequest& request) override;
   void commit(const VecX& u, double t) override;
 
   /// The free unknowns of the reference state (the start of a run).
@@ -38,14 +39,14 @@ class FibreProblem final : public solver::IncrementalProblem {
   const FibreModel& model() const { return model_; }
   const BoundaryConditions& boundary() const { return boundary_; }
 
- private:
+private:
   /// Element sums at full state x: energy, internal force on all unknowns; tangent into the
   /// assembler when asked; K_(free,prescribed) dx into `coupled` when `dx` is given.
   double assemble(const VecX& x, bool tangent, const VecX* dx, VecX& f_int, VecX* coupled);
 
   const FibreModel& model_;
   const BoundaryConditions& boundary_;
-  std::vector<int> element_global_dofs_;  ///< 18 per element
+  std::vector<int> element_global_dofs_; ///< 18 per element
   std::unique_ptr<solver::SparseAssembler> assembler_;
   double force_floor_ = 0.0;
   double residual_floor_ = 0.0;
@@ -57,4 +58,4 @@ class FibreProblem final : public solver::IncrementalProblem {
   double load_factor_ = 0.0;
 };
 
-}  // namespace entangle::model
+} // namespace entangle::model

@@ -27,9 +27,10 @@ std::string now_utc() {
   return buffer;
 }
 
-}  // namespace
+} // namespace
 
-RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options, const ProgressCallback& progress) {
+RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
+                    const ProgressCallback& progress) {
   const auto clock_start = std::chrono::steady_clock::now();
   const std::string started = now_utc();
   auto elapsed = [&] {
@@ -46,8 +47,9 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options, const P
     YAML::Emitter emitter;
     emitter << io::to_yaml(spec);
     io::write_text_atomically((out_dir / "case.resolved.yaml").string(),
-                              std::string("# entangle ") + version() + ": the case as run, every default filled in\n" +
-                                  emitter.c_str() + "\n");
+                              std::string("# entangle ") + version() +
+                                  ": the case as run, every default filled in\n" + emitter.c_str() +
+                                  "\n");
   }
 
   // history.csv: written and flushed row by row, so a run stopped at any time keeps its rows.
@@ -58,7 +60,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options, const P
   if (!history) throw std::runtime_error("cannot write " + (out_dir / "history.csv").string());
   history << "increment,load_factor,newton_iterations,residual";
   for (int i : reaction_entries)
-    for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"}) history << ",reaction_" << i << "_" << c;
+    for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
+      history << ",reaction_" << i << "_" << c;
   history << ",elastic_energy,cutbacks,wall_time\n";
 
   io::PvdCollection pvd((out_dir / "fibres.pvd").string());
@@ -75,9 +78,11 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options, const P
   const auto on_increment = [&](const solver::IncrementReport& r) {
     summary.increments = r.increment;
     summary.load_factor = r.load_factor;
-    history << fmt::format("{},{:.17g},{},{:.6e}", r.increment, r.load_factor, r.iterations, r.residual);
+    history << fmt::format("{},{:.17g},{},{:.6e}", r.increment, r.load_factor, r.iterations,
+                           r.residual);
     for (int i : reaction_entries) {
-      const auto reaction = boundary.reaction(i, problem.internal_force(), problem.external_force(), problem.state());
+      const auto reaction =
+          boundary.reaction(i, problem.internal_force(), problem.external_force(), problem.state());
       for (double v : reaction) history << fmt::format(",{:.17g}", v);
     }
     history << fmt::format(",{:.17g},{},{:.3f}\n", problem.elastic_energy(), r.cutbacks, elapsed());
@@ -125,4 +130,4 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options, const P
   return summary;
 }
 
-}  // namespace entangle::simulation
+} // namespace entangle::simulation

@@ -13,14 +13,14 @@ namespace entangle::simulation {
 
 /// How the run is started (recorded in metadata.json).
 struct RunOptions {
-  std::string output_directory;  ///< where the outputs go (created if needed)
+  std::string output_directory; ///< where the outputs go (created if needed)
   int threads = 1;
   std::string command_line;
 };
 
 /// How the run ended.
 struct RunSummary {
-  int exit_status = 0;  ///< 0: reached load factor 1; 3: the solver could not go on
+  int exit_status = 0; ///< 0: reached load factor 1; 3: the solver could not go on
   std::string message;
   int increments = 0;
   double load_factor = 0.0;
@@ -34,6 +34,7 @@ using ProgressCallback = std::function<void(const solver::IncrementReport&, doub
 /// first, history.csv row by row, the ParaView series every `output.every` increments and at
 /// the end, nodes.csv and metadata.json at the end, also when the solver stops early (then
 /// they hold the last converged state and exit_status is 3).
-RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options, const ProgressCallback& progress);
+RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
+                    const ProgressCallback& progress);
 
-}  // namespace entangle::simulation
+} // namespace entangle::simulation

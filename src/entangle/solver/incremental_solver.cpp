@@ -19,7 +19,9 @@ struct NewtonOutcome {
   std::string why;
 };
 
-bool finite(const VecX& v) { return v.allFinite(); }
+bool finite(const VecX& v) {
+  return v.allFinite();
+}
 
 /// Energy line search (Bonet and Wood, Nonlinear Continuum Mechanics, 2008, sect. 9.5):
 /// s(a) = du . r(u + a du) is the slope of the potential along du, s(0) < 0 for a descent
@@ -41,7 +43,7 @@ double line_search(IncrementalProblem& problem, const VecX& u, const VecX& du, d
     if (std::abs(s) <= 0.5 * std::abs(s0)) return step;
     // Linear model of s between 0 and `step`: s(a) = s0 + (s - s0) a / step.
     const double root = (s - s0) != 0.0 ? -s0 * step / (s - s0) : step;
-    if (!(root > 0.0) || root >= step) return step;  // s still falling: the full step is best
+    if (!(root > 0.0) || root >= step) return step; // s still falling: the full step is best
     step = std::max(0.1, root);
   }
   return step;
@@ -78,7 +80,8 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     const double norm = ev.residual.norm();
     out.iterations = iteration;
     out.residual = norm;
-    spdlog::debug("    newton {:2d}  residual {:.3e}  force scale {:.3e}", iteration, norm, ev.force_scale);
+    spdlog::debug("    newton {:2d}  residual {:.3e}  force scale {:.3e}", iteration, norm,
+                  ev.force_scale);
     if (!std::isfinite(norm)) return {false, iteration, norm, "non-finite residual"};
     if (norm <= settings.residual_tolerance * ev.force_scale || norm <= ev.residual_floor) {
       out.converged = true;
@@ -99,12 +102,12 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     if (settings.line_search) step = line_search(problem, u, du, t_new, du.dot(ev.residual));
     u += step * du;
   }
-  out.why = fmt::format("no convergence in {} iterations (residual {:.3e})", settings.max_iterations,
-                        out.residual);
+  out.why = fmt::format("no convergence in {} iterations (residual {:.3e})",
+                        settings.max_iterations, out.residual);
   return out;
 }
 
-}  // namespace
+} // namespace
 
 void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSettings& settings,
                          LinearSolver& linear_solver,
@@ -118,8 +121,8 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
   int cutbacks_here = 0;
   int total_cutbacks = 0;
   VecX u_committed = u;
-  VecX u_previous;           // the converged state before u_committed
-  double t_previous = -1.0;  // its load factor; < 0 while there is none
+  VecX u_previous;          // the converged state before u_committed
+  double t_previous = -1.0; // its load factor; < 0 while there is none
   std::string method;
   while (t < 1.0 - 1e-12) {
     step = std::min(step, 1.0 - t);
@@ -149,7 +152,8 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
     problem.commit(u, t);
     u_previous = u_committed;
     u_committed = u;
-    on_increment({increment, t, outcome.iterations, outcome.residual, cutbacks_here, total_cutbacks, method});
+    on_increment({increment, t, outcome.iterations, outcome.residual, cutbacks_here, total_cutbacks,
+                  method});
     cutbacks_here = 0;
     if (outcome.iterations <= settings.easy_iterations) {
       if (++easy_in_a_row >= 2) step = std::min(step * settings.growth, max_step);
@@ -159,4 +163,4 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
   }
 }
 
-}  // namespace entangle::solver
+} // namespace entangle::solver

@@ -28,13 +28,13 @@ struct Evaluation {
   VecX residual;                         ///< f_int - f_ext on the free unknowns
   double force_scale = 0.0;              ///< a norm of the forces in play, for relative tolerances
   double residual_floor = 0.0;           ///< round-off level of the residual: below it, converged
-  const SparseMatrix* tangent = nullptr;  ///< d residual / du
+  const SparseMatrix* tangent = nullptr; ///< d residual / du
   VecX load_change;                      ///< see EvaluationRequest::load_target
 };
 
 /// A quasi-static problem r(u, t) = 0.
 class IncrementalProblem {
- public:
+public:
   virtual ~IncrementalProblem() = default;
   virtual int size() const = 0;
   virtual Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) = 0;
@@ -44,23 +44,23 @@ class IncrementalProblem {
 
 /// Newton and increment settings (case keys `loading.*`, docs/case-format.md).
 struct SolverSettings {
-  int increments = 20;              ///< initial number of increments; the largest step is 1/increments
-  double min_step = 1e-6;           ///< smallest load-factor step before giving up
-  int max_iterations = 25;          ///< Newton iterations per increment before a cut-back
-  double residual_tolerance = 1e-8;  ///< ||r|| <= tol * force scale
-  double energy_tolerance = 1e-16;   ///< |du . r| <= tol * the increment's first |du . r|
-  bool line_search = false;       ///< energy line search (off: see docs/theory.md)
+  int increments = 20;     ///< initial number of increments; the largest step is 1/increments
+  double min_step = 1e-6;  ///< smallest load-factor step before giving up
+  int max_iterations = 25; ///< Newton iterations per increment before a cut-back
+  double residual_tolerance = 1e-8; ///< ||r|| <= tol * force scale
+  double energy_tolerance = 1e-16;  ///< |du . r| <= tol * the increment's first |du . r|
+  bool line_search = false;         ///< energy line search (off: see docs/theory.md)
   int easy_iterations = 4;          ///< increments converging within this many iterations are easy
   double growth = 1.5;              ///< step growth after two easy increments in a row
 };
 
 /// What the driver reports after each converged increment.
 struct IncrementReport {
-  int increment = 0;       ///< 1-based count of converged increments
-  double load_factor = 0;  ///< t reached
-  int iterations = 0;      ///< Newton iterations of this increment
-  double residual = 0;     ///< final residual norm
-  int cutbacks = 0;        ///< cut-backs before this increment converged
+  int increment = 0;      ///< 1-based count of converged increments
+  double load_factor = 0; ///< t reached
+  int iterations = 0;     ///< Newton iterations of this increment
+  double residual = 0;    ///< final residual norm
+  int cutbacks = 0;       ///< cut-backs before this increment converged
   int total_cutbacks = 0;
   std::string linear_method;
 };
@@ -73,4 +73,4 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
                          const std::function<void(const IncrementReport&)>& on_increment,
                          double start = 0.0);
 
-}  // namespace entangle::solver
+} // namespace entangle::solver

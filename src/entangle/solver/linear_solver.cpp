@@ -14,13 +14,15 @@ std::uint64_t pattern_signature(const SparseMatrix& a) {
   std::uint64_t h = 1469598103934665603ull ^ static_cast<std::uint64_t>(a.rows());
   auto mix = [&h](std::uint64_t v) { h = (h ^ v) * 1099511628211ull; };
   mix(static_cast<std::uint64_t>(a.nonZeros()));
-  for (Eigen::Index c = 0; c <= a.outerSize(); ++c) mix(static_cast<std::uint64_t>(a.outerIndexPtr()[c]));
-  for (Eigen::Index k = 0; k < a.nonZeros(); ++k) mix(static_cast<std::uint64_t>(a.innerIndexPtr()[k]));
+  for (Eigen::Index c = 0; c <= a.outerSize(); ++c)
+    mix(static_cast<std::uint64_t>(a.outerIndexPtr()[c]));
+  for (Eigen::Index k = 0; k < a.nonZeros(); ++k)
+    mix(static_cast<std::uint64_t>(a.innerIndexPtr()[k]));
   return h;
 }
 
 class DirectSolver final : public LinearSolver {
- public:
+public:
   DirectSolver() {
     // Quiet: a non-positive-definite matrix is an expected event handled by the fallback.
     cholesky_.cholmod().print = 0;
@@ -52,7 +54,7 @@ class DirectSolver final : public LinearSolver {
 
   std::string last_method() const override { return use_lu_ ? "umfpack-lu" : "cholmod-supernodal"; }
 
- private:
+private:
   Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> cholesky_;
   Eigen::UmfPackLU<SparseMatrix> lu_;
   std::uint64_t cholesky_pattern_ = 0;
@@ -60,8 +62,10 @@ class DirectSolver final : public LinearSolver {
   bool use_lu_ = false;
 };
 
-}  // namespace
+} // namespace
 
-std::unique_ptr<LinearSolver> make_direct_solver() { return std::make_unique<DirectSolver>(); }
+std::unique_ptr<LinearSolver> make_direct_solver() {
+  return std::make_unique<DirectSolver>();
+}
 
-}  // namespace entangle::solver
+} // namespace entangle::solver

@@ -12,7 +12,7 @@ namespace entangle::solver {
 
 /// Factorizes and solves A x = b for a sparse A whose pattern may be reused across calls.
 class LinearSolver {
- public:
+public:
   virtual ~LinearSolver() = default;
   /// Factorizes `a`; the symbolic analysis is redone only when the pattern changed (detected
   /// by a pattern signature). Returns false when `a` is singular for every method tried.
@@ -28,4 +28,4 @@ class LinearSolver {
 /// the factorization falls back to UMFPACK LU for that call.
 std::unique_ptr<LinearSolver> make_direct_solver();
 
-}  // namespace entangle::solver
+} // namespace entangle::solver

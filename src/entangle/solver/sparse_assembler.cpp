@@ -5,7 +5,8 @@
 
 namespace entangle::solver {
 
-SparseAssembler::SparseAssembler(int n_rows, int dofs_per_element, std::span<const int> element_dofs)
+SparseAssembler::SparseAssembler(int n_rows, int dofs_per_element,
+                                 std::span<const int> element_dofs)
     : dofs_per_element_(dofs_per_element), matrix_(n_rows, n_rows) {
   const int n = dofs_per_element;
   if (element_dofs.size() % static_cast<std::size_t>(n) != 0)
@@ -30,7 +31,8 @@ SparseAssembler::SparseAssembler(int n_rows, int dofs_per_element, std::span<con
     // Keep the diagonal even for an unknown no element touches, so the matrix stays square
     // and a missing stiffness shows as a zero pivot rather than a structural hole.
     if (!std::binary_search(col.begin(), col.end(), static_cast<int>(c))) {
-      col.insert(std::lower_bound(col.begin(), col.end(), static_cast<int>(c)), static_cast<int>(c));
+      col.insert(std::lower_bound(col.begin(), col.end(), static_cast<int>(c)),
+                 static_cast<int>(c));
     }
     outer[c + 1] = outer[c] + static_cast<int>(col.size());
   }
@@ -65,4 +67,4 @@ void SparseAssembler::add(int e, const double* local) {
     if (pos[k] >= 0) values[pos[k]] += local[k];
 }
 
-}  // namespace entangle::solver
+} // namespace entangle::solver

@@ -18,7 +18,7 @@ using SparseMatrix = Eigen::SparseMatrix<double, Eigen::ColMajor, int>;
 /// and the position of every local entry in the value array, so that assembly is a plain
 /// scatter. Both triangles are stored (the LU fallback needs them).
 class SparseAssembler {
- public:
+public:
   /// `element_dofs` holds `dofs_per_element` global indices per element, flat.
   SparseAssembler(int n_rows, int dofs_per_element, std::span<const int> element_dofs);
 
@@ -30,10 +30,10 @@ class SparseAssembler {
   void add(int e, const double* local);
   const SparseMatrix& matrix() const { return matrix_; }
 
- private:
+private:
   int dofs_per_element_;
   SparseMatrix matrix_;
-  std::vector<int> positions_;  ///< per element, per local (row, col): value index or -1
+  std::vector<int> positions_; ///< per element, per local (row, col): value index or -1
 };
 
-}  // namespace entangle::solver
+} // namespace entangle::solver

@@ -44,7 +44,9 @@ ElementVector deformed(const ElementVector& ref, std::mt19937& rng, double amoun
   return q;
 }
 
-Material some_material(double nu) { return Material{2.0e5, nu}; }
+Material some_material(double nu) {
+  return Material{2.0e5, nu};
+}
 
 TEST(BeamElement, ForceIsTheGradientOfTheEnergy) {
   std::mt19937 rng(7);
@@ -60,7 +62,8 @@ TEST(BeamElement, ForceIsTheGradientOfTheEnergy) {
         qp(i) += h;
         qm(i) -= h;
         fd(i) = (beam_element(ref, qp, 0.02, some_material(nu), Need::energy).energy -
-                 beam_element(ref, qm, 0.02, some_material(nu), Need::energy).energy) / (2 * h);
+                 beam_element(ref, qm, 0.02, some_material(nu), Need::energy).energy) /
+                (2 * h);
       }
       EXPECT_LT((fd - out.force).norm(), 1e-6 * out.force.norm()) << "nu=" << nu;
     }
@@ -81,7 +84,8 @@ TEST(BeamElement, TangentMatchesFiniteDifferenceOfForce) {
         qp(i) += h;
         qm(i) -= h;
         fd.col(i) = (beam_element(ref, qp, 0.02, some_material(nu), Need::force).force -
-                     beam_element(ref, qm, 0.02, some_material(nu), Need::force).force) / (2 * h);
+                     beam_element(ref, qm, 0.02, some_material(nu), Need::force).force) /
+                    (2 * h);
       }
       const double rel = (fd - out.stiffness).norm() / out.stiffness.norm();
       EXPECT_LT(rel, 1e-6) << "nu=" << nu << " trial " << trial;
@@ -117,13 +121,15 @@ TEST(BeamElement, RigidMotionChangesNoEnergyAndRotatesForce) {
   const ElementVector q = deformed(ref, rng, 0.05);
   const ElementOutput base = beam_element(ref, q, 0.02, some_material(0.3), Need::tangent);
   for (double angle : {std::numbers::pi / 2, std::numbers::pi}) {
-    const Eigen::Matrix3d rot = geometry::rotation_matrix(angle * Eigen::Vector3d(1, 2, -0.5).normalized());
+    const Eigen::Matrix3d rot =
+        geometry::rotation_matrix(angle * Eigen::Vector3d(1, 2, -0.5).normalized());
     const Eigen::Vector3d shift(0.3, -1.0, 2.0);
     ElementVector moved;
     ElementMatrix big_r = ElementMatrix::Zero();
     for (int a = 0; a < 6; ++a) {
       const bool position = a % 3 == 0;
-      moved.segment<3>(3 * a) = rot * q.segment<3>(3 * a) + (position ? shift : Eigen::Vector3d::Zero());
+      moved.segment<3>(3 * a) =
+          rot * q.segment<3>(3 * a) + (position ? shift : Eigen::Vector3d::Zero());
       big_r.block<3, 3>(3 * a, 3 * a) = rot;
     }
     const ElementOutput out = beam_element(ref, moved, 0.02, some_material(0.3), Need::tangent);
@@ -152,5 +158,5 @@ TEST(SectionQuadrature, IntegratesMonomialsExactly) {
   EXPECT_NEAR(x3y, 0.0, 1e-14);
 }
 
-}  // namespace
-}  // namespace entangle::beam
+} // namespace
+} // namespace entangle::beam

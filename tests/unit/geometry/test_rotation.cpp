@@ -19,7 +19,9 @@ TEST(Rotation, RodriguesIsOrthonormalAndTurnsAboutItsAxis) {
     EXPECT_NEAR(r.trace(), 1 + 2 * std::cos(omega.norm()), 1e-14);
   }
   EXPECT_LT((rotation_matrix(Vec3(0, 0, 2 * std::numbers::pi)) - Mat3::Identity()).norm(), 1e-14);
-  EXPECT_LT((rotation_matrix(Vec3(0, 0, 0.5 * std::numbers::pi)) * Vec3::UnitX() - Vec3::UnitY()).norm(), 1e-15);
+  EXPECT_LT(
+      (rotation_matrix(Vec3(0, 0, 0.5 * std::numbers::pi)) * Vec3::UnitX() - Vec3::UnitY()).norm(),
+      1e-15);
 }
 
 TEST(Frames, PerpendicularAndParallelTransport) {
@@ -39,5 +41,5 @@ TEST(Frames, PerpendicularAndParallelTransport) {
   EXPECT_LT((parallel_transport(from, from, -from) + from).norm(), 1e-14);
 }
 
-}  // namespace
-}  // namespace entangle::geometry
+} // namespace
+} // namespace entangle::geometry

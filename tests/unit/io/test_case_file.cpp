@@ -146,7 +146,7 @@ TEST(CaseFile, PerFibreRadiusOverridesTheDefault) {
   ASSERT_EQ(spec.fibres.size(), 1u);
   EXPECT_DOUBLE_EQ(spec.default_radius, 0.0);
   EXPECT_DOUBLE_EQ(spec.fibres[0].radius, 0.1);
-  EXPECT_EQ(spec.fibres[0].elements, 7);  // round(2 / 0.3)
+  EXPECT_EQ(spec.fibres[0].elements, 7); // round(2 / 0.3)
   EXPECT_TRUE(spec.boundary.empty());
 }
 
@@ -205,7 +205,8 @@ TEST(CaseFile, BoundaryEntriesResolveToGlobalNodes) {
 
   const std::vector<model::NodeCondition> conditions = node_conditions(spec);
   ASSERT_EQ(conditions.size(), 6u);
-  for (std::size_t i = 0; i < conditions.size(); ++i) EXPECT_EQ(conditions[i].node, b[i].condition.node);
+  for (std::size_t i = 0; i < conditions.size(); ++i)
+    EXPECT_EQ(conditions[i].node, b[i].condition.node);
 }
 
 TEST(CaseFile, PrescribedComponents) {
@@ -247,7 +248,8 @@ TEST(CaseFile, PrescribedComponents) {
 }
 
 TEST(CaseFile, FixTokensPositionAndSection) {
-  const CaseSpec spec = parse(R"(fibres: {radius: 0.1, list: [{points: [[0, 0, 0], [1, 0, 0]], elements: 2}]}
+  const CaseSpec spec =
+      parse(R"(fibres: {radius: 0.1, list: [{points: [[0, 0, 0], [1, 0, 0]], elements: 2}]}
 boundary:
   - {end: start, fix: position}
   - {end: end, fix: section}
@@ -286,7 +288,8 @@ TEST(CaseFileErrors, EmptyFibreList) {
 }
 
 TEST(CaseFileErrors, WrongType) {
-  EXPECT_EQ(error_of("material:\n  young_modulus: stiff\nfibres: {radius: 0.1, list: [{points: [[0,0,0],[1,0,0]]}]}\n"),
+  EXPECT_EQ(error_of("material:\n  young_modulus: stiff\nfibres: {radius: 0.1, list: [{points: "
+                     "[[0,0,0],[1,0,0]]}]}\n"),
             "case.yaml:2: material.young_modulus: expected a number, got 'stiff'");
   EXPECT_EQ(error_of("material:\n  young_modulus: [1, 2]\n"),
             "case.yaml:2: material.young_modulus: expected a number, got a list");
@@ -294,10 +297,13 @@ TEST(CaseFileErrors, WrongType) {
             "case.yaml:1: fibres.list[0].elements: expected an integer, got '2.5'");
   EXPECT_EQ(error_of("fibres: {radius: 0.1, list: [{points: [[0,0,0],[1,0]]}]}\n"),
             "case.yaml:1: fibres.list[0].points[1]: expected a list of 3 numbers");
-  EXPECT_EQ(error_of("fibres: {radius: 0.1, list: [{points: [[0,0,0],[1,0,0]]}]}\nloading: {line_search: maybe}\n"),
+  EXPECT_EQ(error_of("fibres: {radius: 0.1, list: [{points: [[0,0,0],[1,0,0]]}]}\nloading: "
+                     "{line_search: maybe}\n"),
             "case.yaml:2: loading.line_search: expected true or false, got 'maybe'");
-  EXPECT_EQ(error_of("fibres: {radius: 0.1, list: [{points: [[0,0,0],[1,0,0]]}]}\nboundary: {fibre: 0}\n"),
-            "case.yaml:2: boundary: expected a list of boundary entries");
+  EXPECT_EQ(
+      error_of(
+          "fibres: {radius: 0.1, list: [{points: [[0,0,0],[1,0,0]]}]}\nboundary: {fibre: 0}\n"),
+      "case.yaml:2: boundary: expected a list of boundary entries");
 }
 
 TEST(CaseFileErrors, UnknownKeyWithHint) {
@@ -310,12 +316,14 @@ TEST(CaseFileErrors, UnknownKeyWithHint) {
 
 TEST(CaseFileErrors, UnknownKeyAtEachLevel) {
   EXPECT_EQ(error_of(kSmallCase + "solver: {increments: 2}\n"),
-            "case.yaml:11: solver: unknown key 'solver'; allowed: material, fibres, boundary, loading, output");
+            "case.yaml:11: solver: unknown key 'solver'; allowed: material, fibres, boundary, "
+            "loading, output");
   std::string text = kSmallCase;
   text.replace(text.find("      elements: 4"), 17, "      element: 4");
-  EXPECT_EQ(error_of(text),
-            "case.yaml:6: fibres.list[0].element: unknown key 'element' (did you mean 'elements'?); "
-            "allowed: points, elements, radius");
+  EXPECT_EQ(
+      error_of(text),
+      "case.yaml:6: fibres.list[0].element: unknown key 'element' (did you mean 'elements'?); "
+      "allowed: points, elements, radius");
   text = kSmallCase;
   text.replace(text.find("force:"), 6, "load:");
   EXPECT_EQ(error_of(text),
@@ -361,25 +369,28 @@ TEST(CaseFileErrors, OutOfRange) {
 
 TEST(CaseFileErrors, NoRadius) {
   EXPECT_EQ(error_of("fibres:\n  list:\n    - points: [[0, 0, 0], [1, 0, 0]]\n"),
-            "case.yaml:3: fibres.list[0]: no radius: give fibres.radius (the default for every fibre) or a "
+            "case.yaml:3: fibres.list[0]: no radius: give fibres.radius (the default for every "
+            "fibre) or a "
             "radius here");
 }
 
 TEST(CaseFileErrors, FibreDoesNotExist) {
   std::string text = kSmallCase;
   text.replace(text.find("{fibre: 0, end: end"), 19, "{fibre: 1, end: end");
-  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1].fibre: fibre 1 does not exist (the case has 1 fibre: 0..0)");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:9: boundary[1].fibre: fibre 1 does not exist (the case has 1 fibre: 0..0)");
   text = kSmallCase;
   text.replace(text.find("{fibre: 0, end: end"), 19, "{fibre: -1, end: end");
-  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1].fibre: fibre -1 does not exist (the case has 1 fibre: 0..0)");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:9: boundary[1].fibre: fibre -1 does not exist (the case has 1 fibre: 0..0)");
 }
 
 TEST(CaseFileErrors, HugeFibreIndexIsReportedAsWritten) {
   // The index is checked before it is narrowed to int.
   std::string text = kSmallCase;
   text.replace(text.find("{fibre: 0, end: end"), 19, "{fibre: 3000000000, end: end");
-  EXPECT_EQ(error_of(text),
-            "case.yaml:9: boundary[1].fibre: fibre 3000000000 does not exist (the case has 1 fibre: 0..0)");
+  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1].fibre: fibre 3000000000 does not exist (the "
+                            "case has 1 fibre: 0..0)");
 }
 
 TEST(CaseFileErrors, MissingFibreWithSeveralFibres) {
@@ -398,67 +409,76 @@ boundary:
 TEST(CaseFileErrors, NodeDoesNotExist) {
   std::string text = kSmallCase;
   text.replace(text.find("{fibre: 0, end: end"), 19, "{fibre: 0, node: 5");
-  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1].node: node 5 does not exist: fibre 0 has nodes 0..4");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:9: boundary[1].node: node 5 does not exist: fibre 0 has nodes 0..4");
   text = kSmallCase;
   text.replace(text.find("{fibre: 0, end: end"), 19, "{fibre: 0, node: -1");
-  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1].node: node -1 does not exist: fibre 0 has nodes 0..4");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:9: boundary[1].node: node -1 does not exist: fibre 0 has nodes 0..4");
 }
 
 TEST(CaseFileErrors, EndIsNotStartOrEnd) {
   std::string text = kSmallCase;
   text.replace(text.find("end: end"), 8, "end: middle");
-  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1].end: must be one of: start, end; got 'middle'");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:9: boundary[1].end: must be one of: start, end; got 'middle'");
   text = kSmallCase;
   text.replace(text.find("end: end"), 8, "end: ends");
-  EXPECT_EQ(error_of(text),
-            "case.yaml:9: boundary[1].end: must be one of: start, end; got 'ends' (did you mean 'end'?)");
+  EXPECT_EQ(
+      error_of(text),
+      "case.yaml:9: boundary[1].end: must be one of: start, end; got 'ends' (did you mean 'end'?)");
 }
 
 TEST(CaseFileErrors, BothEndAndNode) {
   std::string text = kSmallCase;
   text.replace(text.find("end: end"), 8, "end: end, node: 2");
-  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1]: give exactly one of 'end' (start|end) or 'node' (an index)");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:9: boundary[1]: give exactly one of 'end' (start|end) or 'node' (an index)");
 }
 
 TEST(CaseFileErrors, NeitherEndNorNode) {
   std::string text = kSmallCase;
   text.replace(text.find("end: end, "), 10, "");
-  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1]: give exactly one of 'end' (start|end) or 'node' (an index)");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:9: boundary[1]: give exactly one of 'end' (start|end) or 'node' (an index)");
 }
 
 TEST(CaseFileErrors, EntryThatDoesNothing) {
   std::string text = kSmallCase;
   text.replace(text.find(", force: [0, -1e-6, 0]"), 22, "");
-  EXPECT_EQ(error_of(text),
-            "case.yaml:9: boundary[1]: the entry does nothing: give fix, displacement, rotation or force");
+  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1]: the entry does nothing: give fix, "
+                            "displacement, rotation or force");
 }
 
 TEST(CaseFileErrors, DisplacementOnAComponentNotFixed) {
   std::string text = kSmallCase;
   text.replace(text.find("force: [0, -1e-6, 0]"), 20, "fix: [x], displacement: [0, 0.1, 0]");
-  EXPECT_EQ(error_of(text),
-            "case.yaml:9: boundary[1].displacement: component y is 0.1 but 'y' is not in fix (a prescribed "
-            "displacement applies to fixed components only)");
+  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1].displacement: component y is 0.1 but 'y' is "
+                            "not in fix (a prescribed "
+                            "displacement applies to fixed components only)");
 }
 
 TEST(CaseFileErrors, RotationWithoutADirectorInFix) {
   std::string text = kSmallCase;
   text.replace(text.find("force: [0, -1e-6, 0]"), 20, "fix: [x], rotation: [0, 0, 0.1]");
-  EXPECT_EQ(error_of(text),
-            "case.yaml:9: boundary[1].rotation: a rotation prescribes the section directors, but fix holds none of "
-            "them");
+  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1].rotation: a rotation prescribes the section "
+                            "directors, but fix holds none of "
+                            "them");
 }
 
 TEST(CaseFileErrors, ForceOnAHeldComponent) {
   std::string text = kSmallCase;
   text.replace(text.find("force: [0, -1e-6, 0]"), 20, "fix: [y], force: [0, -1e-6, 0]");
-  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1].force: component y of the force acts on a held component");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:9: boundary[1].force: component y of the force acts on a held component");
 }
 
 TEST(CaseFileErrors, ComponentHeldTwice) {
   std::string text = kSmallCase;
-  text.replace(text.find("{fibre: 0, end: end, force: [0, -1e-6, 0]}"), 42, "{fibre: 0, node: 0, fix: [z]}");
-  EXPECT_EQ(error_of(text), "case.yaml:9: boundary[1]: component z of this node is already held by boundary[0]");
+  text.replace(text.find("{fibre: 0, end: end, force: [0, -1e-6, 0]}"), 42,
+               "{fibre: 0, node: 0, fix: [z]}");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:9: boundary[1]: component z of this node is already held by boundary[0]");
 }
 
 TEST(CaseFileErrors, ComponentHeldTwiceInBlockStyle) {
@@ -481,23 +501,25 @@ boundary:
 TEST(CaseFileErrors, FixTokenNotAllowed) {
   std::string text = kSmallCase;
   text.replace(text.find("fix: all"), 8, "fix: [x, rotate]");
-  EXPECT_EQ(error_of(text),
-            "case.yaml:8: boundary[0].fix[1]: must be one of: all, position, section, x, y, z, g1x, g1y, g1z, g2x, "
-            "g2y, g2z; got 'rotate'");
+  EXPECT_EQ(error_of(text), "case.yaml:8: boundary[0].fix[1]: must be one of: all, position, "
+                            "section, x, y, z, g1x, g1y, g1z, g2x, "
+                            "g2y, g2z; got 'rotate'");
   text = kSmallCase;
   text.replace(text.find("fix: all"), 8, "fix: al");
-  EXPECT_EQ(error_of(text),
-            "case.yaml:8: boundary[0].fix: must be one of: all, position, section, x, y, z, g1x, g1y, g1z, g2x, "
-            "g2y, g2z; got 'al' (did you mean 'all'?)");
+  EXPECT_EQ(error_of(text), "case.yaml:8: boundary[0].fix: must be one of: all, position, section, "
+                            "x, y, z, g1x, g1y, g1z, g2x, "
+                            "g2y, g2z; got 'al' (did you mean 'all'?)");
   text = kSmallCase;
   text.replace(text.find("fix: all"), 8, "fix: []");
-  EXPECT_EQ(error_of(text), "case.yaml:8: boundary[0].fix: expected 'all' or a non-empty list of components");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:8: boundary[0].fix: expected 'all' or a non-empty list of components");
 }
 
 TEST(CaseFileErrors, PointListWithOnePoint) {
   std::string text = kSmallCase;
   text.replace(text.find("[[0, 0, 0], [1, 0, 0]]"), 22, "[[0, 0, 0]]");
-  EXPECT_EQ(error_of(text), "case.yaml:5: fibres.list[0].points: expected a list of at least 2 points [x, y, z]");
+  EXPECT_EQ(error_of(text),
+            "case.yaml:5: fibres.list[0].points: expected a list of at least 2 points [x, y, z]");
 }
 
 TEST(CaseFileErrors, RepeatedPoint) {
@@ -509,7 +531,8 @@ TEST(CaseFileErrors, RepeatedPoint) {
         - [1, 0, 0]
         - [1, 0, 0]
 )"),
-            "case.yaml:7: fibres.list[0].points[2]: repeats the previous point (a fibre segment must have a length)");
+            "case.yaml:7: fibres.list[0].points[2]: repeats the previous point (a fibre segment "
+            "must have a length)");
 }
 
 TEST(CaseFileErrors, FibreThatFoldsBackOnItself) {
@@ -552,14 +575,18 @@ boundary:
         - [1, 0, 0]
 )"),
             "case.yaml:5: fibres.list[0].points[0]: expected a list of 3 numbers");
-  EXPECT_EQ(error_of("fibres:\n  radius: 0.1\n  list:\n    - points: [[0, 0, 0], [1, 0, 0]]\nboundary:\n  -\n"),
+  EXPECT_EQ(error_of("fibres:\n  radius: 0.1\n  list:\n    - points: [[0, 0, 0], [1, 0, "
+                     "0]]\nboundary:\n  -\n"),
             "case.yaml:6: boundary[0]: give exactly one of 'end' (start|end) or 'node' (an index)");
 }
 
 TEST(CaseFileErrors, NotYaml) {
-  EXPECT_EQ(error_of("fibres: [unclosed"), "case.yaml:1: parse error: end of sequence flow not found");
-  EXPECT_EQ(error_of("fibres:\n  list: [\n"), "case.yaml:2: parse error: end of sequence flow not found");
-  EXPECT_EQ(error_of("fibres:\n  radius: 1\n list: 2\n"), "case.yaml:3: parse error: end of map not found");
+  EXPECT_EQ(error_of("fibres: [unclosed"),
+            "case.yaml:1: parse error: end of sequence flow not found");
+  EXPECT_EQ(error_of("fibres:\n  list: [\n"),
+            "case.yaml:2: parse error: end of sequence flow not found");
+  EXPECT_EQ(error_of("fibres:\n  radius: 1\n list: 2\n"),
+            "case.yaml:3: parse error: end of map not found");
   EXPECT_EQ(error_of("fibres:\n\tlist: 1\n"), "case.yaml:2: parse error: illegal map value");
 }
 
@@ -572,7 +599,8 @@ TEST(CaseFileErrors, EmptyOrNotAMap) {
 
 TEST(CaseFileErrors, OverriddenValuesReportSet) {
   EXPECT_EQ(input_error_of([&] { parse(kSmallCase, {"material.youngs_modulus=3"}); }),
-            "--set: material.youngs_modulus: unknown key 'youngs_modulus' (did you mean 'young_modulus'?); allowed: "
+            "--set: material.youngs_modulus: unknown key 'youngs_modulus' (did you mean "
+            "'young_modulus'?); allowed: "
             "young_modulus, poisson_ratio");
   EXPECT_EQ(input_error_of([&] { parse(kSmallCase, {"loading.increments=0"}); }),
             "--set: loading.increments: must be in [1, 1e+08], got 0");
@@ -582,7 +610,8 @@ TEST(CaseFileErrors, EveryMessageIsOneLine) {
   const std::vector<std::string> bad = {
       "fibres: [unclosed",
       "fibres:\n  radius: \"a\nb\"\n  list: []\n",
-      "material: {young_modulus: \"1\\n2\"}\nfibres: {radius: 0.1, list: [{points: [[0,0,0],[1,0,0]]}]}\n",
+      "material: {young_modulus: \"1\\n2\"}\nfibres: {radius: 0.1, list: [{points: "
+      "[[0,0,0],[1,0,0]]}]}\n",
       "\"bad\\nkey\": 1\n",
   };
   for (const std::string& text : bad) {
@@ -596,7 +625,7 @@ TEST(CaseFileErrors, EveryMessageIsOneLine) {
 // ---- load_case ----------------------------------------------------------------------------
 
 class TemporaryFolder {
- public:
+public:
   TemporaryFolder()
       : path_(std::filesystem::temp_directory_path() /
               ("entangle_test_case_file_" + std::to_string(::getpid()) + "_" +
@@ -617,7 +646,7 @@ class TemporaryFolder {
   }
   std::string file(const std::string& name) const { return (path_ / name).string(); }
 
- private:
+private:
   std::filesystem::path path_;
 };
 
@@ -633,7 +662,8 @@ TEST(LoadCase, ReadsAFileAndAppliesOverrides) {
 TEST(LoadCase, ErrorsNameTheFile) {
   const TemporaryFolder folder;
   const std::string file = folder.write("case.yaml", "fibres: [unclosed\n");
-  EXPECT_EQ(input_error_of([&] { load_case(file, {}); }), file + ":1: parse error: end of sequence flow not found");
+  EXPECT_EQ(input_error_of([&] { load_case(file, {}); }),
+            file + ":1: parse error: end of sequence flow not found");
   const std::string missing = folder.file("missing.yaml");
   EXPECT_EQ(input_error_of([&] { load_case(missing, {}); }), missing + ": cannot open file");
   const std::string good = folder.write("good.yaml", kSmallCase);
@@ -655,7 +685,8 @@ void expect_same_spec(const CaseSpec& a, const CaseSpec& b) {
     EXPECT_EQ(a.fibres[i].elements, b.fibres[i].elements);
     EXPECT_EQ(a.fibres[i].radius, b.fibres[i].radius);
     ASSERT_EQ(a.fibres[i].points.size(), b.fibres[i].points.size());
-    for (std::size_t k = 0; k < a.fibres[i].points.size(); ++k) EXPECT_EQ(a.fibres[i].points[k], b.fibres[i].points[k]);
+    for (std::size_t k = 0; k < a.fibres[i].points.size(); ++k)
+      EXPECT_EQ(a.fibres[i].points[k], b.fibres[i].points[k]);
   }
   ASSERT_EQ(a.boundary.size(), b.boundary.size());
   for (std::size_t i = 0; i < a.boundary.size(); ++i) {
@@ -735,5 +766,5 @@ TEST(CaseFileRoundTrip, ResolvedYamlIsStable) {
   EXPECT_EQ(std::string(first.c_str()), std::string(second.c_str()));
 }
 
-}  // namespace
-}  // namespace entangle::io
+} // namespace
+} // namespace entangle::io

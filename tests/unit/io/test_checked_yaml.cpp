@@ -45,7 +45,7 @@ std::string input_error_of(const std::function<void()>& action) {
 
 /// A file under the temporary folder that is removed when the test ends.
 class TemporaryFile {
- public:
+public:
   TemporaryFile(const std::string& name, const std::string& contents)
       : path_(std::filesystem::temp_directory_path() /
               ("entangle_test_checked_yaml_" + std::to_string(::getpid()) + "_" + name)) {
@@ -61,14 +61,13 @@ class TemporaryFile {
 
   std::string path() const { return path_.string(); }
 
- private:
+private:
   std::filesystem::path path_;
 };
 
-const std::string kMaterial =
-    "material:\n"                // line 1
-    "  young_modulus: 2.1e11\n"  // line 2
-    "  poisson_ratio: 0.3\n";    // line 3
+const std::string kMaterial = "material:\n"               // line 1
+                              "  young_modulus: 2.1e11\n" // line 2
+                              "  poisson_ratio: 0.3\n";   // line 3
 
 // ---- Range --------------------------------------------------------------------------------
 
@@ -116,8 +115,8 @@ TEST(ClosestMatch, FindsTyposAndPrefixesOnly) {
   const std::vector<std::string> keys = {"young_modulus", "poisson_ratio", "density"};
   EXPECT_EQ(closest_match("youngs_modulus", keys), "young_modulus");
   EXPECT_EQ(closest_match("poison_ration", keys), "poisson_ratio");
-  EXPECT_EQ(closest_match("young", keys), "young_modulus");    // a prefix
-  EXPECT_EQ(closest_match("density_kg_m3", keys), "density");  // starts with a key
+  EXPECT_EQ(closest_match("young", keys), "young_modulus");   // a prefix
+  EXPECT_EQ(closest_match("density_kg_m3", keys), "density"); // starts with a key
   EXPECT_EQ(closest_match("temperature", keys), std::nullopt);
   EXPECT_EQ(closest_match("", keys), std::nullopt);
   EXPECT_EQ(closest_match("anything", {}), std::nullopt);
@@ -173,14 +172,13 @@ TEST(LoadYaml, ErrorsInAFileNameTheFile) {
 // ---- Happy paths --------------------------------------------------------------------------
 
 TEST(CheckedNode, ReadsNestedValues) {
-  const CheckedNode root = parse(kMaterial +
-                                 "solver:\n"
-                                 "  type: iterative\n"
-                                 "  max_iterations: 200\n"
-                                 "  verbose: true\n"
-                                 "  name: run 1\n"
-                                 "gravity: [0, 0, -9.81]\n"
-                                 "loads: []\n");
+  const CheckedNode root = parse(kMaterial + "solver:\n"
+                                             "  type: iterative\n"
+                                             "  max_iterations: 200\n"
+                                             "  verbose: true\n"
+                                             "  name: run 1\n"
+                                             "gravity: [0, 0, -9.81]\n"
+                                             "loads: []\n");
   root.expect_keys({"material", "solver", "gravity", "loads"});
   const CheckedNode material = root.at("material");
   material.expect_keys({"young_modulus", "poisson_ratio"});
@@ -221,16 +219,15 @@ TEST(CheckedNode, OptionalKeysFallBackToDefaults) {
 }
 
 TEST(CheckedNode, AcceptsYamlNumberSpellings) {
-  const CheckedNode root = parse(
-      "values: [1e4, 1.0e-3, -2, +3, .5, 7., 0, 1E+2, 2.5e-400]\n"
-      "counts: [12, -4, +5, 1e4, 3.0]\n");
+  const CheckedNode root = parse("values: [1e4, 1.0e-3, -2, +3, .5, 7., 0, 1E+2, 2.5e-400]\n"
+                                 "counts: [12, -4, +5, 1e4, 3.0]\n");
   EXPECT_EQ(root.at("values").as_double_list(),
             (std::vector<double>{1e4, 1e-3, -2, 3, 0.5, 7, 0, 100, 0}));
   const CheckedNode counts = root.at("counts");
   EXPECT_EQ(counts[0].as_int(), 12);
   EXPECT_EQ(counts[1].as_int(), -4);
   EXPECT_EQ(counts[2].as_int(), 5);
-  EXPECT_EQ(counts[3].as_int(), 10000);  // integral values written as floats are integers
+  EXPECT_EQ(counts[3].as_int(), 10000); // integral values written as floats are integers
   EXPECT_EQ(counts[4].as_int(Range::positive()), 3);
 }
 
@@ -276,10 +273,9 @@ TEST(CheckedNode, AssigningAViewLeavesTheDocumentAlone) {
 // ---- Key errors ---------------------------------------------------------------------------
 
 TEST(CheckedNodeErrors, UnknownKeyWithHint) {
-  const CheckedNode root = parse(
-      "material:\n"
-      "  poisson_ratio: 0.3\n"
-      "  youngs_modulus: 2e11\n");
+  const CheckedNode root = parse("material:\n"
+                                 "  poisson_ratio: 0.3\n"
+                                 "  youngs_modulus: 2e11\n");
   EXPECT_EQ(input_error_of([&] {
               root.at("material").expect_keys({"young_modulus", "poisson_ratio"});
             }),
@@ -312,11 +308,10 @@ TEST(CheckedNodeErrors, MissingKeyAtTheRootHasNoPath) {
 }
 
 TEST(CheckedNodeErrors, DuplicateKey) {
-  const CheckedNode root = parse(
-      "material:\n"
-      "  young_modulus: 1\n"
-      "  poisson_ratio: 0.3\n"
-      "  young_modulus: 2\n");
+  const CheckedNode root = parse("material:\n"
+                                 "  young_modulus: 1\n"
+                                 "  poisson_ratio: 0.3\n"
+                                 "  young_modulus: 2\n");
   const CheckedNode material = root.at("material");
   const std::string expected = "case.yaml:4: material.young_modulus: duplicate key 'young_modulus'";
   EXPECT_EQ(input_error_of([&] {
@@ -347,12 +342,11 @@ TEST(CheckedNodeErrors, ExpectedANumber) {
 }
 
 TEST(CheckedNodeErrors, NullWhereANumberIsRequired) {
-  const CheckedNode root = parse(
-      "material:\n"
-      "  young_modulus:\n"
-      "\n"
-      "  poisson_ratio: ~\n"
-      "  nested: {density: }\n");
+  const CheckedNode root = parse("material:\n"
+                                 "  young_modulus:\n"
+                                 "\n"
+                                 "  poisson_ratio: ~\n"
+                                 "  nested: {density: }\n");
   const CheckedNode material = root.at("material");
   EXPECT_EQ(input_error_of([&] { material.get_double("young_modulus", Range::positive()); }),
             "case.yaml:2: material.young_modulus: expected a number, got null");
@@ -414,12 +408,11 @@ TEST(CheckedNodeErrors, ExpectedAList) {
 }
 
 TEST(CheckedNodeErrors, SequenceElementPaths) {
-  const CheckedNode root = parse(
-      "boundary:\n"
-      "  - fix: [x]\n"
-      "    node: 0\n"
-      "  - fix: [y]\n"
-      "    node: two\n");
+  const CheckedNode root = parse("boundary:\n"
+                                 "  - fix: [x]\n"
+                                 "    node: 0\n"
+                                 "  - fix: [y]\n"
+                                 "    node: two\n");
   const CheckedNode boundary = root.at("boundary");
   ASSERT_EQ(boundary.size(), 2u);
   EXPECT_EQ(boundary[1].at("fix").path(), "boundary[1].fix");
@@ -435,12 +428,11 @@ TEST(CheckedNodeErrors, SequenceElementPaths) {
 // ---- Value errors -------------------------------------------------------------------------
 
 TEST(CheckedNodeErrors, OutOfRange) {
-  const CheckedNode root = parse(
-      "contact:\n"
-      "  penalty: -3\n"
-      "  friction: 1.0e-3\n"
-      "  poisson_ratio: 0.5\n"
-      "  layers: 0\n");
+  const CheckedNode root = parse("contact:\n"
+                                 "  penalty: -3\n"
+                                 "  friction: 1.0e-3\n"
+                                 "  poisson_ratio: 0.5\n"
+                                 "  layers: 0\n");
   const CheckedNode contact = root.at("contact");
   EXPECT_EQ(input_error_of([&] { contact.get_double("penalty", Range::positive()); }),
             "case.yaml:2: contact.penalty: must be > 0, got -3");
@@ -623,5 +615,5 @@ TEST(ApplyOverride, FailedOverrideLeavesTheDocumentUnchanged) {
   EXPECT_TRUE(source->overridden_paths.empty());
 }
 
-}  // namespace
-}  // namespace entangle::io
+} // namespace
+} // namespace entangle::io

@@ -118,7 +118,9 @@ PolyData sample() {
   return data;
 }
 
-bool python_available() { return std::system("python3 --version > /dev/null 2>&1") == 0; }
+bool python_available() {
+  return std::system("python3 --version > /dev/null 2>&1") == 0;
+}
 
 bool well_formed_xml(const fs::path& path) {
   const std::string command =
@@ -128,7 +130,7 @@ bool well_formed_xml(const fs::path& path) {
 }
 
 class VtkWriterTest : public ::testing::Test {
- protected:
+protected:
   void SetUp() override {
     const auto* info = ::testing::UnitTest::GetInstance()->current_test_info();
     const auto stamp = std::chrono::steady_clock::now().time_since_epoch().count();
@@ -275,7 +277,7 @@ TEST_F(VtkWriterTest, CellDataMustHaveOneTuplePerCell) {
   const fs::path path = dir_ / "bad.vtp";
   {
     PolyData data = sample();
-    data.cell_data[1].values.resize(4);  // two tuples for three cells
+    data.cell_data[1].values.resize(4); // two tuples for three cells
     EXPECT_THROW(write_vtp(path.string(), data), std::runtime_error);
   }
   {
@@ -439,4 +441,4 @@ TEST_F(VtkWriterTest, PvdRejectsNonFiniteTimeAndBadPath) {
   EXPECT_TRUE(files_in_dir().empty());
 }
 
-}  // namespace
+} // namespace

@@ -15,7 +15,8 @@ namespace {
 
 TEST(FibreModel, MeshesPolylinesWithOrthonormalTwistFreeFrames) {
   const std::vector<Vec3> polyline{{0, 0, 0}, {1, 0, 0}, {1, 1, 0}, {1, 1, 2}};
-  const FibreModel model({{polyline, 8, 0.05}, {{{0, 0, 1}, {0, 2, 1}}, 3, 0.02}}, beam::Material{});
+  const FibreModel model({{polyline, 8, 0.05}, {{{0, 0, 1}, {0, 2, 1}}, 3, 0.02}},
+                         beam::Material{});
   ASSERT_EQ(model.n_nodes(), 9 + 4);
   ASSERT_EQ(model.elements().size(), 8u + 3u);
   const Fibre& f = model.fibres()[0];
@@ -42,7 +43,7 @@ TEST(BoundaryConditions, PrescribedValuesAndFreeNumbering) {
   clamp.prescribed.fill(true);
   NodeCondition end;
   end.node = 2;
-  end.prescribed[1] = true;  // y
+  end.prescribed[1] = true; // y
   end.displacement = Vec3(0, 0.5, 0);
   for (int k = 3; k < 9; ++k) end.prescribed[static_cast<std::size_t>(k)] = true;
   end.rotation = Vec3(0.5 * 3.141592653589793, 0, 0);
@@ -60,7 +61,8 @@ TEST(BoundaryConditions, PrescribedValuesAndFreeNumbering) {
 TEST(FibreProblem, AssemblyIsBitwiseIndependentOfThreads) {
   // 1500 elements: more than one block of parallel kernels.
   std::vector<FibreGeometry> fibres;
-  for (int f = 0; f < 15; ++f) fibres.push_back({{Vec3(0, 0.1 * f, 0), Vec3(1, 0.1 * f, 0.2)}, 100, 0.01});
+  for (int f = 0; f < 15; ++f)
+    fibres.push_back({{Vec3(0, 0.1 * f, 0), Vec3(1, 0.1 * f, 0.2)}, 100, 0.01});
   const FibreModel model(fibres, beam::Material{1e4, 0.3});
   std::vector<NodeCondition> conditions;
   for (const auto& f : model.fibres()) {
@@ -89,5 +91,5 @@ TEST(FibreProblem, AssemblyIsBitwiseIndependentOfThreads) {
     ASSERT_EQ(tangent_one.valuePtr()[k], two.tangent->valuePtr()[k]) << "entry " << k;
 }
 
-}  // namespace
-}  // namespace entangle::model
+} // namespace
+} // namespace entangle::model

@@ -42,7 +42,8 @@ TEST(SparseAssembler, MatchesDenseAssemblyAndSkipsRemovedUnknowns) {
     EXPECT_LT((Eigen::MatrixXd(assembler.matrix()) - dense).norm(), 1e-14 * dense.norm());
   }
   // Every diagonal entry is in the pattern, even for an unknown no element touches.
-  for (int i = 0; i < n; ++i) EXPECT_TRUE(assembler.matrix().coeff(i, i) == assembler.matrix().coeff(i, i));
+  for (int i = 0; i < n; ++i)
+    EXPECT_TRUE(assembler.matrix().coeff(i, i) == assembler.matrix().coeff(i, i));
 }
 
 SparseMatrix tridiagonal(int n, double diagonal) {
@@ -80,8 +81,9 @@ TEST(DirectSolver, CholeskyForPositiveDefiniteLuOtherwise) {
 /// Independent hardening springs: r_i = k_i u_i + c u_i^3 - t f_i. Optionally refuses
 /// (non-finite residual) any state with t > `wall` or any increment longer than `max_jump`.
 class SpringProblem final : public IncrementalProblem {
- public:
-  explicit SpringProblem(double wall = 2.0, double max_jump = 2.0) : wall_(wall), max_jump_(max_jump) {}
+public:
+  explicit SpringProblem(double wall = 2.0, double max_jump = 2.0)
+      : wall_(wall), max_jump_(max_jump) {}
   int size() const override { return 3; }
   Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
     Evaluation ev;
@@ -107,11 +109,12 @@ class SpringProblem final : public IncrementalProblem {
   double exact(int i, double t) const {
     // Newton on the scalar cubic, from a good start.
     double x = t * f_(i) / k_(i);
-    for (int it = 0; it < 100; ++it) x -= (k_(i) * x + c_ * x * x * x - t * f_(i)) / (k_(i) + 3 * c_ * x * x);
+    for (int it = 0; it < 100; ++it)
+      x -= (k_(i) * x + c_ * x * x * x - t * f_(i)) / (k_(i) + 3 * c_ * x * x);
     return x;
   }
 
- private:
+private:
   Eigen::Vector3d k_{1.0, 2.0, 0.5};
   Eigen::Vector3d f_{10.0, -5.0, 3.0};
   double c_ = 4.0;
@@ -139,11 +142,11 @@ TEST(IncrementalSolver, ReachesTheExactSolutionOfANonlinearProblem) {
 }
 
 TEST(IncrementalSolver, CutsBackWhenAStepIsTooLongAndGrowsAgain) {
-  SpringProblem problem(2.0, 0.06);  // increments longer than 0.06 fail
+  SpringProblem problem(2.0, 0.06); // increments longer than 0.06 fail
   auto linear = make_direct_solver();
   VecX u = VecX::Zero(3);
   SolverSettings s;
-  s.increments = 4;  // step 0.25: three cut-backs to 0.03125, the first step that passes
+  s.increments = 4; // step 0.25: three cut-backs to 0.03125, the first step that passes
   int first_cutbacks = -1;
   double last_t = 0.0, largest_step = 0.0;
   solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
@@ -160,7 +163,7 @@ TEST(IncrementalSolver, CutsBackWhenAStepIsTooLongAndGrowsAgain) {
 }
 
 TEST(IncrementalSolver, StopsWithAClearErrorAndKeepsTheLastConvergedState) {
-  SpringProblem problem(0.5);  // nothing beyond t = 0.5 can be evaluated
+  SpringProblem problem(0.5); // nothing beyond t = 0.5 can be evaluated
   auto linear = make_direct_solver();
   VecX u = VecX::Zero(3);
   SolverSettings s;
@@ -168,15 +171,17 @@ TEST(IncrementalSolver, StopsWithAClearErrorAndKeepsTheLastConvergedState) {
   s.min_step = 1e-3;
   double last_t = 0.0;
   try {
-    solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) { last_t = r.load_factor; });
+    solve_incrementally(problem, u, s, *linear,
+                        [&](const IncrementReport& r) { last_t = r.load_factor; });
     FAIL() << "expected a SolverError";
   } catch (const SolverError& e) {
-    EXPECT_NE(std::string(e.what()).find("cannot go past load factor 0.5"), std::string::npos) << e.what();
+    EXPECT_NE(std::string(e.what()).find("cannot go past load factor 0.5"), std::string::npos)
+        << e.what();
     EXPECT_NE(std::string(e.what()).find("loading.min_step"), std::string::npos) << e.what();
   }
   EXPECT_EQ(last_t, 0.5);
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(u(i), problem.exact(i, 0.5), 1e-10);
 }
 
-}  // namespace
-}  // namespace entangle::solver
+} // namespace
+} // namespace entangle::solver

@@ -44,7 +44,7 @@ struct EllipticKE {
 inline EllipticKE elliptic_ke_agm(double m, double m1) {
   double a = 1.0;
   double b = std::sqrt(m1);
-  double sum = 0.5 * m;  // n = 0 term: 2^-1 c_0^2
+  double sum = 0.5 * m; // n = 0 term: 2^-1 c_0^2
   double weight = 0.5;
   // Convergence is quadratic: c_{n+1} = c_n^2 / (4 a_{n+1}), so a handful of iterations reach
   // round-off for any m < 1; 64 is a guard against a NaN slipping through, never reached.
@@ -69,7 +69,7 @@ inline void require_domain(bool condition, const std::string& message) {
   if (!condition) throw std::domain_error("entangle::reference: " + message);
 }
 
-}  // namespace detail
+} // namespace detail
 
 /// Complete elliptic integral of the first kind, K(m) = int_0^{pi/2} dphi / sqrt(1 - m sin^2 phi),
 /// with the *parameter* m = k^2 (not the modulus k; std::comp_ellint_1 takes the modulus).
@@ -99,9 +99,9 @@ inline double elliptic_e(double m) {
 
 /// Tip of the exact inextensible elastica of a cantilever under a dead transverse tip force.
 struct CantileverTipLoad {
-  double u_over_l;      ///< axial shortening of the tip / L (>= 0)
-  double w_over_l;      ///< transverse tip deflection / L, in the direction of the force
-  double tip_rotation;  ///< rotation of the tip tangent, radians, in [0, pi/2)
+  double u_over_l;     ///< axial shortening of the tip / L (>= 0)
+  double w_over_l;     ///< transverse tip deflection / L, in the direction of the force
+  double tip_rotation; ///< rotation of the tip tangent, radians, in [0, pi/2)
 };
 
 /// Large-deflection cantilever, dead tip load (VALIDATION.md B1; Bisshopp & Drucker, Q. Appl.
@@ -133,7 +133,7 @@ inline CantileverTipLoad elastica_tip_load(double lambda) {
 
   const int steps = 2000 * static_cast<int>(std::ceil(std::sqrt(std::max(lambda, 10.0) / 10.0)));
   const double h = 1.0 / steps;
-  using State = std::array<double, 4>;  // theta, theta', u, w
+  using State = std::array<double, 4>; // theta, theta', u, w
   const auto rhs = [lambda](const State& y) -> State {
     const double half_sin = std::sin(0.5 * y[0]);
     // 1 - cos(theta) written as 2 sin^2(theta/2): no cancellation for small rotations.
@@ -168,8 +168,8 @@ inline CantileverTipLoad elastica_tip_load(double lambda) {
     return turned_at < 1.0 ? -(1.0 - turned_at) : y[1];
   };
 
-  double lo = 0.0;                             // residual < 0: theta'(1) = -lambda at a = 0
-  double hi = 1.01 * std::sqrt(2.0 * lambda);  // above the separatrix: theta' > 0 throughout
+  double lo = 0.0;                            // residual < 0: theta'(1) = -lambda at a = 0
+  double hi = 1.01 * std::sqrt(2.0 * lambda); // above the separatrix: theta' > 0 throughout
   // Bisection to adjacent doubles (about 60 halvings); the residual is cheap enough that
   // robustness beats the speed of a secant method here.
   for (int i = 0; i < 200; ++i) {
@@ -206,7 +206,7 @@ inline double beam_column_cantilever_tip_deflection(double axial_p, double later
   detail::require_domain(axial_p < p_cr,
                          "beam_column_cantilever_tip_deflection: axial load must be < Pcr");
   const double linear = lateral_h * length * length * length / (3.0 * ei);
-  const double u = axial_p * length * length / ei;  // (k L)^2, negative in tension
+  const double u = axial_p * length * length / ei; // (k L)^2, negative in tension
   double g = 0.0;
   if (std::abs(u) < 0.01) {
     // 3 (tan x - x) / x^3 = 1 + 2/5 u + 17/105 u^2 + 62/945 u^3 + 1382/51975 u^4
@@ -226,9 +226,9 @@ inline double beam_column_cantilever_tip_deflection(double axial_p, double later
 
 /// Tip of the postbuckled inextensible elastica of a cantilever under an axial dead load.
 struct BuckledCantilever {
-  double modulus_p;     ///< p = sin(alpha / 2), the modulus of the elliptic integrals
-  double tip_rotation;  ///< alpha, rotation of the tip tangent, radians, in [0, pi)
-  double tip_lateral;   ///< lateral tip deflection delta = 2 p L / K(p^2), >= 0
+  double modulus_p;    ///< p = sin(alpha / 2), the modulus of the elliptic integrals
+  double tip_rotation; ///< alpha, rotation of the tip tangent, radians, in [0, pi)
+  double tip_lateral;  ///< lateral tip deflection delta = 2 p L / K(p^2), >= 0
   /// L - x_tip = 2 L (1 - E(p^2) / K(p^2)); exceeds L (tip behind the clamp) once 2 E < K,
   /// i.e. alpha > 2.2813 (130.7 deg), P/Pcr > 2.1834.
   double tip_axial_shortening;
@@ -264,7 +264,7 @@ inline BuckledCantilever buckled_cantilever(double load_over_critical, double le
                          "buckled_cantilever: P/Pcr must be >= 1 for a buckled equilibrium");
   if (load_over_critical == 1.0) return {0.0, 0.0, 0.0, 0.0};
 
-  const double target = 1.0 / std::sqrt(load_over_critical);  // AGM(1, p') sought
+  const double target = 1.0 / std::sqrt(load_over_critical); // AGM(1, p') sought
   const auto agm = [](double b) {
     double a = 1.0;
     for (int n = 0; n < 64 && a - b > 0.5 * DBL_EPSILON * a; ++n) {
@@ -274,16 +274,16 @@ inline BuckledCantilever buckled_cantilever(double load_over_critical, double le
     }
     return a;
   };
-  double lo = std::log(DBL_MIN);  // log p'
-  double hi = 0.0;                // p' = 1: AGM = 1 > target
+  double lo = std::log(DBL_MIN); // log p'
+  double hi = 0.0;               // p' = 1: AGM = 1 > target
   detail::require_domain(agm(DBL_MIN) < target, "buckled_cantilever: P/Pcr too large");
   for (int i = 0; i < 200; ++i) {
     const double mid = 0.5 * (lo + hi);
     if (mid <= lo || mid >= hi) break;
     (agm(std::exp(mid)) < target ? lo : hi) = mid;
   }
-  const double pc = std::exp(0.5 * (lo + hi));          // p' = cos(alpha/2)
-  const double p = std::sqrt((1.0 - pc) * (1.0 + pc));  // sin(alpha/2), no cancellation in 1-p'^2
+  const double pc = std::exp(0.5 * (lo + hi));         // p' = cos(alpha/2)
+  const double p = std::sqrt((1.0 - pc) * (1.0 + pc)); // sin(alpha/2), no cancellation in 1-p'^2
   const detail::EllipticKE ke = detail::elliptic_ke_agm(p * p, pc * pc);
   return {p, 2.0 * std::atan2(p, pc), 2.0 * p * length / ke.k,
           2.0 * length * ke.one_minus_e_over_k};
@@ -310,4 +310,4 @@ inline double timoshenko_shear_coefficient_circle(double nu) {
   return 6.0 * (1.0 + nu) / (7.0 + 6.0 * nu);
 }
 
-}  // namespace entangle::reference
+} // namespace entangle::reference

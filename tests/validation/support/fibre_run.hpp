@@ -42,7 +42,8 @@ inline model::NodeCondition load(int node, const Vec3& force) {
 }
 
 /// Runs to load factor 1 (throws SolverError if it cannot).
-inline FibreRunResult run_fibres(const model::FibreModel& model, const std::vector<model::NodeCondition>& conditions,
+inline FibreRunResult run_fibres(const model::FibreModel& model,
+                                 const std::vector<model::NodeCondition>& conditions,
                                  const solver::SolverSettings& settings) {
   const model::BoundaryConditions boundary(model, conditions);
   model::FibreProblem problem(model, boundary);
@@ -56,7 +57,8 @@ inline FibreRunResult run_fibres(const model::FibreModel& model, const std::vect
   result.state = problem.state();
   result.energy = problem.elastic_energy();
   for (int i = 0; i < static_cast<int>(conditions.size()); ++i)
-    result.reactions.push_back(boundary.reaction(i, problem.internal_force(), problem.external_force(), problem.state()));
+    result.reactions.push_back(
+        boundary.reaction(i, problem.internal_force(), problem.external_force(), problem.state()));
   return result;
 }
 
@@ -66,12 +68,18 @@ inline model::FibreGeometry straight_fibre(double length, double radius, int ele
   return {{Vec3::Zero(), length * direction}, elements, radius};
 }
 
-inline double second_moment(double radius) { return std::numbers::pi * std::pow(radius, 4) / 4.0; }
-inline double area(double radius) { return std::numbers::pi * radius * radius; }
+inline double second_moment(double radius) {
+  return std::numbers::pi * std::pow(radius, 4) / 4.0;
+}
+inline double area(double radius) {
+  return std::numbers::pi * radius * radius;
+}
 
-inline Vec3 node_position(const VecX& state, int node) { return state.segment<3>(model::dof_index(node, 0)); }
+inline Vec3 node_position(const VecX& state, int node) {
+  return state.segment<3>(model::dof_index(node, 0));
+}
 inline Vec3 director(const VecX& state, int node, int which) {
   return state.segment<3>(model::dof_index(node, which == 1 ? 3 : 6));
 }
 
-}  // namespace entangle::validation
+} // namespace entangle::validation

@@ -136,8 +136,8 @@ ref::CantileverTipLoad bisshopp_drucker(double lambda) {
   const auto length_minus_one = [&](double q) {
     return (std::comp_ellint_1(q) - std::ellint_1(q, phi0(q))) / std::sqrt(lambda) - 1.0;
   };
-  double lo = 1.0 / std::sqrt(2.0);  // theta0 = 0: zero length
-  double hi = 1.0 - 1e-15;           // theta0 -> pi/2: length -> infinity
+  double lo = 1.0 / std::sqrt(2.0); // theta0 = 0: zero length
+  double hi = 1.0 - 1e-15;          // theta0 -> pi/2: length -> infinity
   for (int i = 0; i < 200; ++i) {
     const double mid = 0.5 * (lo + hi);
     if (mid <= lo || mid >= hi) break;
@@ -363,4 +363,4 @@ TEST(ShearCoefficient, CowperCircle) {
   EXPECT_THROW(ref::timoshenko_shear_coefficient_circle(0.6), std::invalid_argument);
 }
 
-}  // namespace
+} // namespace
