@@ -1,5 +1,6 @@
 #include "entangle/model/fibre_model.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -7,17 +8,14 @@
 
 namespace entangle::model {
 
-namespace {
-
-/// Points at `n_elements + 1` equally spaced arc lengths along a polyline.
-std::vector<Vec3> resample(const std::vector<Vec3>& polyline, int n_elements,
-                           std::vector<double>& s_out) {
+std::vector<Vec3> resample_polyline(const std::vector<Vec3>& polyline, int n_elements,
+                                    std::vector<double>* arc_length) {
   std::vector<double> cumulative(polyline.size(), 0.0);
   for (std::size_t i = 1; i < polyline.size(); ++i)
     cumulative[i] = cumulative[i - 1] + (polyline[i] - polyline[i - 1]).norm();
   const double total = cumulative.back();
   std::vector<Vec3> nodes;
-  s_out.clear();
+  if (arc_length) arc_length->clear();
   std::size_t segment = 0;
   for (int k = 0; k <= n_elements; ++k) {
     const double s = total * k / n_elements;
@@ -25,14 +23,12 @@ std::vector<Vec3> resample(const std::vector<Vec3>& polyline, int n_elements,
     const double span = cumulative[segment + 1] - cumulative[segment];
     const double t = std::clamp((s - cumulative[segment]) / span, 0.0, 1.0);
     nodes.push_back((1.0 - t) * polyline[segment] + t * polyline[segment + 1]);
-    s_out.push_back(s);
+    if (arc_length) arc_length->push_back(s);
   }
   nodes.front() = polyline.front();
   nodes.back() = polyline.back();
   return nodes;
 }
-
-} // namespace
 
 FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Material& material)
     : material_(material) {
@@ -50,7 +46,7 @@ FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Mat
     Fibre fibre;
     fibre.radius = geometry.radius;
     fibre.first_node = n_nodes_;
-    const std::vector<Vec3> nodes = resample(geometry.points, geometry.elements, fibre.arc_length);
+    const std::vector<Vec3> nodes = resample_polyline(geometry.points, geometry.elements, &fibre.arc_length);
     fibre.n_nodes = static_cast<int>(nodes.size());
     for (std::size_t k = 1; k < nodes.size(); ++k)
       if ((nodes[k] - nodes[k - 1]).norm() <= 1e-12 * fibre.arc_length.back())

@@ -18,6 +18,12 @@ struct FibreGeometry {
   double radius = 0.0;
 };
 
+/// Nodes of a polyline meshed into `n_elements` elements: `n_elements + 1` points equally
+/// spaced in arc length along it, the first and last exactly the polyline's ends. Fills
+/// `arc_length` (when given) with each node's arc length from the start.
+std::vector<Vec3> resample_polyline(const std::vector<Vec3>& polyline, int n_elements,
+                                    std::vector<double>* arc_length = nullptr);
+
 /// One meshed fibre: its nodes are `first_node .. first_node + n_nodes - 1`.
 struct Fibre {
   double radius = 0.0;
