@@ -7,7 +7,12 @@
 #include <spdlog/spdlog.h>
 #include <unistd.h>
 
+#include <nlohmann/json.hpp>
+#include <sys/wait.h>
+
+#include <cmath>
 #include <cstdio>
+#include <cstdlib>
 #include <filesystem>
 #include <string>
 #include <vector>
@@ -15,6 +20,8 @@
 #include "entangle/core/error.hpp"
 #include "entangle/core/version.hpp"
 #include "entangle/io/case_file.hpp"
+#include "entangle/io/fibre_output.hpp"
+#include "entangle/io/sample_file.hpp"
 #include "entangle/simulation/run.hpp"
 
 namespace {
@@ -28,6 +35,42 @@ std::string join_command_line(int argc, char** argv) {
     s += argv[i];
   }
   return s;
+}
+
+/// Renders OUTDIR/sample.json with scripts/plot_sample.py (matplotlib), found next to the
+/// sources this program was built from, or relative to the program.
+int plot_sample(const char* argv0, const std::string& folder, std::string png, int size) {
+  namespace fs = std::filesystem;
+  const fs::path json = fs::path(folder) / "sample.json";
+  if (!fs::is_regular_file(json)) {
+    std::fprintf(stderr, "error: %s: no such file (run entangle generate or entangle run first)\n", json.c_str());
+    return kExitInput;
+  }
+  std::vector<fs::path> candidates{fs::path(ENTANGLE_SOURCE_DIR) / "scripts" / "plot_sample.py"};
+  std::error_code ec;
+  const fs::path self = fs::canonical(fs::path(argv0), ec);
+  if (!ec) candidates.push_back(self.parent_path() / "../../../scripts/plot_sample.py");
+  fs::path script;
+  for (const auto& c : candidates)
+    if (fs::is_regular_file(c)) script = c;
+  if (script.empty()) {
+    std::fprintf(stderr, "error: scripts/plot_sample.py not found\n");
+    return 1;
+  }
+  // Debian's interpreter has matplotlib (python3-matplotlib); another python3 on PATH may not.
+  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+  if (png.empty()) png = (fs::path(folder) / "sample.png").string();
+  auto quote = [](const std::string& text) {
+    std::string q = "'";
+    for (char c : text) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+    return q + "'";
+  };
+  const std::string command = python + " " + quote(script.string()) + " " + quote(json.string()) + " -o " +
+                              quote(png) + " --size " + std::to_string(size);
+  const int status = std::system(command.c_str());
+  if (status != 0) return WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  std::fprintf(stderr, "written: %s\n", png.c_str());
+  return 0;
 }
 
 std::string format_eta(double seconds) {
@@ -65,6 +108,20 @@ int main(int argc, char** argv) {
   CLI::App* check = app.add_subcommand("check", "Validate a case file without running it");
   check->add_option("case", case_file, "Case file (YAML)")->required();
   check->add_option("--set", overrides, "Override a case key: --set key.path=value (repeatable)");
+  CLI::App* generate =
+      app.add_subcommand("generate", "Generate the sample of a case without simulating it");
+  generate->add_option("case", case_file, "Case file (YAML) with a sample: block")->required();
+  generate->add_option("-o,--output", output_dir, "Output folder (default: output.directory)");
+  generate->add_option("--set", overrides, "Override a case key: --set key.path=value");
+  CLI::App* plot = app.add_subcommand("plot", "Pictures: entangle plot sample OUTDIR");
+  std::string plot_what;
+  std::string plot_dir;
+  std::string plot_png;
+  int plot_size = 1200;
+  plot->add_option("what", plot_what, "What to draw: sample")->required()->check(CLI::IsMember({"sample"}));
+  plot->add_option("folder", plot_dir, "An output folder holding sample.json")->required();
+  plot->add_option("-o,--output", plot_png, "PNG file (default: FOLDER/sample.png)");
+  plot->add_option("--size", plot_size, "Image size in pixels")->check(CLI::Range(64, 10000));
 
   try {
     app.parse(argc, argv);
@@ -80,6 +137,8 @@ int main(int argc, char** argv) {
   spdlog::set_level(quiet ? spdlog::level::err
                           : (verbose ? spdlog::level::debug : spdlog::level::info));
 
+  if (plot->parsed()) return plot_sample(argv[0], plot_dir, plot_png, plot_size);
+
   entangle::io::CaseSpec spec;
   try {
     spec = entangle::io::load_case(case_file, overrides);
@@ -91,6 +150,36 @@ int main(int argc, char** argv) {
     spdlog::info("{}: ok ({} fibre{}, {} boundary entr{})", case_file, spec.fibres.size(),
                  spec.fibres.size() == 1 ? "" : "s", spec.boundary.size(),
                  spec.boundary.size() == 1 ? "y" : "ies");
+    return 0;
+  }
+
+  if (generate->parsed()) {
+    if (!spec.sample) {
+      spdlog::error("error: {}: the case has no sample: block to generate", case_file);
+      return kExitInput;
+    }
+    const std::string dir = output_dir.empty() ? spec.output.directory : output_dir;
+    try {
+      std::filesystem::create_directories(dir);
+      const auto stats =
+          entangle::io::write_sample_outputs(dir, spec.sample->sample, spec.sample->parameters.near_distance);
+      YAML::Emitter emitter;
+      emitter << entangle::io::to_yaml(spec);
+      entangle::io::write_text_atomically(dir + "/case.resolved.yaml", std::string(emitter.c_str()) + "\n");
+      nlohmann::json meta = {{"program", "entangle"},
+                             {"version", entangle::version()},
+                             {"git_commit", entangle::git_commit()},
+                             {"command_line", join_command_line(argc, argv)},
+                             {"case_file", case_file},
+                             {"exit_status", 0}};
+      if (spec.sample->sample.parameters) meta["seed"] = spec.sample->sample.parameters->seed;
+      entangle::io::write_text_atomically(dir + "/metadata.json", meta.dump(2) + "\n");
+      spdlog::info("{}", entangle::io::stats_summary(spec.sample->sample, stats));
+      spdlog::info("written: {0}/sample.json, {0}/sample.vtp, {0}/sample_stats.json", dir);
+    } catch (const std::exception& e) {
+      spdlog::error("error: {}", e.what());
+      return 1;
+    }
     return 0;
   }
 

@@ -4,10 +4,12 @@
 
 #include <array>
 #include <cmath>
+#include <filesystem>
 #include <map>
 #include <set>
 
 #include "entangle/core/error.hpp"
+#include "entangle/io/sample_file.hpp"
 
 namespace entangle::io {
 
@@ -31,6 +33,69 @@ std::vector<int> fix_token_components(const CheckedNode& token_node) {
 Vec3 as_vec3(const CheckedNode& node) {
   const auto a = node.as_array<3>();
   return Vec3(a[0], a[1], a[2]);
+}
+
+sample::Interval parse_interval(const CheckedNode& node, const Range& range) {
+  const auto v = node.as_array<2>();
+  for (std::size_t k = 0; k < 2; ++k)
+    if (!range.contains(v[k])) node[k].fail("must be " + range.describe() + fmt::format(", got {}", v[k]));
+  if (v[0] > v[1]) node.fail(fmt::format("expected [min, max] with min <= max, got [{}, {}]", v[0], v[1]));
+  return {v[0], v[1]};
+}
+
+void parse_sample(const CheckedNode& node, CaseSpec& spec) {
+  SampleSpec s;
+  sample::SampleParameters& p = s.parameters;
+  if (node.has("file")) {
+    node.expect_keys({"file", "element_length", "near_distance"});
+    s.file = node.at("file").as_string();
+    std::filesystem::path path(s.file);
+    if (path.is_relative()) path = std::filesystem::path(spec.file).parent_path() / path;
+    s.resolved_file = path.string();
+    p.element_length = node.get_double("element_length", p.element_length, Range::positive());
+    p.near_distance = node.get_double("near_distance", p.near_distance, Range::non_negative());
+    try {
+      s.sample = read_sample_file(s.resolved_file, p.element_length);
+    } catch (const InputError& e) {
+      node.at("file").fail(e.what());
+    }
+  } else {
+    node.expect_keys({"box", "radius", "volume_fraction", "segment_length", "torsion_angle_deg",
+                      "bending_angle_deg", "seed", "element_length", "clearance",
+                      "min_curvature_radius", "min_fibre_length", "max_attempts", "near_distance"});
+    if (auto box = node.find("box")) {
+      const auto b = box->as_array<3>();
+      for (std::size_t k = 0; k < 3; ++k)
+        if (!(b[k] > 0.0)) (*box)[k].fail(fmt::format("must be > 0, got {}", b[k]));
+      p.box = Vec3(b[0], b[1], b[2]);
+    }
+    p.radius = node.get_double("radius", p.radius, Range::positive());
+    p.volume_fraction = node.get_double("volume_fraction", p.volume_fraction, Range{0.0, 0.3, false, true});
+    if (auto v = node.find("segment_length")) p.segment_length = parse_interval(*v, Range::positive());
+    if (auto v = node.find("torsion_angle_deg")) p.torsion_angle_deg = parse_interval(*v, Range::closed(-360, 360));
+    if (auto v = node.find("bending_angle_deg")) p.bending_angle_deg = parse_interval(*v, Range::closed(0, 180));
+    p.seed = static_cast<std::uint64_t>(node.get_int("seed", static_cast<long long>(p.seed), Range::closed(0, 9007199254740992.0)));
+    p.element_length = node.get_double("element_length", p.element_length, Range::positive());
+    p.clearance = node.get_double("clearance", p.clearance, Range::positive());
+    p.min_curvature_radius = node.get_double("min_curvature_radius", p.min_curvature_radius, Range::non_negative());
+    p.min_fibre_length = node.get_double("min_fibre_length", p.min_fibre_length, Range::non_negative());
+    p.max_attempts = static_cast<int>(node.get_int("max_attempts", p.max_attempts, Range::closed(1, 1e6)));
+    p.near_distance = node.get_double("near_distance", p.near_distance, Range::non_negative());
+    // The periodic search needs room for the nearest image only.
+    const double reach = 2.0 * ((2.0 + p.clearance) * p.radius + 0.5 * p.radius);
+    for (int k = 0; k < 3; ++k)
+      if (!(p.box(k) > reach))
+        node.at("box").fail(fmt::format("the box must be wider than {:.4g} (a few radii) along every axis", reach));
+    if (p.segment_length.max > 0.5 * p.box.minCoeff())
+      node.at("segment_length").fail("segments must be shorter than half the box");
+    try {
+      s.sample = sample::generate_sample(p);
+    } catch (const std::runtime_error& e) {
+      node.fail(e.what());
+    }
+  }
+  spec.fibres = sample::fibre_geometries(s.sample);
+  spec.sample = std::move(s);
 }
 
 void parse_fibres(const CheckedNode& node, CaseSpec& spec) {
@@ -178,7 +243,7 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
 CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSource> source) {
   const CheckedNode root(root_node, source, "");
   if (root.is_null()) root.fail("the case file is empty");
-  root.expect_keys({"material", "fibres", "boundary", "loading", "output"});
+  root.expect_keys({"material", "fibres", "sample", "boundary", "loading", "output"});
   CaseSpec spec;
   spec.file = source->file;
   if (auto m = root.find("material")) {
@@ -188,7 +253,12 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
     spec.material.poisson_ratio =
         m->get_double("poisson_ratio", spec.material.poisson_ratio, Range::half_open(0.0, 0.5));
   }
-  parse_fibres(root.at("fibres"), spec);
+  if (auto sample_node = root.find("sample")) {
+    if (root.has("fibres")) root.at("fibres").fail("give either fibres (explicit fibres) or sample (a sample), not both");
+    parse_sample(*sample_node, spec);
+  } else {
+    parse_fibres(root.at("fibres"), spec);
+  }
   std::vector<int> first_node;
   int nodes = 0;
   for (const auto& f : spec.fibres) {
@@ -230,26 +300,61 @@ CaseSpec load_case(const std::string& file, const std::vector<std::string>& over
 }
 
 YAML::Node to_yaml(const CaseSpec& spec) {
+  // Shortest text that reads back to the same double (yaml-cpp would print 17 digits).
+  const auto number = [](double v) { return YAML::Node(fmt::format("{}", v)); };
   YAML::Node root;
-  root["material"]["young_modulus"] = spec.material.young_modulus;
-  root["material"]["poisson_ratio"] = spec.material.poisson_ratio;
-  root["fibres"]["radius"] = spec.default_radius;
+  root["material"]["young_modulus"] = number(spec.material.young_modulus);
+  root["material"]["poisson_ratio"] = number(spec.material.poisson_ratio);
+  if (spec.sample) {
+    const sample::SampleParameters& p = spec.sample->parameters;
+    YAML::Node s;
+    auto pair = [&number](const sample::Interval& i) {
+      YAML::Node n;
+      n.SetStyle(YAML::EmitterStyle::Flow);
+      n.push_back(number(i.min));
+      n.push_back(number(i.max));
+      return n;
+    };
+    if (!spec.sample->file.empty()) {
+      s["file"] = std::filesystem::absolute(spec.sample->resolved_file).string();
+    } else {
+      YAML::Node box;
+      box.SetStyle(YAML::EmitterStyle::Flow);
+      for (int k = 0; k < 3; ++k) box.push_back(number(p.box(k)));
+      s["box"] = box;
+      s["radius"] = number(p.radius);
+      s["volume_fraction"] = number(p.volume_fraction);
+      s["segment_length"] = pair(p.segment_length);
+      s["torsion_angle_deg"] = pair(p.torsion_angle_deg);
+      s["bending_angle_deg"] = pair(p.bending_angle_deg);
+      s["seed"] = p.seed;
+      s["clearance"] = number(p.clearance);
+      s["min_curvature_radius"] = number(p.min_curvature_radius);
+      s["min_fibre_length"] = number(p.min_fibre_length);
+      s["max_attempts"] = p.max_attempts;
+    }
+    s["element_length"] = number(p.element_length);
+    s["near_distance"] = number(p.near_distance);
+    root["sample"] = s;
+  }
+  if (!spec.sample) root["fibres"]["radius"] = number(spec.default_radius);
   for (const auto& f : spec.fibres) {
+    if (spec.sample) break;
     YAML::Node fibre;
     for (const auto& p : f.points) {
       YAML::Node point;
       point.SetStyle(YAML::EmitterStyle::Flow);
-      for (int k = 0; k < 3; ++k) point.push_back(p(k));
+      for (int k = 0; k < 3; ++k) point.push_back(number(p(k)));
       fibre["points"].push_back(point);
     }
     fibre["elements"] = f.elements;
-    fibre["radius"] = f.radius;
+    fibre["radius"] = number(f.radius);
     root["fibres"]["list"].push_back(fibre);
   }
-  auto vec = [](const Vec3& v) {
+  auto vec = [&number](const Vec3& v) {
     YAML::Node n;
     n.SetStyle(YAML::EmitterStyle::Flow);
-    for (int k = 0; k < 3; ++k) n.push_back(v(k));
+    for (int k = 0; k < 3; ++k) n.push_back(number(v(k)));
     return n;
   };
   for (const auto& b : spec.boundary) {
@@ -275,13 +380,13 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   if (spec.boundary.empty()) root["boundary"] = YAML::Node(YAML::NodeType::Sequence);
   const auto& s = spec.loading;
   root["loading"]["increments"] = s.increments;
-  root["loading"]["min_step"] = s.min_step;
+  root["loading"]["min_step"] = number(s.min_step);
   root["loading"]["max_iterations"] = s.max_iterations;
-  root["loading"]["residual_tolerance"] = s.residual_tolerance;
-  root["loading"]["energy_tolerance"] = s.energy_tolerance;
+  root["loading"]["residual_tolerance"] = number(s.residual_tolerance);
+  root["loading"]["energy_tolerance"] = number(s.energy_tolerance);
   root["loading"]["line_search"] = s.line_search;
   root["loading"]["easy_iterations"] = s.easy_iterations;
-  root["loading"]["growth"] = s.growth;
+  root["loading"]["growth"] = number(s.growth);
   root["output"]["directory"] = spec.output.directory;
   root["output"]["every"] = spec.output.every;
   return root;

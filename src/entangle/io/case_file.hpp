@@ -7,6 +7,7 @@
 #include <yaml-cpp/yaml.h>
 
 #include <memory>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -14,6 +15,7 @@
 #include "entangle/io/checked_yaml.hpp"
 #include "entangle/model/boundary.hpp"
 #include "entangle/model/fibre_model.hpp"
+#include "entangle/sample/sample.hpp"
 #include "entangle/solver/incremental_solver.hpp"
 
 namespace entangle::io {
@@ -34,12 +36,21 @@ struct OutputSpec {
   int every = 1; ///< write the ParaView files every this many increments (and the last one)
 };
 
+/// `sample:` block: a generated sample (seed section 5) or one read from a file.
+struct SampleSpec {
+  std::string file;  ///< as written in the case; empty for a generated sample
+  std::string resolved_file;  ///< the path opened (relative to the case file's folder)
+  sample::SampleParameters parameters;  ///< element_length and near_distance apply to files too
+  sample::Sample sample;
+};
+
 /// A whole case, resolved (every default filled in).
 struct CaseSpec {
   std::string file;
   beam::Material material;
   double default_radius = 0.0;
-  std::vector<model::FibreGeometry> fibres;
+  std::vector<model::FibreGeometry> fibres;  ///< from fibres.list, or the sample's fibres
+  std::optional<SampleSpec> sample;
   std::vector<BoundaryEntry> boundary;
   solver::SolverSettings loading;
   OutputSpec output;

@@ -11,6 +11,7 @@
 #include "entangle/core/error.hpp"
 #include "entangle/core/version.hpp"
 #include "entangle/io/fibre_output.hpp"
+#include "entangle/io/sample_file.hpp"
 #include "entangle/io/vtk_writer.hpp"
 #include "entangle/model/fibre_problem.hpp"
 
@@ -64,6 +65,9 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
       history << ",reaction_" << i << "_" << c;
   history << ",elastic_energy,cutbacks,wall_time\n";
 
+  if (spec.sample)
+    io::write_sample_outputs(out_dir.string(), spec.sample->sample, spec.sample->parameters.near_distance);
+
   io::PvdCollection pvd((out_dir / "fibres.pvd").string());
   auto write_vtk = [&](int increment, double t) {
     const std::string name = fmt::format("vtk/fibres_{:06d}.vtp", increment);
@@ -96,10 +100,18 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
 
   auto linear = solver::make_direct_solver();
   VecX u = problem.initial_unknowns();
+  bool loaded = false;
+  for (const auto& c : boundary.conditions())
+    loaded = loaded || c.displacement.norm() > 0.0 || c.rotation.norm() > 0.0 || c.force.norm() > 0.0;
   try {
-    solver::solve_incrementally(problem, u, spec.loading, *linear, on_increment);
-    summary.exit_status = 0;
-    summary.message = "reached load factor 1";
+    if (loaded) {
+      solver::solve_incrementally(problem, u, spec.loading, *linear, on_increment);
+      summary.exit_status = 0;
+      summary.message = "reached load factor 1";
+    } else {
+      // The reference is stress-free: with no load and no prescribed motion it is the solution.
+      summary.message = "nothing to solve: no load and no prescribed motion (the reference state is the solution)";
+    }
   } catch (const SolverError& e) {
     summary.exit_status = 3;
     summary.message = e.what();
