@@ -26,3 +26,7 @@ foreach(example ${example_cases})
     COMMAND entangle run ${example} -o ${CMAKE_CURRENT_BINARY_DIR}/examples/${example_name} -q)
   set_tests_properties(example_${example_name} PROPERTIES LABELS validation)
 endforeach()
+
+# The sample picture script (python3-matplotlib from Debian).
+add_test(NAME plot_sample_script COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/test_plot_sample.py)
+set_tests_properties(plot_sample_script PROPERTIES LABELS unit)

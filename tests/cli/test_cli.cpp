@@ -468,3 +468,63 @@ loading: {increments: 1, max_iterations: 3, min_step: 0.01}
   EXPECT_EQ(lines_of(read_file(out / "nodes.csv")).size(), 22u);
   EXPECT_TRUE(fs::is_regular_file(out / "fibres.pvd"));
 }
+
+// ---- samples -------------------------------------------------------------------------------
+
+const std::string kSampleCase = R"(sample:
+  box: [1, 1, 1]
+  radius: 0.015
+  volume_fraction: 0.02
+  bending_angle_deg: [0, 90]
+  seed: 1
+)";
+
+TEST_F(CliTest, GenerateWritesTheSampleFilesReproducibly) {
+  write("case.yaml", kSampleCase);
+  Result r = run("generate case.yaml -o a");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("volume fraction"), std::string::npos) << r.err;
+  for (const char* f : {"sample.json", "sample.vtp", "sample_stats.json", "case.resolved.yaml", "metadata.json"})
+    EXPECT_TRUE(fs::is_regular_file(path("a") / f)) << f;
+  const nlohmann::json stats = nlohmann::json::parse(read_file(path("a") / "sample_stats.json"));
+  for (const char* key : {"fibres", "volume_fraction", "fibre_length", "crimp", "orientation_eigenvalues",
+                          "min_surface_distance", "near_pairs", "paired_ends", "unpaired_ends"})
+    EXPECT_TRUE(stats.contains(key)) << key;
+  EXPECT_EQ(stats["unpaired_ends"], 2);
+  EXPECT_EQ(nlohmann::json::parse(read_file(path("a") / "metadata.json"))["seed"], 1);
+  // Same case, same seed: the same file, byte for byte, also with another thread count.
+  r = run("generate case.yaml -o b --threads 1");
+  EXPECT_NE(r.exit_code, 0) << "generate takes no --threads";
+  r = run("generate case.yaml -o b");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(path("a") / "sample.json"), read_file(path("b") / "sample.json"));
+  // Another seed, another sample.
+  r = run("generate case.yaml -o c --set sample.seed=2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(read_file(path("a") / "sample.json"), read_file(path("c") / "sample.json"));
+  // `run` of the same case writes the same sample.
+  r = run("run case.yaml -o d");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(read_file(path("a") / "sample.json"), read_file(path("d") / "sample.json"));
+}
+
+TEST_F(CliTest, GenerateWithoutASampleBlockIsAnInputError) {
+  write("case.yaml", kTinyCase);
+  const Result r = run("generate case.yaml -o out");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+TEST_F(CliTest, PlotSampleWritesAPicture) {
+  if (std::system("/usr/bin/python3 -c 'import matplotlib' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "Debian's python3-matplotlib is not installed";
+  write("case.yaml", kSampleCase);
+  ASSERT_EQ(run("generate case.yaml -o s").exit_code, 0);
+  const Result r = run("plot sample s --size 300");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const std::string png = read_file(path("s") / "sample.png");
+  ASSERT_GT(png.size(), 1000u);
+  EXPECT_EQ(png.substr(1, 3), "PNG");
+  EXPECT_EQ(run("plot sample nowhere").exit_code, 2);
+}

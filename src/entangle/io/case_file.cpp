@@ -82,12 +82,15 @@ void parse_sample(const CheckedNode& node, CaseSpec& spec) {
     p.max_attempts = static_cast<int>(node.get_int("max_attempts", p.max_attempts, Range::closed(1, 1e6)));
     p.near_distance = node.get_double("near_distance", p.near_distance, Range::non_negative());
     // The periodic search needs room for the nearest image only.
+    const auto where = [&](std::string_view key) { return node.has(key) ? node.at(key) : node; };
     const double reach = 2.0 * ((2.0 + p.clearance) * p.radius + 0.5 * p.radius);
     for (int k = 0; k < 3; ++k)
       if (!(p.box(k) > reach))
-        node.at("box").fail(fmt::format("the box must be wider than {:.4g} (a few radii) along every axis", reach));
+        where("box").fail(fmt::format("the box must be wider than {:.4g} (a few radii) along every axis", reach));
     if (p.segment_length.max > 0.5 * p.box.minCoeff())
-      node.at("segment_length").fail("segments must be shorter than half the box");
+      where("segment_length")
+          .fail(fmt::format("segments (up to {}) must be shorter than half the box (sample.segment_length)",
+                            p.segment_length.max));
     try {
       s.sample = sample::generate_sample(p);
     } catch (const std::runtime_error& e) {

@@ -1,0 +1,153 @@
+// Samples on disk and in case files: round trips and bad input.
+#include <gtest/gtest.h>
+
+#include <filesystem>
+#include <fstream>
+
+#include "entangle/core/error.hpp"
+#include "entangle/io/case_file.hpp"
+#include "entangle/io/sample_file.hpp"
+
+namespace entangle::io {
+namespace {
+
+namespace fs = std::filesystem;
+
+CaseSpec parse_text(const std::string& text, const std::string& file = "case.yaml") {
+  auto source = std::make_shared<YamlSource>();
+  source->file = file;
+  source->text = text;
+  return parse_case(load_yaml_string(text, file), source);
+}
+
+std::string error_of(const std::function<void()>& f) {
+  try {
+    f();
+  } catch (const InputError& e) {
+    return e.what();
+  }
+  return "no error";
+}
+
+const std::string kSampleCase = R"(sample:
+  box: [1, 1, 1]
+  radius: 0.015
+  volume_fraction: 0.02
+  bending_angle_deg: [0, 60]
+  seed: 4
+boundary:
+  - {fibre: 3, end: start, fix: all}
+)";
+
+TEST(SampleCase, GeneratesTheSampleAndResolvesToTheSameSample) {
+  const CaseSpec spec = parse_text(kSampleCase);
+  ASSERT_TRUE(spec.sample.has_value());
+  EXPECT_EQ(spec.fibres.size(), spec.sample->sample.fibres.size());
+  EXPECT_EQ(spec.sample->parameters.seed, 4u);
+  EXPECT_EQ(spec.sample->parameters.bending_angle_deg.max, 60.0);
+  // The boundary entry refers to a generated fibre.
+  EXPECT_EQ(spec.boundary[0].condition.node, [&] {
+    int first = 0;
+    for (int i = 0; i < 3; ++i) first += spec.fibres[static_cast<std::size_t>(i)].elements + 1;
+    return first;
+  }());
+  YAML::Emitter emitter;
+  emitter << to_yaml(spec);
+  const CaseSpec again = parse_text(emitter.c_str());
+  ASSERT_EQ(again.fibres.size(), spec.fibres.size());
+  for (std::size_t i = 0; i < spec.fibres.size(); ++i) {
+    ASSERT_EQ(again.fibres[i].points.size(), spec.fibres[i].points.size());
+    EXPECT_EQ(again.fibres[i].points.back(), spec.fibres[i].points.back());
+    EXPECT_EQ(again.fibres[i].elements, spec.fibres[i].elements);
+  }
+}
+
+TEST(SampleCase, BadSampleBlocks) {
+  EXPECT_EQ(error_of([] { parse_text("sample: {seed: 1, volume_fractoin: 0.02}\n"); }),
+            "case.yaml:1: sample.volume_fractoin: unknown key 'volume_fractoin' (did you mean "
+            "'volume_fraction'?); allowed: box, radius, volume_fraction, segment_length, "
+            "torsion_angle_deg, bending_angle_deg, seed, element_length, clearance, "
+            "min_curvature_radius, min_fibre_length, max_attempts, near_distance");
+  EXPECT_EQ(error_of([] { parse_text("sample:\n  bending_angle_deg: [0, 200]\n"); }),
+            "case.yaml:2: sample.bending_angle_deg[1]: must be in [0, 180], got 200");
+  EXPECT_EQ(error_of([] { parse_text("sample:\n  segment_length: [0.2, 0.1]\n"); }),
+            "case.yaml:2: sample.segment_length: expected [min, max] with min <= max, got [0.2, 0.1]");
+  EXPECT_EQ(error_of([] { parse_text("sample:\n  volume_fraction: 0\n"); }),
+            "case.yaml:2: sample.volume_fraction: must be in (0, 0.3], got 0");
+  EXPECT_EQ(error_of([] { parse_text("sample:\n  box: [1, 1, 0.01]\n"); }).rfind("case.yaml:2: sample.box: the box must be wider", 0), 0u);
+  EXPECT_EQ(error_of([] {
+              parse_text("sample: {seed: 1}\nfibres:\n  list:\n    - points: [[0,0,0],[1,0,0]]\n      radius: 0.1\n");
+            }),
+            "case.yaml:2: fibres: give either fibres (explicit fibres) or sample (a sample), not both");
+  const std::string jam = error_of([] { parse_text("sample:\n  box: [0.4, 0.4, 0.4]\n  volume_fraction: 0.3\n"); });
+  EXPECT_EQ(jam.rfind("case.yaml:1: sample: could not grow the random line", 0), 0u) << jam;
+  EXPECT_EQ(error_of([] { parse_text("sample:\n  box: [0.2, 0.2, 0.2]\n"); }),
+            "case.yaml:1: sample: segments (up to 0.15) must be shorter than half the box "
+            "(sample.segment_length)");
+}
+
+class SampleFileTest : public ::testing::Test {
+ protected:
+  void SetUp() override {
+    dir_ = fs::temp_directory_path() / ("entangle_sample_file_" + std::to_string(::getpid()));
+    fs::create_directories(dir_);
+  }
+  void TearDown() override { fs::remove_all(dir_); }
+  std::string write(const std::string& name, const std::string& text) {
+    std::ofstream(dir_ / name) << text;
+    return (dir_ / name).string();
+  }
+  fs::path dir_;
+};
+
+TEST_F(SampleFileTest, JsonRoundTripKeepsEveryFibreAndPairing) {
+  const CaseSpec spec = parse_text(kSampleCase);
+  const auto& original = spec.sample->sample;
+  const std::string path = write("s.json", sample_to_json(original).dump());
+  const sample::Sample read = read_sample_file(path, 3.0);
+  ASSERT_EQ(read.fibres.size(), original.fibres.size());
+  for (std::size_t i = 0; i < read.fibres.size(); ++i) {
+    ASSERT_EQ(read.fibres[i].points, original.fibres[i].points);  // bit for bit
+    EXPECT_EQ(read.fibres[i].elements, original.fibres[i].elements);
+    EXPECT_EQ(read.fibres[i].radius, original.fibres[i].radius);
+  }
+  ASSERT_EQ(read.pairs.size(), original.pairs.size());
+  for (std::size_t i = 0; i < read.pairs.size(); ++i) {
+    EXPECT_EQ(read.pairs[i].axis, original.pairs[i].axis);
+    EXPECT_EQ(read.pairs[i].a.fibre, original.pairs[i].a.fibre);
+    EXPECT_EQ(read.pairs[i].b.end, original.pairs[i].b.end);
+  }
+  // The same statistics (line coordinates recorded in the file).
+  const auto a = sample::compute_stats(original, 0.015);
+  const auto b = sample::compute_stats(read, 0.015);
+  EXPECT_EQ(a.min_surface_distance, b.min_surface_distance);
+  EXPECT_EQ(a.near_pairs, b.near_pairs);
+  // And a case can use the file.
+  const std::string case_file = write("case.yaml", "sample: {file: s.json}\n");
+  const CaseSpec from_file = load_case(case_file, {});
+  EXPECT_EQ(from_file.fibres.size(), original.fibres.size());
+}
+
+TEST_F(SampleFileTest, BadSampleFilesNameTheEntry) {
+  const std::string box = R"("box": [1, 1, 1], )";
+  auto err = [&](const std::string& body) {
+    const std::string path = write("bad.json", "{" + body + "}");
+    return error_of([&] { read_sample_file(path, 3.0); }).substr(path.size() + 2);
+  };
+  EXPECT_EQ(err(box + R"("fibres": [{"radius": 0.01, "points": [[0,0,0], [0.5, 2, 0]]}])"),
+            "fibres[0].points[1]: y = 2 is outside the box [0, 1]");
+  EXPECT_EQ(err(box + R"("fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}])"),
+            "fibres[0].radius: must be > 0 (give it here or as the top-level radius)");
+  EXPECT_EQ(err(box + R"("radius": 0.01, "fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}], "pairs": [{"axis": "x", "a": {"fibre": 0, "end": "end"}, "b": {"fibre": 0, "end": "start"}}])"),
+            "pairs[0]: end a must lie on the face x = 1 and end b on x = 0");
+  EXPECT_EQ(err(box + R"("radius": 0.01, "fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}], "pairs": [{"axis": "x", "a": {"fibre": 2, "end": "end"}, "b": {"fibre": 0, "end": "start"}}])"),
+            "pairs[0].a.fibre: fibre 2 does not exist (0..0)");
+  EXPECT_EQ(err(box + R"("fibers": [])"),
+            "fibers: unknown key (allowed: box, fibres, pairs, radius, seed, parameters, format, "
+            "format_version, generator)");
+  const std::string path = write("broken.json", "{\"box\": [1, 1,");
+  EXPECT_NE(error_of([&] { read_sample_file(path, 3.0); }).find("not valid JSON"), std::string::npos);
+}
+
+}  // namespace
+}  // namespace entangle::io
