@@ -43,7 +43,8 @@ int plot_sample(const char* argv0, const std::string& folder, std::string png, i
   namespace fs = std::filesystem;
   const fs::path json = fs::path(folder) / "sample.json";
   if (!fs::is_regular_file(json)) {
-    std::fprintf(stderr, "error: %s: no such file (run entangle generate or entangle run first)\n", json.c_str());
+    std::fprintf(stderr, "error: %s: no such file (run entangle generate or entangle run first)\n",
+                 json.c_str());
     return kExitInput;
   }
   std::vector<fs::path> candidates{fs::path(ENTANGLE_SOURCE_DIR) / "scripts" / "plot_sample.py"};
@@ -65,8 +66,8 @@ int plot_sample(const char* argv0, const std::string& folder, std::string png, i
     for (char c : text) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
     return q + "'";
   };
-  const std::string command = python + " " + quote(script.string()) + " " + quote(json.string()) + " -o " +
-                              quote(png) + " --size " + std::to_string(size);
+  const std::string command = python + " " + quote(script.string()) + " " + quote(json.string()) +
+                              " -o " + quote(png) + " --size " + std::to_string(size);
   const int status = std::system(command.c_str());
   if (status != 0) return WIFEXITED(status) ? WEXITSTATUS(status) : 1;
   std::fprintf(stderr, "written: %s\n", png.c_str());
@@ -118,7 +119,9 @@ int main(int argc, char** argv) {
   std::string plot_dir;
   std::string plot_png;
   int plot_size = 1200;
-  plot->add_option("what", plot_what, "What to draw: sample")->required()->check(CLI::IsMember({"sample"}));
+  plot->add_option("what", plot_what, "What to draw: sample")
+      ->required()
+      ->check(CLI::IsMember({"sample"}));
   plot->add_option("folder", plot_dir, "An output folder holding sample.json")->required();
   plot->add_option("-o,--output", plot_png, "PNG file (default: FOLDER/sample.png)");
   plot->add_option("--size", plot_size, "Image size in pixels")->check(CLI::Range(64, 10000));
@@ -161,11 +164,12 @@ int main(int argc, char** argv) {
     const std::string dir = output_dir.empty() ? spec.output.directory : output_dir;
     try {
       std::filesystem::create_directories(dir);
-      const auto stats =
-          entangle::io::write_sample_outputs(dir, spec.sample->sample, spec.sample->parameters.near_distance);
+      const auto stats = entangle::io::write_sample_outputs(dir, spec.sample->sample,
+                                                            spec.sample->parameters.near_distance);
       YAML::Emitter emitter;
       emitter << entangle::io::to_yaml(spec);
-      entangle::io::write_text_atomically(dir + "/case.resolved.yaml", std::string(emitter.c_str()) + "\n");
+      entangle::io::write_text_atomically(dir + "/case.resolved.yaml",
+                                          std::string(emitter.c_str()) + "\n");
       nlohmann::json meta = {{"program", "entangle"},
                              {"version", entangle::version()},
                              {"git_commit", entangle::git_commit()},

@@ -10,6 +10,6 @@ target_compile_definitions(entangle_lib PUBLIC SPDLOG_FMT_EXTERNAL)
 configure_file(core/version.cpp.in ${CMAKE_CURRENT_BINARY_DIR}/core/version.cpp @ONLY)
 target_sources(entangle_lib PRIVATE ${CMAKE_CURRENT_BINARY_DIR}/core/version.cpp)
 
-foreach(module core geometry beam model solver sample io simulation)
+foreach(module core geometry beam contact model solver sample io simulation)
   add_subdirectory(${module})
 endforeach()

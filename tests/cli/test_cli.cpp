@@ -484,11 +484,13 @@ TEST_F(CliTest, GenerateWritesTheSampleFilesReproducibly) {
   Result r = run("generate case.yaml -o a");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   EXPECT_NE(r.err.find("volume fraction"), std::string::npos) << r.err;
-  for (const char* f : {"sample.json", "sample.vtp", "sample_stats.json", "case.resolved.yaml", "metadata.json"})
+  for (const char* f :
+       {"sample.json", "sample.vtp", "sample_stats.json", "case.resolved.yaml", "metadata.json"})
     EXPECT_TRUE(fs::is_regular_file(path("a") / f)) << f;
   const nlohmann::json stats = nlohmann::json::parse(read_file(path("a") / "sample_stats.json"));
-  for (const char* key : {"fibres", "volume_fraction", "fibre_length", "crimp", "orientation_eigenvalues",
-                          "min_surface_distance", "near_pairs", "paired_ends", "unpaired_ends"})
+  for (const char* key :
+       {"fibres", "volume_fraction", "fibre_length", "crimp", "orientation_eigenvalues",
+        "min_surface_distance", "near_pairs", "paired_ends", "unpaired_ends"})
     EXPECT_TRUE(stats.contains(key)) << key;
   EXPECT_EQ(stats["unpaired_ends"], 2);
   EXPECT_EQ(nlohmann::json::parse(read_file(path("a") / "metadata.json"))["seed"], 1);

@@ -10,7 +10,7 @@ namespace entangle {
 /// xoshiro256** (Blackman and Vigna, 2018), seeded through splitmix64; its own mapping to
 /// doubles (the top 53 bits).
 class Random {
- public:
+public:
   explicit Random(std::uint64_t seed) {
     std::uint64_t x = seed;
     for (auto& s : state_) s = splitmix64(x);
@@ -33,7 +33,7 @@ class Random {
   /// Uniform in [a, b) (a when a == b).
   double uniform(double a, double b) { return a + (b - a) * uniform(); }
 
- private:
+private:
   static std::uint64_t rotl(std::uint64_t x, int k) { return (x << k) | (x >> (64 - k)); }
   static std::uint64_t splitmix64(std::uint64_t& x) {
     std::uint64_t z = (x += 0x9e3779b97f4a7c15ull);
@@ -44,4 +44,4 @@ class Random {
   std::uint64_t state_[4];
 };
 
-}  // namespace entangle
+} // namespace entangle

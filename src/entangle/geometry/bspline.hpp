@@ -15,7 +15,6 @@ struct SplinePoint {
   Vec3 second;
 };
 
-SplinePoint bspline_span(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec3& p3,
-                         double u);
+SplinePoint bspline_span(const Vec3& p0, const Vec3& p1, const Vec3& p2, const Vec3& p3, double u);
 
-}  // namespace entangle::geometry
+} // namespace entangle::geometry

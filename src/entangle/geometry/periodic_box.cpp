@@ -8,7 +8,7 @@ Vec3 PeriodicBox::wrap(const Vec3& x) const {
   Vec3 w;
   for (int k = 0; k < 3; ++k) {
     w(k) = x(k) - std::floor(x(k) / lengths(k)) * lengths(k);
-    if (w(k) >= lengths(k)) w(k) -= lengths(k);  // round-off at the upper face
+    if (w(k) >= lengths(k)) w(k) -= lengths(k); // round-off at the upper face
   }
   return w;
 }
@@ -19,4 +19,4 @@ Vec3 PeriodicBox::minimum_image(const Vec3& d) const {
   return m;
 }
 
-}  // namespace entangle::geometry
+} // namespace entangle::geometry

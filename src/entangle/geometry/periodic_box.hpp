@@ -17,4 +17,4 @@ struct PeriodicBox {
   double volume() const { return lengths.prod(); }
 };
 
-}  // namespace entangle::geometry
+} // namespace entangle::geometry

@@ -42,4 +42,4 @@ SegmentClosest closest_points(const Vec3& p0, const Vec3& p1, const Vec3& q0, co
   return {s, t, (p0 + s * d1 - q0 - t * d2).norm()};
 }
 
-}  // namespace entangle::geometry
+} // namespace entangle::geometry

@@ -17,4 +17,4 @@ struct SegmentClosest {
 
 SegmentClosest closest_points(const Vec3& p0, const Vec3& p1, const Vec3& q0, const Vec3& q1);
 
-}  // namespace entangle::geometry
+} // namespace entangle::geometry

@@ -12,7 +12,8 @@ SegmentGrid::SegmentGrid(const PeriodicBox& box, double cutoff, double max_segme
   if (!(min_cell > 0.0)) throw std::invalid_argument("SegmentGrid: cutoff must be > 0");
   for (int k = 0; k < 3; ++k)
     if (!(box.lengths(k) > 2.0 * min_cell))
-      throw std::invalid_argument("SegmentGrid: the box must be wider than 2 (cutoff + segment length)");
+      throw std::invalid_argument(
+          "SegmentGrid: the box must be wider than 2 (cutoff + segment length)");
   for (int k = 0; k < 3; ++k) {
     // At least 3 cells per axis so that the 27 neighbours are distinct; fewer cells than that
     // (a box under three cutoffs wide) fall back to one cell scanned with every image.
@@ -28,8 +29,8 @@ SegmentGrid::SegmentGrid(const PeriodicBox& box, double cutoff, double max_segme
 int SegmentGrid::cell_index(const Vec3& w) const {
   std::array<int, 3> c{};
   for (int k = 0; k < 3; ++k)
-    c[static_cast<std::size_t>(k)] = std::min(cells_[static_cast<std::size_t>(k)] - 1,
-                                              static_cast<int>(w(k) / cell_size_(k)));
+    c[static_cast<std::size_t>(k)] =
+        std::min(cells_[static_cast<std::size_t>(k)] - 1, static_cast<int>(w(k) / cell_size_(k)));
   return (c[2] * cells_[1] + c[1]) * cells_[0] + c[0];
 }
 
@@ -44,7 +45,7 @@ void SegmentGrid::add(int id, const Vec3& a, const Vec3& b) {
 
 void SegmentGrid::pop_back() {
   if (segments_.empty()) return;
-  buckets_[static_cast<std::size_t>(segments_.back().bucket)].pop_back();  // last added there too
+  buckets_[static_cast<std::size_t>(segments_.back().bucket)].pop_back(); // last added there too
   segments_.pop_back();
 }
 
@@ -66,7 +67,8 @@ void SegmentGrid::for_each_candidate(
         const int cx = (c[0] + dx + cells_[0]) % cells_[0];
         const int cy = (c[1] + dy + cells_[1]) % cells_[1];
         const int cz = (c[2] + dz + cells_[2]) % cells_[2];
-        for (int index : buckets_[static_cast<std::size_t>((cz * cells_[1] + cy) * cells_[0] + cx)]) {
+        for (int index :
+             buckets_[static_cast<std::size_t>((cz * cells_[1] + cy) * cells_[0] + cx)]) {
           const Stored& s = segments_[static_cast<std::size_t>(index)];
           // The periodic translation that brings the stored segment nearest to [a, b].
           const Vec3 stored_mid = 0.5 * (s.a + s.b);
@@ -76,4 +78,4 @@ void SegmentGrid::for_each_candidate(
       }
 }
 
-}  // namespace entangle::geometry
+} // namespace entangle::geometry

@@ -18,7 +18,7 @@ namespace entangle::geometry {
 /// cell, then insertion order). The box must be wider than 2 (cutoff + max_segment_length)
 /// along every axis, so that only the nearest periodic image can be close.
 class SegmentGrid {
- public:
+public:
   /// `cutoff`: the distance of interest; `max_segment_length`: an upper bound on the length of
   /// the segments that will be added (cells are at least cutoff + max_segment_length wide).
   SegmentGrid(const PeriodicBox& box, double cutoff, double max_segment_length);
@@ -35,7 +35,7 @@ class SegmentGrid {
   /// Removes the segment added last.
   void pop_back();
 
- private:
+private:
   struct Stored {
     int id;
     int bucket;
@@ -46,8 +46,8 @@ class SegmentGrid {
   PeriodicBox box_;
   std::array<int, 3> cells_{};
   Vec3 cell_size_;
-  std::vector<std::vector<int>> buckets_;  ///< indices into segments_
+  std::vector<std::vector<int>> buckets_; ///< indices into segments_
   std::vector<Stored> segments_;
 };
 
-}  // namespace entangle::geometry
+} // namespace entangle::geometry

@@ -38,8 +38,10 @@ Vec3 as_vec3(const CheckedNode& node) {
 sample::Interval parse_interval(const CheckedNode& node, const Range& range) {
   const auto v = node.as_array<2>();
   for (std::size_t k = 0; k < 2; ++k)
-    if (!range.contains(v[k])) node[k].fail("must be " + range.describe() + fmt::format(", got {}", v[k]));
-  if (v[0] > v[1]) node.fail(fmt::format("expected [min, max] with min <= max, got [{}, {}]", v[0], v[1]));
+    if (!range.contains(v[k]))
+      node[k].fail("must be " + range.describe() + fmt::format(", got {}", v[k]));
+  if (v[0] > v[1])
+    node.fail(fmt::format("expected [min, max] with min <= max, got [{}, {}]", v[0], v[1]));
   return {v[0], v[1]};
 }
 
@@ -70,27 +72,37 @@ void parse_sample(const CheckedNode& node, CaseSpec& spec) {
       p.box = Vec3(b[0], b[1], b[2]);
     }
     p.radius = node.get_double("radius", p.radius, Range::positive());
-    p.volume_fraction = node.get_double("volume_fraction", p.volume_fraction, Range{0.0, 0.3, false, true});
-    if (auto v = node.find("segment_length")) p.segment_length = parse_interval(*v, Range::positive());
-    if (auto v = node.find("torsion_angle_deg")) p.torsion_angle_deg = parse_interval(*v, Range::closed(-360, 360));
-    if (auto v = node.find("bending_angle_deg")) p.bending_angle_deg = parse_interval(*v, Range::closed(0, 180));
-    p.seed = static_cast<std::uint64_t>(node.get_int("seed", static_cast<long long>(p.seed), Range::closed(0, 9007199254740992.0)));
+    p.volume_fraction =
+        node.get_double("volume_fraction", p.volume_fraction, Range{0.0, 0.3, false, true});
+    if (auto v = node.find("segment_length"))
+      p.segment_length = parse_interval(*v, Range::positive());
+    if (auto v = node.find("torsion_angle_deg"))
+      p.torsion_angle_deg = parse_interval(*v, Range::closed(-360, 360));
+    if (auto v = node.find("bending_angle_deg"))
+      p.bending_angle_deg = parse_interval(*v, Range::closed(0, 180));
+    p.seed = static_cast<std::uint64_t>(
+        node.get_int("seed", static_cast<long long>(p.seed), Range::closed(0, 9007199254740992.0)));
     p.element_length = node.get_double("element_length", p.element_length, Range::positive());
     p.clearance = node.get_double("clearance", p.clearance, Range::positive());
-    p.min_curvature_radius = node.get_double("min_curvature_radius", p.min_curvature_radius, Range::non_negative());
-    p.min_fibre_length = node.get_double("min_fibre_length", p.min_fibre_length, Range::non_negative());
-    p.max_attempts = static_cast<int>(node.get_int("max_attempts", p.max_attempts, Range::closed(1, 1e6)));
+    p.min_curvature_radius =
+        node.get_double("min_curvature_radius", p.min_curvature_radius, Range::non_negative());
+    p.min_fibre_length =
+        node.get_double("min_fibre_length", p.min_fibre_length, Range::non_negative());
+    p.max_attempts =
+        static_cast<int>(node.get_int("max_attempts", p.max_attempts, Range::closed(1, 1e6)));
     p.near_distance = node.get_double("near_distance", p.near_distance, Range::non_negative());
     // The periodic search needs room for the nearest image only.
     const auto where = [&](std::string_view key) { return node.has(key) ? node.at(key) : node; };
     const double reach = 2.0 * ((2.0 + p.clearance) * p.radius + 0.5 * p.radius);
     for (int k = 0; k < 3; ++k)
       if (!(p.box(k) > reach))
-        where("box").fail(fmt::format("the box must be wider than {:.4g} (a few radii) along every axis", reach));
+        where("box").fail(
+            fmt::format("the box must be wider than {:.4g} (a few radii) along every axis", reach));
     if (p.segment_length.max > 0.5 * p.box.minCoeff())
       where("segment_length")
-          .fail(fmt::format("segments (up to {}) must be shorter than half the box (sample.segment_length)",
-                            p.segment_length.max));
+          .fail(fmt::format(
+              "segments (up to {}) must be shorter than half the box (sample.segment_length)",
+              p.segment_length.max));
     try {
       s.sample = sample::generate_sample(p);
     } catch (const std::runtime_error& e) {
@@ -257,7 +269,8 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
         m->get_double("poisson_ratio", spec.material.poisson_ratio, Range::half_open(0.0, 0.5));
   }
   if (auto sample_node = root.find("sample")) {
-    if (root.has("fibres")) root.at("fibres").fail("give either fibres (explicit fibres) or sample (a sample), not both");
+    if (root.has("fibres"))
+      root.at("fibres").fail("give either fibres (explicit fibres) or sample (a sample), not both");
     parse_sample(*sample_node, spec);
   } else {
     parse_fibres(root.at("fibres"), spec);

@@ -38,9 +38,9 @@ struct OutputSpec {
 
 /// `sample:` block: a generated sample (seed section 5) or one read from a file.
 struct SampleSpec {
-  std::string file;  ///< as written in the case; empty for a generated sample
-  std::string resolved_file;  ///< the path opened (relative to the case file's folder)
-  sample::SampleParameters parameters;  ///< element_length and near_distance apply to files too
+  std::string file;                    ///< as written in the case; empty for a generated sample
+  std::string resolved_file;           ///< the path opened (relative to the case file's folder)
+  sample::SampleParameters parameters; ///< element_length and near_distance apply to files too
   sample::Sample sample;
 };
 
@@ -49,7 +49,7 @@ struct CaseSpec {
   std::string file;
   beam::Material material;
   double default_radius = 0.0;
-  std::vector<model::FibreGeometry> fibres;  ///< from fibres.list, or the sample's fibres
+  std::vector<model::FibreGeometry> fibres; ///< from fibres.list, or the sample's fibres
   std::optional<SampleSpec> sample;
   std::vector<BoundaryEntry> boundary;
   solver::SolverSettings loading;

@@ -20,13 +20,15 @@ namespace {
 
 const char* const kAxes[3] = {"x", "y", "z"};
 
-nlohmann::json vec(const Vec3& v) { return nlohmann::json::array({v.x(), v.y(), v.z()}); }
+nlohmann::json vec(const Vec3& v) {
+  return nlohmann::json::array({v.x(), v.y(), v.z()});
+}
 
 nlohmann::json end_json(const sample::FibreEnd& e) {
   return {{"fibre", e.fibre}, {"end", e.end ? "end" : "start"}};
 }
 
-}  // namespace
+} // namespace
 
 nlohmann::json sample_to_json(const sample::Sample& s) {
   nlohmann::json j;
@@ -57,13 +59,15 @@ nlohmann::json sample_to_json(const sample::Sample& s) {
     const auto& f = s.fibres[i];
     nlohmann::json points = nlohmann::json::array();
     for (const Vec3& x : f.points) points.push_back(vec(x));
-    nlohmann::json fibre = {{"id", i}, {"radius", f.radius}, {"elements", f.elements}, {"points", points}};
+    nlohmann::json fibre = {
+        {"id", i}, {"radius", f.radius}, {"elements", f.elements}, {"points", points}};
     if (f.line_start >= 0.0) fibre["line_start"] = f.line_start;
     fibres.push_back(fibre);
   }
   j["fibres"] = fibres;
   nlohmann::json pairs = nlohmann::json::array();
-  for (const auto& p : s.pairs) pairs.push_back({{"axis", kAxes[p.axis]}, {"a", end_json(p.a)}, {"b", end_json(p.b)}});
+  for (const auto& p : s.pairs)
+    pairs.push_back({{"axis", kAxes[p.axis]}, {"a", end_json(p.a)}, {"b", end_json(p.b)}});
   j["pairs"] = pairs;
   return j;
 }
@@ -92,13 +96,16 @@ sample::Sample read_sample_file(const std::string& path, double element_length_r
   };
   if (!j.is_object()) fail("(top)", "expected an object with box, fibres and pairs");
   for (const auto& item : j.items()) {
-    static const std::vector<std::string> known{"format", "format_version", "generator", "box", "seed",
-                                                "parameters", "fibres", "pairs", "radius"};
+    static const std::vector<std::string> known{"format", "format_version", "generator",
+                                                "box",    "seed",           "parameters",
+                                                "fibres", "pairs",          "radius"};
     if (std::find(known.begin(), known.end(), item.key()) == known.end())
-      fail(item.key(), "unknown key (allowed: box, fibres, pairs, radius, seed, parameters, format, "
-                       "format_version, generator)");
+      fail(item.key(),
+           "unknown key (allowed: box, fibres, pairs, radius, seed, parameters, format, "
+           "format_version, generator)");
   }
-  if (j.contains("format") && j["format"] != "entangle-sample") fail("format", "expected \"entangle-sample\"");
+  if (j.contains("format") && j["format"] != "entangle-sample")
+    fail("format", "expected \"entangle-sample\"");
   sample::Sample s;
   if (!j.contains("box")) fail("box", "missing (the box lengths [Lx, Ly, Lz])");
   s.box.lengths = vec3(j["box"], "box");
@@ -115,28 +122,33 @@ sample::Sample read_sample_file(const std::string& path, double element_length_r
     if (!f.is_object()) fail(where, "expected an object with points and radius");
     sample::SampleFibre fibre;
     fibre.radius = f.contains("radius") ? number(f["radius"], where + ".radius") : default_radius;
-    if (!(fibre.radius > 0.0)) fail(where + ".radius", "must be > 0 (give it here or as the top-level radius)");
+    if (!(fibre.radius > 0.0))
+      fail(where + ".radius", "must be > 0 (give it here or as the top-level radius)");
     if (!f.contains("points") || !f["points"].is_array() || f["points"].size() < 2)
       fail(where + ".points", "expected at least 2 points [x, y, z]");
     for (std::size_t k = 0; k < f["points"].size(); ++k) {
       const Vec3 x = vec3(f["points"][k], fmt::format("{}.points[{}]", where, k));
       for (int c = 0; c < 3; ++c)
         if (x(c) < -tolerance || x(c) > s.box.lengths(c) + tolerance)
-          fail(fmt::format("{}.points[{}]", where, k), fmt::format("{} = {} is outside the box [0, {}]", kAxes[c], x(c), s.box.lengths(c)));
+          fail(fmt::format("{}.points[{}]", where, k),
+               fmt::format("{} = {} is outside the box [0, {}]", kAxes[c], x(c), s.box.lengths(c)));
       if (k > 0 && (x - fibre.points.back()).norm() == 0.0)
         fail(fmt::format("{}.points[{}]", where, k), "repeats the previous point");
       fibre.points.push_back(x);
     }
     if (f.contains("elements")) {
       const auto& e = f["elements"];
-      if (!e.is_number_integer() || e.get<long long>() < 1) fail(where + ".elements", "must be an integer >= 1");
+      if (!e.is_number_integer() || e.get<long long>() < 1)
+        fail(where + ".elements", "must be an integer >= 1");
       fibre.elements = e.get<int>();
     } else {
-      fibre.elements = sample::elements_for(fibre.points, element_length_radii * fibre.radius, INFINITY);
+      fibre.elements =
+          sample::elements_for(fibre.points, element_length_radii * fibre.radius, INFINITY);
     }
     if (f.contains("line_start")) fibre.line_start = number(f["line_start"], where + ".line_start");
     try {
-      const model::FibreModel mesh({{fibre.points, fibre.elements, fibre.radius}}, beam::Material{});
+      const model::FibreModel mesh({{fibre.points, fibre.elements, fibre.radius}},
+                                   beam::Material{});
     } catch (const std::invalid_argument&) {
       fail(where + ".points", "the centreline turns back on itself");
     }
@@ -158,12 +170,15 @@ sample::Sample read_sample_file(const std::string& path, double element_length_r
       for (const char* side : {"a", "b"}) {
         const auto& e = p[side];
         sample::FibreEnd end;
-        if (!e.is_object() || !e.contains("fibre") || !e.contains("end") || !e["fibre"].is_number_integer())
+        if (!e.is_object() || !e.contains("fibre") || !e.contains("end") ||
+            !e["fibre"].is_number_integer())
           fail(where + "." + side, "expected {fibre: index, end: start|end}");
         end.fibre = e["fibre"].get<int>();
         if (end.fibre < 0 || end.fibre >= n)
-          fail(where + "." + side + ".fibre", fmt::format("fibre {} does not exist (0..{})", end.fibre, n - 1));
-        if (e["end"] != "start" && e["end"] != "end") fail(where + "." + side + ".end", "must be start or end");
+          fail(where + "." + side + ".fibre",
+               fmt::format("fibre {} does not exist (0..{})", end.fibre, n - 1));
+        if (e["end"] != "start" && e["end"] != "end")
+          fail(where + "." + side + ".end", "must be start or end");
         end.end = e["end"] == "end" ? 1 : 0;
         if (used[static_cast<std::size_t>(2 * end.fibre + end.end)]++)
           fail(where + "." + side, "this end is already paired");
@@ -174,11 +189,14 @@ sample::Sample read_sample_file(const std::string& path, double element_length_r
         return e.end ? pts.back() : pts.front();
       };
       const Vec3 xa = position(pair.a), xb = position(pair.b);
-      if (std::abs(xa(pair.axis) - s.box.lengths(pair.axis)) > tolerance || std::abs(xb(pair.axis)) > tolerance)
-        fail(where, fmt::format("end a must lie on the face {0} = {1} and end b on {0} = 0", axis, s.box.lengths(pair.axis)));
+      if (std::abs(xa(pair.axis) - s.box.lengths(pair.axis)) > tolerance ||
+          std::abs(xb(pair.axis)) > tolerance)
+        fail(where, fmt::format("end a must lie on the face {0} = {1} and end b on {0} = 0", axis,
+                                s.box.lengths(pair.axis)));
       Vec3 d = xa - xb;
       d(pair.axis) = 0.0;
-      if (d.norm() > 1e3 * tolerance) fail(where, "the two ends are not at the same place on opposite faces");
+      if (d.norm() > 1e3 * tolerance)
+        fail(where, "the two ends are not at the same place on opposite faces");
       s.pairs.push_back(pair);
     }
   }
@@ -191,25 +209,39 @@ nlohmann::json stats_to_json(const sample::Sample& s, const sample::SampleStats&
   j["elements"] = st.elements;
   j["volume_fraction"] = st.volume_fraction;
   if (s.parameters) j["volume_fraction_target"] = s.parameters->volume_fraction;
-  j["fibre_length"] = {{"mean", st.length_mean}, {"min", st.length_min}, {"max", st.length_max}, {"std", st.length_std}};
+  j["fibre_length"] = {{"mean", st.length_mean},
+                       {"min", st.length_min},
+                       {"max", st.length_max},
+                       {"std", st.length_std}};
   j["crimp"] = {{"definition", "contour length / end-to-end distance, per fibre"},
-                {"mean", st.crimp_mean}, {"std", st.crimp_std}, {"min", st.crimp_min}, {"max", st.crimp_max}};
+                {"mean", st.crimp_mean},
+                {"std", st.crimp_std},
+                {"min", st.crimp_min},
+                {"max", st.crimp_max}};
   nlohmann::json tensor = nlohmann::json::array();
-  for (int r = 0; r < 3; ++r) tensor.push_back({st.orientation(r, 0), st.orientation(r, 1), st.orientation(r, 2)});
+  for (int r = 0; r < 3; ++r)
+    tensor.push_back({st.orientation(r, 0), st.orientation(r, 1), st.orientation(r, 2)});
   j["orientation_tensor"] = tensor;
   j["orientation_eigenvalues"] = vec(st.orientation_eigenvalues);
-  j["min_surface_distance"] = std::isfinite(st.min_surface_distance) ? nlohmann::json(st.min_surface_distance) : nlohmann::json(nullptr);
+  j["min_surface_distance"] = std::isfinite(st.min_surface_distance)
+                                  ? nlohmann::json(st.min_surface_distance)
+                                  : nlohmann::json(nullptr);
   j["near_distance"] = st.near_distance;
   j["near_pairs"] = st.near_pairs;
   j["paired_ends"] = st.paired_ends;
   j["unpaired_ends"] = st.unpaired_ends;
   if (s.parameters) {
     const auto& r = s.report;
-    j["generation"] = {{"seed", s.parameters->seed},     {"segments", r.spans},
-                       {"redraws", r.redraws},           {"redraws_too_close", r.too_close},
-                       {"redraws_too_curved", r.too_curved}, {"redraws_too_short", r.too_short},
-                       {"backtracks", r.backtracks},     {"refined_fibres", r.refined_fibres},
-                       {"line_length", r.line_length},   {"target_length", r.target_length}};
+    j["generation"] = {{"seed", s.parameters->seed},
+                       {"segments", r.spans},
+                       {"redraws", r.redraws},
+                       {"redraws_too_close", r.too_close},
+                       {"redraws_too_curved", r.too_curved},
+                       {"redraws_too_short", r.too_short},
+                       {"backtracks", r.backtracks},
+                       {"refined_fibres", r.refined_fibres},
+                       {"line_length", r.line_length},
+                       {"target_length", r.target_length}};
   }
   return j;
 }
@@ -221,7 +253,8 @@ sample::SampleStats write_sample_outputs(const std::string& directory, const sam
   for (const auto& f : sample.fibres) r_max = std::max(r_max, f.radius);
   const sample::SampleStats stats = sample::compute_stats(sample, near_distance_radii * r_max);
   write_text_atomically((dir / "sample.json").string(), sample_to_json(sample).dump(1) + "\n");
-  write_text_atomically((dir / "sample_stats.json").string(), stats_to_json(sample, stats).dump(2) + "\n");
+  write_text_atomically((dir / "sample_stats.json").string(),
+                        stats_to_json(sample, stats).dump(2) + "\n");
   const model::FibreModel mesh(sample::fibre_geometries(sample), beam::Material{});
   write_vtp((dir / "sample.vtp").string(), fibre_poly_data(mesh, mesh.reference()));
   return stats;
@@ -229,16 +262,21 @@ sample::SampleStats write_sample_outputs(const std::string& directory, const sam
 
 std::string stats_summary(const sample::Sample& s, const sample::SampleStats& st) {
   std::ostringstream out;
-  out << fmt::format("{} fibres, {} elements, volume fraction {:.5f}", st.fibres, st.elements, st.volume_fraction);
+  out << fmt::format("{} fibres, {} elements, volume fraction {:.5f}", st.fibres, st.elements,
+                     st.volume_fraction);
   if (s.parameters) out << fmt::format(" (target {:.5f})", s.parameters->volume_fraction);
-  out << fmt::format("\nfibre length: mean {:.4g}, min {:.4g}, max {:.4g}", st.length_mean, st.length_min, st.length_max);
-  out << fmt::format("\ncrimp (contour / end-to-end): mean {:.4f}, std {:.4f}", st.crimp_mean, st.crimp_std);
-  out << fmt::format("\norientation tensor eigenvalues: {:.3f} {:.3f} {:.3f}", st.orientation_eigenvalues(0),
-                     st.orientation_eigenvalues(1), st.orientation_eigenvalues(2));
-  out << fmt::format("\nsmallest gap between fibre surfaces: {:.4g}; fibre pairs closer than {:.4g}: {}",
-                     st.min_surface_distance, st.near_distance, st.near_pairs);
+  out << fmt::format("\nfibre length: mean {:.4g}, min {:.4g}, max {:.4g}", st.length_mean,
+                     st.length_min, st.length_max);
+  out << fmt::format("\ncrimp (contour / end-to-end): mean {:.4f}, std {:.4f}", st.crimp_mean,
+                     st.crimp_std);
+  out << fmt::format("\norientation tensor eigenvalues: {:.3f} {:.3f} {:.3f}",
+                     st.orientation_eigenvalues(0), st.orientation_eigenvalues(1),
+                     st.orientation_eigenvalues(2));
+  out << fmt::format(
+      "\nsmallest gap between fibre surfaces: {:.4g}; fibre pairs closer than {:.4g}: {}",
+      st.min_surface_distance, st.near_distance, st.near_pairs);
   out << fmt::format("\nends: {} paired, {} unpaired", st.paired_ends, st.unpaired_ends);
   return out.str();
 }
 
-}  // namespace entangle::io
+} // namespace entangle::io

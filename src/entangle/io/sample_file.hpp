@@ -32,4 +32,4 @@ sample::SampleStats write_sample_outputs(const std::string& directory, const sam
 /// One paragraph of text for the terminal.
 std::string stats_summary(const sample::Sample& sample, const sample::SampleStats& stats);
 
-}  // namespace entangle::io
+} // namespace entangle::io

@@ -46,7 +46,8 @@ FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Mat
     Fibre fibre;
     fibre.radius = geometry.radius;
     fibre.first_node = n_nodes_;
-    const std::vector<Vec3> nodes = resample_polyline(geometry.points, geometry.elements, &fibre.arc_length);
+    const std::vector<Vec3> nodes =
+        resample_polyline(geometry.points, geometry.elements, &fibre.arc_length);
     fibre.n_nodes = static_cast<int>(nodes.size());
     for (std::size_t k = 1; k < nodes.size(); ++k)
       if ((nodes[k] - nodes[k - 1]).norm() <= 1e-12 * fibre.arc_length.back())

@@ -2,8 +2,8 @@
 #include <fmt/format.h>
 
 #include <algorithm>
-#include <limits>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <stdexcept>
 
@@ -23,16 +23,17 @@ constexpr double kDegree = std::numbers::pi / 180.0;
 
 /// One accepted span of the smoothed line and the state before it (for backtracking).
 struct Span {
-  Vec3 control;                ///< the control point this span added
-  Vec3 direction, binormal;    ///< frame of the segment that ends at `control`
-  std::vector<Vec3> samples;   ///< points of the span, u = 0 .. 1 (unwrapped space)
-  std::vector<double> arc;     ///< arc length of the line at each sample
-  std::vector<double> cuts;    ///< arc lengths where the span crosses a face
-  Vec3i cell_after;            ///< periodic cell of the span's last point
+  Vec3 control;              ///< the control point this span added
+  Vec3 direction, binormal;  ///< frame of the segment that ends at `control`
+  std::vector<Vec3> samples; ///< points of the span, u = 0 .. 1 (unwrapped space)
+  std::vector<double> arc;   ///< arc length of the line at each sample
+  std::vector<double> cuts;  ///< arc lengths where the span crosses a face
+  Vec3i cell_after;          ///< periodic cell of the span's last point
 };
 
 Vec3i cell_of(const Vec3& x, const Vec3& box) {
-  return Vec3i(static_cast<int>(std::floor(x.x() / box.x())), static_cast<int>(std::floor(x.y() / box.y())),
+  return Vec3i(static_cast<int>(std::floor(x.x() / box.x())),
+               static_cast<int>(std::floor(x.y() / box.y())),
                static_cast<int>(std::floor(x.z() / box.z())));
 }
 
@@ -42,7 +43,7 @@ struct Crossing {
   double t;
   int axis;
   double plane;
-  int step;  ///< +1: towards higher cells
+  int step; ///< +1: towards higher cells
 };
 
 std::vector<Crossing> crossings_of(const Vec3& p, const Vec3& q, const Vec3i& cp, const Vec3i& cq,
@@ -68,10 +69,11 @@ double curvature(const geometry::SplinePoint& p) {
 }
 
 class LineBuilder {
- public:
+public:
   explicit LineBuilder(const SampleParameters& p)
       : p_(p), box_{p.box}, rng_(p.seed), d_min_((2.0 + p.clearance) * p.radius),
-        exclusion_(2.0 * d_min_ + p.min_curvature_radius * p.radius), grid_(box_, d_min_, 0.5 * p.radius) {
+        exclusion_(2.0 * d_min_ + p.min_curvature_radius * p.radius),
+        grid_(box_, d_min_, 0.5 * p.radius) {
     target_ = p.volume_fraction * box_.volume() / (std::numbers::pi * p.radius * p.radius);
   }
 
@@ -80,8 +82,8 @@ class LineBuilder {
     const double expected_spans = target_ / (0.5 * (p_.segment_length.min + p_.segment_length.max));
     const long long redraw_limit = static_cast<long long>(200.0 * expected_spans) + 2000;
     int failures = 0;
-    int depth = 1;                // spans removed by the next backtrack
-    double last_dead_end = -1.0;  // line length at the last backtrack
+    int depth = 1;               // spans removed by the next backtrack
+    double last_dead_end = -1.0; // line length at the last backtrack
     while (true) {
       const double end = final_length();
       if (end >= 0.0) return finish(end);
@@ -102,25 +104,29 @@ class LineBuilder {
       if (attempt == Attempt::redraw && ++failures < p_.max_attempts) continue;
       failures = 0;
       if (spans_.empty()) {
-        start();  // the start itself is a dead end (e.g. next to another face): start elsewhere
+        start(); // the start itself is a dead end (e.g. next to another face): start elsewhere
         continue;
       }
       // A dead end: remove spans, more of them (up to 8) while the line keeps getting stuck
       // at about the same place.
       const double here = length();
-      depth = std::abs(here - last_dead_end) < 2.0 * p_.segment_length.max ? std::min(2 * depth, 8) : 1;
+      depth =
+          std::abs(here - last_dead_end) < 2.0 * p_.segment_length.max ? std::min(2 * depth, 8) : 1;
       last_dead_end = here;
       for (int k = 0; k < depth && !spans_.empty(); ++k) backtrack();
     }
   }
 
- private:
+private:
   double length() const { return spans_.empty() ? 0.0 : spans_.back().arc.back(); }
-  const Vec3& control(int back) const { return controls_[controls_.size() - 1 - static_cast<std::size_t>(back)]; }
+  const Vec3& control(int back) const {
+    return controls_[controls_.size() - 1 - static_cast<std::size_t>(back)];
+  }
 
   void start() {
     // Start on the face z = 0, heading into the box (uniform on the hemisphere).
-    const Vec3 origin(rng_.uniform(0.0, box_.lengths.x()), rng_.uniform(0.0, box_.lengths.y()), 0.0);
+    const Vec3 origin(rng_.uniform(0.0, box_.lengths.x()), rng_.uniform(0.0, box_.lengths.y()),
+                      0.0);
     const double cos_polar = rng_.uniform(0.05, 1.0);
     const double azimuth = rng_.uniform(0.0, 2.0 * std::numbers::pi);
     const double sin_polar = std::sqrt(1.0 - cos_polar * cos_polar);
@@ -131,7 +137,7 @@ class LineBuilder {
     direction_ = d;
     binormal_ = geometry::any_perpendicular(d);
     cell_ = cell_of(origin, box_.lengths);
-    cell_(2) = 0;  // on the face z = 0: inside the box
+    cell_(2) = 0; // on the face z = 0: inside the box
     start_direction_ = direction_;
     start_binormal_ = binormal_;
     start_cell_ = cell_;
@@ -142,12 +148,15 @@ class LineBuilder {
   /// Draws one segment and accepts its span if it keeps every constraint.
   Attempt try_span() {
     const double l = rng_.uniform(p_.segment_length.min, p_.segment_length.max);
-    const double torsion = rng_.uniform(p_.torsion_angle_deg.min, p_.torsion_angle_deg.max) * kDegree;
-    const double bending = rng_.uniform(p_.bending_angle_deg.min, p_.bending_angle_deg.max) * kDegree;
+    const double torsion =
+        rng_.uniform(p_.torsion_angle_deg.min, p_.torsion_angle_deg.max) * kDegree;
+    const double bending =
+        rng_.uniform(p_.bending_angle_deg.min, p_.bending_angle_deg.max) * kDegree;
     // Seed Fig. 4: the bending axis turns about the previous segment by the torsion angle, the
     // new segment turns about the bending axis by the bending angle.
     const Vec3 binormal = geometry::rotation_matrix(torsion * direction_) * binormal_;
-    const Vec3 direction = (geometry::rotation_matrix(bending * binormal) * direction_).normalized();
+    const Vec3 direction =
+        (geometry::rotation_matrix(bending * binormal) * direction_).normalized();
     const Vec3 new_control = control(0) + l * direction;
 
     Span span;
@@ -167,7 +176,8 @@ class LineBuilder {
     double last_cut = last_cut_;
     const double max_curvature = 1.0 / (p_.min_curvature_radius * p_.radius);
     for (int j = 0; j <= n; ++j) {
-      const geometry::SplinePoint point = geometry::bspline_span(c0, c1, c2, new_control, static_cast<double>(j) / n);
+      const geometry::SplinePoint point =
+          geometry::bspline_span(c0, c1, c2, new_control, static_cast<double>(j) / n);
       if (curvature(point) > max_curvature) {
         ++report_.too_curved;
         return Attempt::redraw;
@@ -176,7 +186,8 @@ class LineBuilder {
         const Vec3& prev = span.samples.back();
         arc += (point.position - prev).norm();
         const Vec3i next_cell = cell_of(point.position, box_.lengths);
-        for (const Crossing& c : crossings_of(prev, point.position, cell, next_cell, box_.lengths)) {
+        for (const Crossing& c :
+             crossings_of(prev, point.position, cell, next_cell, box_.lengths)) {
           const double cut = arc - (1.0 - c.t) * (point.position - prev).norm();
           if (cut - last_cut < p_.min_fibre_length * p_.radius) {
             ++report_.too_short;
@@ -200,7 +211,8 @@ class LineBuilder {
     for (int j = 0; j < n; ++j) {
       grid_.add(static_cast<int>(segment_arc_.size()), span.samples[static_cast<std::size_t>(j)],
                 span.samples[static_cast<std::size_t>(j) + 1]);
-      segment_arc_.push_back({span.arc[static_cast<std::size_t>(j)], span.arc[static_cast<std::size_t>(j) + 1]});
+      segment_arc_.push_back(
+          {span.arc[static_cast<std::size_t>(j)], span.arc[static_cast<std::size_t>(j) + 1]});
     }
     span.cell_after = cell;
     controls_.push_back(new_control);
@@ -226,7 +238,7 @@ class LineBuilder {
       grid_.for_each_candidate(a, b, [&](int id, const Vec3& a2, const Vec3& b2) {
         if (!clear) return;
         const auto& arc2 = segment_arc_[static_cast<std::size_t>(id)];
-        if (s0 - arc2[1] < exclusion_) return;  // a neighbour along the line
+        if (s0 - arc2[1] < exclusion_) return; // a neighbour along the line
         if (geometry::closest_points(a, b, a2, b2).distance < d_min_) clear = false;
       });
       if (!clear) return static_cast<int>(j);
@@ -234,7 +246,8 @@ class LineBuilder {
       for (std::size_t i = 0; i + 1 < j; ++i) {
         if (s0 - span.arc[i + 1] < exclusion_) break;
         const Vec3 shift = box_.minimum_image(span.samples[i] - a) - (span.samples[i] - a);
-        if (geometry::closest_points(a, b, span.samples[i] + shift, span.samples[i + 1] + shift).distance < d_min_)
+        if (geometry::closest_points(a, b, span.samples[i] + shift, span.samples[i + 1] + shift)
+                .distance < d_min_)
           return static_cast<int>(j);
       }
     }
@@ -305,7 +318,8 @@ class LineBuilder {
     fibre.radius = p_.radius;
     fibre.line_start = 0.0;
     auto in_box = [&](const Vec3& x, const Vec3i& c) {
-      return Vec3(x.x() - c.x() * box_.lengths.x(), x.y() - c.y() * box_.lengths.y(), x.z() - c.z() * box_.lengths.z());
+      return Vec3(x.x() - c.x() * box_.lengths.x(), x.y() - c.y() * box_.lengths.y(),
+                  x.z() - c.z() * box_.lengths.z());
     };
     fibre.points.push_back(in_box(line.front(), cell));
     for (std::size_t j = 1; j < line.size(); ++j) {
@@ -317,8 +331,10 @@ class LineBuilder {
         x(c.axis) = c.plane;
         Vec3 end_point = in_box(x, cell);
         end_point(c.axis) = c.step > 0 ? box_.lengths(c.axis) : 0.0;
-        if ((end_point - fibre.points.back()).norm() > 1e-12 * p_.radius) fibre.points.push_back(end_point);
-        else fibre.points.back() = end_point;
+        if ((end_point - fibre.points.back()).norm() > 1e-12 * p_.radius)
+          fibre.points.push_back(end_point);
+        else
+          fibre.points.back() = end_point;
         const double cut_arc = arc[j - 1] + c.t * (arc[j] - arc[j - 1]);
         const int ending = static_cast<int>(sample.fibres.size());
         sample.fibres.push_back(std::move(fibre));
@@ -332,7 +348,8 @@ class LineBuilder {
         const FibreEnd leaving{ending, 1};
         const FibreEnd entering{ending + 1, 0};
         // `a` is the end at the upper face of the axis.
-        sample.pairs.push_back(c.step > 0 ? EndPair{leaving, entering, c.axis} : EndPair{entering, leaving, c.axis});
+        sample.pairs.push_back(c.step > 0 ? EndPair{leaving, entering, c.axis}
+                                          : EndPair{entering, leaving, c.axis});
       }
       cell = next;
       const Vec3 point = in_box(q, cell);
@@ -352,7 +369,8 @@ class LineBuilder {
   /// this ends, with the meshed fibres (what the simulation sees) clear of each other too.
   void refine_where_close(Sample& sample) {
     for (SampleFibre& f : sample.fibres)
-      f.elements = elements_for(f.points, p_.element_length * p_.radius, std::numeric_limits<double>::infinity());
+      f.elements = elements_for(f.points, p_.element_length * p_.radius,
+                                std::numeric_limits<double>::infinity());
     const double threshold = (2.0 + 0.5 * p_.clearance) * p_.radius;
     std::vector<bool> refined(sample.fibres.size(), false);
     for (int round = 0; round < 60; ++round) {
@@ -390,9 +408,10 @@ class LineBuilder {
   GenerationReport report_;
 };
 
-}  // namespace
+} // namespace
 
-int elements_for(const std::vector<Vec3>& points, double target_element_length, double max_deviation) {
+int elements_for(const std::vector<Vec3>& points, double target_element_length,
+                 double max_deviation) {
   double length = 0.0;
   for (std::size_t i = 1; i < points.size(); ++i) length += (points[i] - points[i - 1]).norm();
   int n = std::max(1, static_cast<int>(std::lround(length / target_element_length)));
@@ -419,7 +438,9 @@ int elements_for(const std::vector<Vec3>& points, double target_element_length, 
   return n;
 }
 
-Sample generate_sample(const SampleParameters& parameters) { return LineBuilder(parameters).build(); }
+Sample generate_sample(const SampleParameters& parameters) {
+  return LineBuilder(parameters).build();
+}
 
 std::vector<model::FibreGeometry> fibre_geometries(const Sample& sample) {
   std::vector<model::FibreGeometry> out;
@@ -428,4 +449,4 @@ std::vector<model::FibreGeometry> fibre_geometries(const Sample& sample) {
   return out;
 }
 
-}  // namespace entangle::sample
+} // namespace entangle::sample

@@ -32,17 +32,17 @@ struct SampleParameters {
   Interval bending_angle_deg{0.0, 90.0};
   std::uint64_t seed = 1;
   double element_length = 3.0;
-  double clearance = 0.1;             ///< axes at least (2 + clearance) r apart
-  double min_curvature_radius = 1.0;  ///< smallest radius of curvature of the smoothed line
-  double min_fibre_length = 3.0;      ///< no piece of the cut line shorter than this
-  int max_attempts = 30;              ///< redraws of a segment before backtracking
-  double near_distance = 1.0;         ///< statistics: fibre pairs with a gap below this
+  double clearance = 0.1;            ///< axes at least (2 + clearance) r apart
+  double min_curvature_radius = 1.0; ///< smallest radius of curvature of the smoothed line
+  double min_fibre_length = 3.0;     ///< no piece of the cut line shorter than this
+  int max_attempts = 30;             ///< redraws of a segment before backtracking
+  double near_distance = 1.0;        ///< statistics: fibre pairs with a gap below this
 };
 
 /// One end of a fibre.
 struct FibreEnd {
   int fibre = 0;
-  int end = 0;  ///< 0: start, 1: end
+  int end = 0; ///< 0: start, 1: end
 };
 
 /// Two ends that face each other across the box: `a` leaves through the upper face of `axis`
@@ -66,13 +66,13 @@ struct SampleFibre {
 
 /// How the generator went.
 struct GenerationReport {
-  int spans = 0;       ///< accepted segments of the random line
-  int redraws = 0;     ///< segments drawn again, for any of the three reasons below
-  int too_close = 0;   ///< ... because the line came closer than (2 + clearance) r to itself
-  int too_curved = 0;  ///< ... because the smoothed line bent tighter than min_curvature_radius
-  int too_short = 0;   ///< ... because a cut would leave a fibre shorter than min_fibre_length
-  int backtracks = 0;  ///< accepted segments removed to get out of a dead end
-  int refined_fibres = 0;  ///< fibres meshed finer than element_length to keep the clearance
+  int spans = 0;          ///< accepted segments of the random line
+  int redraws = 0;        ///< segments drawn again, for any of the three reasons below
+  int too_close = 0;      ///< ... because the line came closer than (2 + clearance) r to itself
+  int too_curved = 0;     ///< ... because the smoothed line bent tighter than min_curvature_radius
+  int too_short = 0;      ///< ... because a cut would leave a fibre shorter than min_fibre_length
+  int backtracks = 0;     ///< accepted segments removed to get out of a dead end
+  int refined_fibres = 0; ///< fibres meshed finer than element_length to keep the clearance
   double line_length = 0.0;
   double target_length = 0.0;
 };
@@ -82,7 +82,7 @@ struct Sample {
   geometry::PeriodicBox box;
   std::vector<SampleFibre> fibres;
   std::vector<EndPair> pairs;
-  std::optional<SampleParameters> parameters;  ///< set when generated
+  std::optional<SampleParameters> parameters; ///< set when generated
   GenerationReport report;
 };
 
@@ -122,10 +122,10 @@ struct SampleStats {
   double length_mean = 0.0, length_min = 0.0, length_max = 0.0, length_std = 0.0;
   double crimp_mean = 0.0, crimp_std = 0.0, crimp_min = 0.0, crimp_max = 0.0;
   Mat3 orientation = Mat3::Zero();
-  Vec3 orientation_eigenvalues = Vec3::Zero();  ///< ascending
-  double min_surface_distance = 0.0;  ///< smallest gap between fibre surfaces (meshed), any pair
-  int near_pairs = 0;                 ///< fibre pairs with a gap below near_distance
-  double near_distance = 0.0;         ///< in the case's length unit
+  Vec3 orientation_eigenvalues = Vec3::Zero(); ///< ascending
+  double min_surface_distance = 0.0; ///< smallest gap between fibre surfaces (meshed), any pair
+  int near_pairs = 0;                ///< fibre pairs with a gap below near_distance
+  double near_distance = 0.0;        ///< in the case's length unit
   int paired_ends = 0;
   int unpaired_ends = 0;
   int elements = 0;
@@ -135,4 +135,4 @@ struct SampleStats {
 /// that are neighbours along the same line (paired ends) are not counted as close.
 SampleStats compute_stats(const Sample& sample, double near_distance);
 
-}  // namespace entangle::sample
+} // namespace entangle::sample

@@ -2,8 +2,8 @@
 #include <Eigen/Eigenvalues>
 
 #include <algorithm>
-#include <functional>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <numbers>
 #include <set>
@@ -24,8 +24,8 @@ double polyline_length(const std::vector<Vec3>& points) {
 
 /// Chain and arc coordinate of each fibre's start along the line it belongs to: from the
 /// generator's record, or by following the end pairings (an end paired with a start).
-void line_coordinates(const Sample& sample, const std::vector<double>& lengths, std::vector<int>& chain,
-                      std::vector<double>& start) {
+void line_coordinates(const Sample& sample, const std::vector<double>& lengths,
+                      std::vector<int>& chain, std::vector<double>& start) {
   const std::size_t n = sample.fibres.size();
   chain.assign(n, -1);
   start.assign(n, 0.0);
@@ -59,11 +59,11 @@ void line_coordinates(const Sample& sample, const std::vector<double>& lengths, 
   };
   for (std::size_t i = 0; i < n; ++i)
     if (previous[i] < 0) walk(i);
-  for (std::size_t i = 0; i < n; ++i)  // closed loops
+  for (std::size_t i = 0; i < n; ++i) // closed loops
     if (chain[i] < 0) walk(i);
 }
 
-}  // namespace
+} // namespace
 
 double line_exclusion(const Sample& sample) {
   if (sample.parameters)
@@ -85,13 +85,14 @@ bool for_each_close_pair(const Sample& sample, double cutoff, double exclusion,
   struct Chord {
     int fibre;
     Vec3 a, b;
-    double s0, s1;  // arc coordinates along the line
+    double s0, s1; // arc coordinates along the line
   };
   std::vector<Chord> chords;
   double longest = 0.0;
   for (std::size_t i = 0; i < n; ++i) {
     std::vector<double> arc;
-    const auto nodes = model::resample_polyline(sample.fibres[i].points, sample.fibres[i].elements, &arc);
+    const auto nodes =
+        model::resample_polyline(sample.fibres[i].points, sample.fibres[i].elements, &arc);
     for (std::size_t k = 1; k < nodes.size(); ++k) {
       chords.push_back({static_cast<int>(i), nodes[k - 1], nodes[k], line_start[i] + arc[k - 1],
                         line_start[i] + arc[k]});
@@ -105,9 +106,10 @@ bool for_each_close_pair(const Sample& sample, double cutoff, double exclusion,
     const Chord& c = chords[e];
     grid.for_each_candidate(c.a, c.b, [&](int id, const Vec3& a2, const Vec3& b2) {
       const Chord& other = chords[static_cast<std::size_t>(id)];
-      if (chain[static_cast<std::size_t>(c.fibre)] == chain[static_cast<std::size_t>(other.fibre)] &&
+      if (chain[static_cast<std::size_t>(c.fibre)] ==
+              chain[static_cast<std::size_t>(other.fibre)] &&
           std::max(other.s0 - c.s1, c.s0 - other.s1) < exclusion)
-        return;  // neighbours along the same line
+        return; // neighbours along the same line
       const double distance = geometry::closest_points(c.a, c.b, a2, b2).distance;
       if (distance < cutoff) visit(c.fibre, other.fibre, distance);
     });
@@ -174,4 +176,4 @@ SampleStats compute_stats(const Sample& sample, double near_distance) {
   return st;
 }
 
-}  // namespace entangle::sample
+} // namespace entangle::sample

@@ -66,7 +66,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   history << ",elastic_energy,cutbacks,wall_time\n";
 
   if (spec.sample)
-    io::write_sample_outputs(out_dir.string(), spec.sample->sample, spec.sample->parameters.near_distance);
+    io::write_sample_outputs(out_dir.string(), spec.sample->sample,
+                             spec.sample->parameters.near_distance);
 
   io::PvdCollection pvd((out_dir / "fibres.pvd").string());
   auto write_vtk = [&](int increment, double t) {
@@ -102,7 +103,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   VecX u = problem.initial_unknowns();
   bool loaded = false;
   for (const auto& c : boundary.conditions())
-    loaded = loaded || c.displacement.norm() > 0.0 || c.rotation.norm() > 0.0 || c.force.norm() > 0.0;
+    loaded =
+        loaded || c.displacement.norm() > 0.0 || c.rotation.norm() > 0.0 || c.force.norm() > 0.0;
   try {
     if (loaded) {
       solver::solve_incrementally(problem, u, spec.loading, *linear, on_increment);
@@ -110,7 +112,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
       summary.message = "reached load factor 1";
     } else {
       // The reference is stress-free: with no load and no prescribed motion it is the solution.
-      summary.message = "nothing to solve: no load and no prescribed motion (the reference state is the solution)";
+      summary.message = "nothing to solve: no load and no prescribed motion (the reference state "
+                        "is the solution)";
     }
   } catch (const SolverError& e) {
     summary.exit_status = 3;

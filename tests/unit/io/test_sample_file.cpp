@@ -70,16 +70,23 @@ TEST(SampleCase, BadSampleBlocks) {
             "min_curvature_radius, min_fibre_length, max_attempts, near_distance");
   EXPECT_EQ(error_of([] { parse_text("sample:\n  bending_angle_deg: [0, 200]\n"); }),
             "case.yaml:2: sample.bending_angle_deg[1]: must be in [0, 180], got 200");
-  EXPECT_EQ(error_of([] { parse_text("sample:\n  segment_length: [0.2, 0.1]\n"); }),
-            "case.yaml:2: sample.segment_length: expected [min, max] with min <= max, got [0.2, 0.1]");
+  EXPECT_EQ(
+      error_of([] { parse_text("sample:\n  segment_length: [0.2, 0.1]\n"); }),
+      "case.yaml:2: sample.segment_length: expected [min, max] with min <= max, got [0.2, 0.1]");
   EXPECT_EQ(error_of([] { parse_text("sample:\n  volume_fraction: 0\n"); }),
             "case.yaml:2: sample.volume_fraction: must be in (0, 0.3], got 0");
-  EXPECT_EQ(error_of([] { parse_text("sample:\n  box: [1, 1, 0.01]\n"); }).rfind("case.yaml:2: sample.box: the box must be wider", 0), 0u);
   EXPECT_EQ(error_of([] {
-              parse_text("sample: {seed: 1}\nfibres:\n  list:\n    - points: [[0,0,0],[1,0,0]]\n      radius: 0.1\n");
-            }),
-            "case.yaml:2: fibres: give either fibres (explicit fibres) or sample (a sample), not both");
-  const std::string jam = error_of([] { parse_text("sample:\n  box: [0.4, 0.4, 0.4]\n  volume_fraction: 0.3\n"); });
+              parse_text("sample:\n  box: [1, 1, 0.01]\n");
+            }).rfind("case.yaml:2: sample.box: the box must be wider", 0),
+            0u);
+  EXPECT_EQ(
+      error_of([] {
+        parse_text("sample: {seed: 1}\nfibres:\n  list:\n    - points: [[0,0,0],[1,0,0]]\n      "
+                   "radius: 0.1\n");
+      }),
+      "case.yaml:2: fibres: give either fibres (explicit fibres) or sample (a sample), not both");
+  const std::string jam =
+      error_of([] { parse_text("sample:\n  box: [0.4, 0.4, 0.4]\n  volume_fraction: 0.3\n"); });
   EXPECT_EQ(jam.rfind("case.yaml:1: sample: could not grow the random line", 0), 0u) << jam;
   EXPECT_EQ(error_of([] { parse_text("sample:\n  box: [0.2, 0.2, 0.2]\n"); }),
             "case.yaml:1: sample: segments (up to 0.15) must be shorter than half the box "
@@ -87,7 +94,7 @@ TEST(SampleCase, BadSampleBlocks) {
 }
 
 class SampleFileTest : public ::testing::Test {
- protected:
+protected:
   void SetUp() override {
     dir_ = fs::temp_directory_path() / ("entangle_sample_file_" + std::to_string(::getpid()));
     fs::create_directories(dir_);
@@ -107,7 +114,7 @@ TEST_F(SampleFileTest, JsonRoundTripKeepsEveryFibreAndPairing) {
   const sample::Sample read = read_sample_file(path, 3.0);
   ASSERT_EQ(read.fibres.size(), original.fibres.size());
   for (std::size_t i = 0; i < read.fibres.size(); ++i) {
-    ASSERT_EQ(read.fibres[i].points, original.fibres[i].points);  // bit for bit
+    ASSERT_EQ(read.fibres[i].points, original.fibres[i].points); // bit for bit
     EXPECT_EQ(read.fibres[i].elements, original.fibres[i].elements);
     EXPECT_EQ(read.fibres[i].radius, original.fibres[i].radius);
   }
@@ -138,16 +145,21 @@ TEST_F(SampleFileTest, BadSampleFilesNameTheEntry) {
             "fibres[0].points[1]: y = 2 is outside the box [0, 1]");
   EXPECT_EQ(err(box + R"("fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}])"),
             "fibres[0].radius: must be > 0 (give it here or as the top-level radius)");
-  EXPECT_EQ(err(box + R"("radius": 0.01, "fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}], "pairs": [{"axis": "x", "a": {"fibre": 0, "end": "end"}, "b": {"fibre": 0, "end": "start"}}])"),
-            "pairs[0]: end a must lie on the face x = 1 and end b on x = 0");
-  EXPECT_EQ(err(box + R"("radius": 0.01, "fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}], "pairs": [{"axis": "x", "a": {"fibre": 2, "end": "end"}, "b": {"fibre": 0, "end": "start"}}])"),
-            "pairs[0].a.fibre: fibre 2 does not exist (0..0)");
+  EXPECT_EQ(
+      err(box +
+          R"("radius": 0.01, "fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}], "pairs": [{"axis": "x", "a": {"fibre": 0, "end": "end"}, "b": {"fibre": 0, "end": "start"}}])"),
+      "pairs[0]: end a must lie on the face x = 1 and end b on x = 0");
+  EXPECT_EQ(
+      err(box +
+          R"("radius": 0.01, "fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}], "pairs": [{"axis": "x", "a": {"fibre": 2, "end": "end"}, "b": {"fibre": 0, "end": "start"}}])"),
+      "pairs[0].a.fibre: fibre 2 does not exist (0..0)");
   EXPECT_EQ(err(box + R"("fibers": [])"),
             "fibers: unknown key (allowed: box, fibres, pairs, radius, seed, parameters, format, "
             "format_version, generator)");
   const std::string path = write("broken.json", "{\"box\": [1, 1,");
-  EXPECT_NE(error_of([&] { read_sample_file(path, 3.0); }).find("not valid JSON"), std::string::npos);
+  EXPECT_NE(error_of([&] { read_sample_file(path, 3.0); }).find("not valid JSON"),
+            std::string::npos);
 }
 
-}  // namespace
-}  // namespace entangle::io
+} // namespace
+} // namespace entangle::io

@@ -17,7 +17,7 @@ namespace entangle::sample {
 namespace {
 
 SampleParameters paper_sample(std::uint64_t seed, double bending_max = 90.0) {
-  SampleParameters p;  // box 1, radius 0.015, phi 2% (the seed's Table I)
+  SampleParameters p; // box 1, radius 0.015, phi 2% (the seed's Table I)
   p.seed = seed;
   p.bending_angle_deg = {0.0, bending_max};
   return p;
@@ -30,7 +30,8 @@ double length_of(const std::vector<Vec3>& points) {
 }
 
 TEST(BSpline, SpansJoinWithC2Continuity) {
-  const std::vector<Vec3> c{{0, 0, 0}, {1, 0.2, 0}, {1.5, 1, 0.3}, {1, 2, 1}, {0, 2.5, 0.5}, {-1, 2, 0}};
+  const std::vector<Vec3> c{{0, 0, 0}, {1, 0.2, 0},   {1.5, 1, 0.3},
+                            {1, 2, 1}, {0, 2.5, 0.5}, {-1, 2, 0}};
   for (std::size_t k = 0; k + 4 < c.size(); ++k) {
     const auto left = geometry::bspline_span(c[k], c[k + 1], c[k + 2], c[k + 3], 1.0);
     const auto right = geometry::bspline_span(c[k + 1], c[k + 2], c[k + 3], c[k + 4], 0.0);
@@ -52,7 +53,8 @@ TEST(Sample, VolumeFractionAndPairings) {
     const SampleParameters p = paper_sample(seed);
     const Sample s = generate_sample(p);
     double volume = 0.0;
-    for (const auto& f : s.fibres) volume += length_of(f.points) * std::numbers::pi * f.radius * f.radius;
+    for (const auto& f : s.fibres)
+      volume += length_of(f.points) * std::numbers::pi * f.radius * f.radius;
     EXPECT_NEAR(volume / s.box.volume() / p.volume_fraction, 1.0, 0.005) << "seed " << seed;
     // About 50 fibres, as the seed's samples.
     EXPECT_GT(s.fibres.size(), 20u);
@@ -77,8 +79,10 @@ TEST(Sample, VolumeFractionAndPairings) {
       d(pair.axis) -= s.box.lengths(pair.axis);
       EXPECT_LT(d.norm(), 1e-12);
       // Same tangent: the line goes on through the face (outgoing direction at a, incoming at b).
-      const Vec3 ta = pair.a.end ? (fa.back() - fa[fa.size() - 2]).normalized() : (fa.front() - fa[1]).normalized();
-      const Vec3 tb = pair.b.end ? (fb[fb.size() - 2] - fb.back()).normalized() : (fb[1] - fb.front()).normalized();
+      const Vec3 ta = pair.a.end ? (fa.back() - fa[fa.size() - 2]).normalized()
+                                 : (fa.front() - fa[1]).normalized();
+      const Vec3 tb = pair.b.end ? (fb[fb.size() - 2] - fb.back()).normalized()
+                                 : (fb[1] - fb.front()).normalized();
       EXPECT_GT(ta.dot(tb), 1.0 - 1e-3) << "seed " << seed;
       EXPECT_GT(ta(pair.axis), 0.0);
     }
@@ -103,7 +107,8 @@ TEST(Sample, LargerBendingIntervalGivesLargerCrimp) {
   double previous = 0.0;
   for (double amplitude : {30.0, 60.0, 90.0, 120.0}) {
     double crimp = 0.0;
-    for (std::uint64_t seed : {1u, 2u, 3u}) crimp += compute_stats(generate_sample(paper_sample(seed, amplitude)), 0.015).crimp_mean;
+    for (std::uint64_t seed : {1u, 2u, 3u})
+      crimp += compute_stats(generate_sample(paper_sample(seed, amplitude)), 0.015).crimp_mean;
     crimp /= 3;
     EXPECT_GT(crimp, previous) << "amplitude " << amplitude;
     previous = crimp;
@@ -202,5 +207,5 @@ TEST(Sample, ImpossibleParametersFailWithAHint) {
   }
 }
 
-}  // namespace
-}  // namespace entangle::sample
+} // namespace
+} // namespace entangle::sample

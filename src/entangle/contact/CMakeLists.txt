@@ -1,0 +1,1 @@
+target_sources(entangle_lib PRIVATE contact_law.cpp contact_element.cpp)

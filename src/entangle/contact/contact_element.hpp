@@ -1,0 +1,62 @@
+#pragma once
+/// @file
+/// The contact element (seed eq. 10-13): a pair of material particles, one on the border of a
+/// section of each of two beam elements, with a contact normal, all frozen for the increment
+/// (the seed's linearized contact condition, eq. 11). Pure kernel: state in, local residual,
+/// tangent and updated friction history out.
+
+#include <Eigen/Core>
+
+#include "entangle/contact/contact_law.hpp"
+#include "entangle/core/types.hpp"
+
+namespace entangle::contact {
+
+/// Unknowns of a contact element: the 18 of beam element i (nodes a, b: x0, g1, g2), then the
+/// 18 of beam element j.
+using ContactVector = Eigen::Matrix<double, 36, 1>;
+using ContactMatrix = Eigen::Matrix<double, 36, 36>;
+
+/// A material particle of a beam element: the relative abscissa s in [0, 1] from node a to
+/// node b and the section coordinates (xi1, xi2) (lengths) along the directors.
+struct Particle {
+  double s = 0.0;
+  double xi1 = 0.0;
+  double xi2 = 0.0;
+};
+
+/// The 3 x 18 map from a beam element's unknowns to the particle's placement, seed eq. (2):
+/// x = sum over nodes N(s) (x0 + xi1 g1 + xi2 g2).
+Eigen::Matrix<double, 3, 18> particle_map(const Particle& particle);
+
+/// Everything a contact element needs.
+struct ContactInput {
+  ContactVector current; ///< unknowns now
+  ContactVector start;   ///< unknowns at the start of the increment
+  Particle particle_i;
+  Particle particle_j;
+  Vec3 normal;                        ///< unit contact normal N, pointing from j to i (seed 3.4)
+  Vec3 offset_j = Vec3::Zero();       ///< periodic image of element j now (added to its particle)
+  Vec3 offset_j_start = Vec3::Zero(); ///< ... and at the start of the increment
+  NormalLaw normal_law;
+  double friction = 0.0;         ///< Coulomb coefficient mu >= 0
+  double reversible_slip = 1e-3; ///< u_T,rev > 0
+  FrictionState history;         ///< at the start of the increment
+};
+
+/// Result: gap (seed eq. 11), pressure, tangential force, the residual contribution and its
+/// exact derivative (unsymmetric when friction acts: the tangential force depends on the
+/// pressure), the updated history and the energy dissipated by slip in this increment.
+struct ContactOutput {
+  double gap = 0.0;
+  double pressure = 0.0;
+  Vec3 tangential_force = Vec3::Zero();
+  ContactVector force = ContactVector::Zero();
+  ContactMatrix stiffness = ContactMatrix::Zero();
+  FrictionState history;
+  double dissipation = 0.0;
+};
+
+ContactOutput contact_element(const ContactInput& input, bool need_tangent);
+
+} // namespace entangle::contact
