@@ -1,2 +1,3 @@
 entangle_add_test(test_analytic validation support/test_analytic.cpp)
 entangle_add_test(test_beam_validation validation test_beam_validation.cpp)
+entangle_add_test(test_contact_validation validation test_contact_validation.cpp)

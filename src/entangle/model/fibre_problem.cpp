@@ -1,6 +1,7 @@
 #include "entangle/model/fibre_problem.hpp"
 
 #include <algorithm>
+#include <array>
 #include <cmath>
 #include <limits>
 
@@ -13,22 +14,27 @@ namespace {
 constexpr int kBlock = 1024;
 } // namespace
 
+FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& boundary,
+                           const contact::ContactParameters& contact,
+                           std::optional<geometry::PeriodicBox> box)
+    : FibreProblem(model, boundary) {
+  if (!contact.enabled) return;
+  double r_min = std::numeric_limits<double>::infinity();
+  for (const auto& f : model.fibres()) r_min = std::min(r_min, f.radius);
+  // Starting penalty: E r (force per length), stiff against the bending of fibre spans.
+  contact_.emplace(contact, model.material().young_modulus * r_min);
+  box_ = box;
+  increment_start_ = model.reference();
+}
+
 FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& boundary)
     : model_(model), boundary_(boundary) {
   const auto& elements = model.elements();
   element_global_dofs_.reserve(elements.size() * 18);
-  std::vector<int> element_free_dofs;
-  element_free_dofs.reserve(elements.size() * 18);
-  for (const auto& e : elements) {
-    for (int node : {e.node_a, e.node_b}) {
-      for (int k = 0; k < kDofsPerNode; ++k) {
-        const int d = dof_index(node, k);
-        element_global_dofs_.push_back(d);
-        element_free_dofs.push_back(boundary.free_index()[static_cast<std::size_t>(d)]);
-      }
-    }
-  }
-  assembler_ = std::make_unique<solver::SparseAssembler>(boundary.n_free(), 18, element_free_dofs);
+  for (const auto& e : elements)
+    for (int node : {e.node_a, e.node_b})
+      for (int k = 0; k < kDofsPerNode; ++k) element_global_dofs_.push_back(dof_index(node, k));
+  build_assembler();
   // Round-off level of the residual. Positions are absolute, so the axial base vector
   // (x_b - x_a) / h carries an error of about eps |x| / h, hence a stress error of about
   // eps (lambda + 2 mu) |x| / h and an element force error of that times the area; summed
@@ -56,6 +62,43 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
   external_force_ = VecX::Zero(model.n_dofs());
 }
 
+void FibreProblem::build_assembler() {
+  // Beam elements (18 unknowns), then contact elements (36: both beam elements).
+  const std::vector<int>& free_index = boundary_.free_index();
+  std::vector<int> dofs;
+  std::vector<int> offsets{0};
+  for (int d : element_global_dofs_) {
+    dofs.push_back(free_index[static_cast<std::size_t>(d)]);
+    if (dofs.size() % 18 == 0) offsets.push_back(static_cast<int>(dofs.size()));
+  }
+  if (contact_) {
+    for (const auto& c : contact_->contacts()) {
+      for (int e : {c.geometry.element_i, c.geometry.element_j})
+        for (int k = 0; k < 18; ++k)
+          dofs.push_back(free_index[static_cast<std::size_t>(
+              element_global_dofs_[18 * static_cast<std::size_t>(e) +
+                                   static_cast<std::size_t>(k)])]);
+      offsets.push_back(static_cast<int>(dofs.size()));
+    }
+  }
+  assembler_ = std::make_unique<solver::SparseAssembler>(boundary_.n_free(), dofs, offsets);
+}
+
+void FibreProblem::begin_increment(const VecX& u, double t) {
+  if (!contact_) return;
+  increment_start_ = full_state(u, t);
+  contact_->rebuild(model_, increment_start_, box_);
+  build_assembler();
+}
+
+bool FibreProblem::adapt(const VecX& u, double t) {
+  if (!contact_) return false;
+  VecX f_int;
+  std::vector<contact::ContactOutput> outputs;
+  assemble(full_state(u, t), false, nullptr, f_int, nullptr, nullptr, &outputs);
+  return contact_->adapt(outputs);
+}
+
 VecX FibreProblem::initial_unknowns() const {
   VecX u(size());
   const VecX& ref = model_.reference();
@@ -77,7 +120,8 @@ VecX FibreProblem::full_state(const VecX& u, double t) const {
 }
 
 double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX& f_int,
-                              VecX* coupled) {
+                              VecX* coupled, bool* symmetric,
+                              std::vector<contact::ContactOutput>* contact_out) {
   const auto& elements = model_.elements();
   const auto& fibres = model_.fibres();
   const VecX& ref = model_.reference();
@@ -125,6 +169,44 @@ double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX&
       }
     }
   }
+  if (symmetric) *symmetric = true;
+  if (contact_) {
+    const auto& contacts = contact_->contacts();
+    if (contact_out) contact_out->assign(contacts.size(), contact::ContactOutput{});
+    for (std::size_t k = 0; k < contacts.size(); ++k) {
+      contact::ContactVector current, start;
+      std::array<int, 36> dofs{};
+      for (int side = 0; side < 2; ++side) {
+        const int e = side == 0 ? contacts[k].geometry.element_i : contacts[k].geometry.element_j;
+        for (int m = 0; m < 18; ++m)
+          dofs[static_cast<std::size_t>(18 * side + m)] =
+              element_global_dofs_[18 * static_cast<std::size_t>(e) + static_cast<std::size_t>(m)];
+      }
+      for (int m = 0; m < 36; ++m) {
+        current(m) = x(dofs[static_cast<std::size_t>(m)]);
+        start(m) = increment_start_(dofs[static_cast<std::size_t>(m)]);
+      }
+      const contact::ContactOutput out = contact::contact_element(
+          contact_->input(static_cast<int>(k), current, start), tangent || dx);
+      for (int m = 0; m < 36; ++m) f_int(dofs[static_cast<std::size_t>(m)]) += out.force(m);
+      if (out.pressure > 0.0 && contact_->parameters().friction > 0.0 && symmetric)
+        *symmetric = false;
+      if (tangent) assembler_->add(n_elements + static_cast<int>(k), out.stiffness.data());
+      if (dx) {
+        for (int c = 0; c < 36; ++c) {
+          const double dxc = (*dx)(dofs[static_cast<std::size_t>(c)]);
+          if (dxc == 0.0 ||
+              free_index[static_cast<std::size_t>(dofs[static_cast<std::size_t>(c)])] >= 0)
+            continue;
+          for (int r = 0; r < 36; ++r) {
+            const int fr = free_index[static_cast<std::size_t>(dofs[static_cast<std::size_t>(r)])];
+            if (fr >= 0) (*coupled)(fr) += out.stiffness(r, c) * dxc;
+          }
+        }
+      }
+      if (contact_out) (*contact_out)[k] = out;
+    }
+  }
   return energy;
 }
 
@@ -141,7 +223,7 @@ solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,
     ev.load_change = VecX::Zero(size());
   }
   assemble(x, request.tangent, request.load_target ? &dx : nullptr, f_int,
-           request.load_target ? &ev.load_change : nullptr);
+           request.load_target ? &ev.load_change : nullptr, &ev.symmetric);
   ev.residual.resize(size());
   const std::vector<int>& free_index = boundary_.free_index();
   for (int d = 0; d < model_.n_dofs(); ++d) {
@@ -164,7 +246,9 @@ solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,
 void FibreProblem::commit(const VecX& u, double t) {
   state_ = full_state(u, t);
   external_force_ = boundary_.external_force(t, model_.n_dofs());
-  energy_ = assemble(state_, false, nullptr, internal_force_, nullptr);
+  energy_ = assemble(state_, false, nullptr, internal_force_, nullptr, nullptr,
+                     contact_ ? &contact_outputs_ : nullptr);
+  if (contact_) contact_->commit(contact_outputs_);
   load_factor_ = t;
 }
 

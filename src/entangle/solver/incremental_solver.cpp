@@ -66,7 +66,7 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     EvaluationRequest predictor_request{true, &t_new};
     ev = problem.evaluate(u, t_old, predictor_request);
     if (!finite(ev.residual)) return {false, 0, NAN, "non-finite residual at the start"};
-    if (!linear.factorize(*ev.tangent)) return {false, 0, NAN, "singular tangent"};
+    if (!linear.factorize(*ev.tangent, ev.symmetric)) return {false, 0, NAN, "singular tangent"};
     method = linear.last_method();
     du = linear.solve(-(ev.residual + ev.load_change));
     if (!finite(du)) return {false, 0, NAN, "non-finite predictor"};
@@ -87,7 +87,8 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
       out.converged = true;
       return out;
     }
-    if (!linear.factorize(*ev.tangent)) return {false, iteration, norm, "singular tangent"};
+    if (!linear.factorize(*ev.tangent, ev.symmetric))
+      return {false, iteration, norm, "singular tangent"};
     method = linear.last_method();
     du = linear.solve(-ev.residual);
     if (!finite(du)) return {false, iteration, norm, "non-finite correction"};
@@ -130,8 +131,17 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
     VecX secant;
     const bool use_secant = t_previous >= 0.0 && cutbacks_here == 0;
     if (use_secant) secant = (u_committed - u_previous) * ((t_new - t) / (t - t_previous));
+    problem.begin_increment(u_committed, t);
     NewtonOutcome outcome = newton_increment(problem, u, t, t_new, use_secant ? &secant : nullptr,
                                              settings, linear_solver, method);
+    // The problem may adapt its parameters to the converged state and ask for the same
+    // load factor again (a few times at most).
+    for (int redo = 0; outcome.converged && redo < 5 && problem.adapt(u, t_new); ++redo) {
+      const int iterations = outcome.iterations;
+      outcome =
+          newton_increment(problem, u, t_new, t_new, nullptr, settings, linear_solver, method);
+      outcome.iterations += iterations;
+    }
     if (!outcome.converged) {
       u = u_committed;
       ++cutbacks_here;

@@ -29,6 +29,7 @@ struct Evaluation {
   double force_scale = 0.0;              ///< a norm of the forces in play, for relative tolerances
   double residual_floor = 0.0;           ///< round-off level of the residual: below it, converged
   const SparseMatrix* tangent = nullptr; ///< d residual / du
+  bool symmetric = true;                 ///< whether the tangent is symmetric
   VecX load_change;                      ///< see EvaluationRequest::load_target
 };
 
@@ -38,6 +39,13 @@ public:
   virtual ~IncrementalProblem() = default;
   virtual int size() const = 0;
   virtual Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) = 0;
+  /// Called before every attempt of an increment, from the last converged state (u, t): the
+  /// place to rebuild what depends on the configuration, such as contact elements.
+  virtual void begin_increment(const VecX& /*u*/, double /*t*/) {}
+  /// Called when an increment has converged at (u, t), before commit: returns true when the
+  /// problem changed its own parameters (an adaptive penalty) and wants the increment solved
+  /// again from u at the same load factor.
+  virtual bool adapt(const VecX& /*u*/, double /*t*/) { return false; }
   /// A converged state at load factor t.
   virtual void commit(const VecX& u, double t) = 0;
 };

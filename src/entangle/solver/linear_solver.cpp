@@ -28,8 +28,9 @@ public:
     cholesky_.cholmod().print = 0;
   }
 
-  bool factorize(const SparseMatrix& a) override {
+  bool factorize(const SparseMatrix& a, bool symmetric) override {
     const std::uint64_t signature = pattern_signature(a);
+    if (!symmetric) return factorize_lu(a, signature);
     if (signature != cholesky_pattern_) {
       cholesky_.analyzePattern(a);
       cholesky_pattern_ = signature;
@@ -39,6 +40,10 @@ public:
       use_lu_ = false;
       return true;
     }
+    return factorize_lu(a, signature);
+  }
+
+  bool factorize_lu(const SparseMatrix& a, std::uint64_t signature) {
     if (signature != lu_pattern_) {
       lu_.analyzePattern(a);
       lu_pattern_ = signature;

@@ -16,7 +16,7 @@ public:
   virtual ~LinearSolver() = default;
   /// Factorizes `a`; the symbolic analysis is redone only when the pattern changed (detected
   /// by a pattern signature). Returns false when `a` is singular for every method tried.
-  virtual bool factorize(const SparseMatrix& a) = 0;
+  virtual bool factorize(const SparseMatrix& a, bool symmetric = true) = 0;
   /// Solves with the last successful factorization.
   virtual VecX solve(const VecX& b) const = 0;
   /// Which method the last factorization used ("cholmod-supernodal", "umfpack-lu").
@@ -25,7 +25,8 @@ public:
 
 /// Symmetric tangents: CHOLMOD supernodal Cholesky (AMD/METIS ordering chosen by CHOLMOD);
 /// when the matrix is not positive definite (buckling, a Newton iterate off equilibrium)
-/// the factorization falls back to UMFPACK LU for that call.
+/// the factorization falls back to UMFPACK LU for that call. Unsymmetric tangents (friction)
+/// go to UMFPACK LU directly.
 std::unique_ptr<LinearSolver> make_direct_solver();
 
 } // namespace entangle::solver

@@ -1,0 +1,142 @@
+#include "entangle/contact/contact_set.hpp"
+
+#include <algorithm>
+#include <cmath>
+
+namespace entangle::contact {
+
+ContactSet::ContactSet(ContactParameters parameters, double default_penalty)
+    : parameters_(std::move(parameters)),
+      default_penalty_(parameters_.penalty > 0.0 ? parameters_.penalty : default_penalty) {}
+
+void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
+                         const std::optional<geometry::PeriodicBox>& box) {
+  std::vector<PreviousZone> previous;
+  for (const auto& z : zones_) previous.push_back({z.zone, z.normal});
+  const Detection detection = detect_contacts(model, state, box, parameters_.detection, previous);
+  std::vector<ZoneState> zones;
+  std::vector<int> matched(detection.zones.size(), -1);
+  for (std::size_t k = 0; k < detection.zones.size(); ++k) {
+    const Zone& z = detection.zones[k];
+    ZoneState s;
+    s.zone = z;
+    s.penalty = default_penalty_;
+    for (std::size_t p = 0; p < zones_.size(); ++p) {
+      const Zone& old = zones_[p].zone;
+      if (old.fibre_i == z.fibre_i && old.fibre_j == z.fibre_j && old.image == z.image &&
+          old.a_i <= z.b_i && z.a_i <= old.b_i) {
+        s.penalty = zones_[p].penalty;
+        s.normal = zones_[p].normal;
+        matched[k] = static_cast<int>(p);
+        break;
+      }
+    }
+    zones.push_back(s);
+  }
+  std::vector<ActiveContact> contacts;
+  const auto& fibres = model.fibres();
+  const auto& elements = model.elements();
+  for (const auto& g : detection.elements) {
+    ActiveContact c;
+    c.geometry = g;
+    const int fi = elements[static_cast<std::size_t>(g.element_i)].fibre;
+    const int fj = elements[static_cast<std::size_t>(g.element_j)].fibre;
+    c.radius = std::min(fibres[static_cast<std::size_t>(fi)].radius,
+                        fibres[static_cast<std::size_t>(fj)].radius);
+    // Friction history follows the material particle: the nearest element of the matching
+    // zone of the last increment, if it was within a point spacing.
+    const int old_zone = matched[static_cast<std::size_t>(g.zone)];
+    if (old_zone >= 0) {
+      double best = parameters_.detection.point_spacing * c.radius;
+      for (const auto& old : contacts_) {
+        if (old.geometry.zone != old_zone) continue;
+        const double d = std::abs(old.geometry.abscissa_i - g.abscissa_i);
+        if (d <= best) {
+          best = d;
+          c.history = old.history;
+        }
+      }
+    }
+    contacts.push_back(c);
+  }
+  // Zone normals: the normal at each zone's middle point.
+  for (std::size_t k = 0; k < contacts.size(); ++k) {
+    ZoneState& z = zones[static_cast<std::size_t>(contacts[k].geometry.zone)];
+    z.normal = contacts[k].geometry.normal;
+  }
+  for (std::size_t k = 0; k < contacts.size(); ++k) {
+    // Overwrite with the middle element of the zone for a stable reference direction.
+    const int zone = contacts[k].geometry.zone;
+    std::size_t first = k, last = k;
+    while (last + 1 < contacts.size() && contacts[last + 1].geometry.zone == zone) ++last;
+    zones[static_cast<std::size_t>(zone)].normal = contacts[(first + last) / 2].geometry.normal;
+    k = last;
+  }
+  zones_ = std::move(zones);
+  contacts_ = std::move(contacts);
+}
+
+ContactInput ContactSet::input(int k, const ContactVector& current,
+                               const ContactVector& start) const {
+  const ActiveContact& c = contacts_[static_cast<std::size_t>(k)];
+  const ZoneState& z = zones_[static_cast<std::size_t>(c.geometry.zone)];
+  ContactInput in;
+  in.current = current;
+  in.start = start;
+  in.particle_i = c.geometry.particle_i;
+  in.particle_j = c.geometry.particle_j;
+  in.normal = c.geometry.normal;
+  in.offset_j = c.geometry.offset_j;
+  in.offset_j_start = c.geometry.offset_j;
+  in.normal_law = {z.penalty, parameters_.regularization * c.radius};
+  in.friction = parameters_.friction;
+  in.reversible_slip = parameters_.reversible_slip * c.radius;
+  in.history = c.history;
+  return in;
+}
+
+bool ContactSet::adapt(const std::vector<ContactOutput>& outputs) {
+  if (!parameters_.adapt_penalty) return false;
+  std::vector<double> worst(zones_.size(), 0.0);
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    const double penetration = std::max(0.0, -outputs[k].gap) / contacts_[k].radius;
+    double& w = worst[static_cast<std::size_t>(contacts_[k].geometry.zone)];
+    w = std::max(w, penetration);
+  }
+  bool changed = false;
+  for (std::size_t z = 0; z < zones_.size(); ++z) {
+    if (worst[z] > parameters_.max_penetration) {
+      zones_[z].penalty *= std::min(10.0, 2.0 * worst[z] / parameters_.max_penetration);
+      changed = true;
+    }
+  }
+  return changed;
+}
+
+void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
+  active_contacts_ = 0;
+  max_penetration_ = 0.0;
+  std::vector<double> worst(zones_.size(), 0.0);
+  std::vector<bool> active(zones_.size(), false);
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    contacts_[k].history = outputs[k].history;
+    dissipation_ += outputs[k].dissipation;
+    const auto zone = static_cast<std::size_t>(contacts_[k].geometry.zone);
+    const double penetration = std::max(0.0, -outputs[k].gap) / contacts_[k].radius;
+    worst[zone] = std::max(worst[zone], penetration);
+    max_penetration_ = std::max(max_penetration_, penetration);
+    if (outputs[k].gap < 0.0) {
+      ++active_contacts_;
+      active[zone] = true;
+    }
+  }
+  active_zones_ = static_cast<int>(std::count(active.begin(), active.end(), true));
+  for (std::size_t z = 0; z < zones_.size(); ++z) {
+    zones_[z].max_penetration = worst[z];
+    zones_[z].active = active[z];
+    if (parameters_.adapt_penalty && worst[z] < 0.2 * parameters_.max_penetration)
+      zones_[z].penalty = std::max(default_penalty_, 0.5 * zones_[z].penalty);
+  }
+}
+
+} // namespace entangle::contact

@@ -1,0 +1,85 @@
+#pragma once
+/// @file
+/// The contact elements of an increment with their laws, per-zone adaptive penalties and
+/// friction history carried from one increment to the next (seed sections 3-4).
+
+#include <optional>
+#include <vector>
+
+#include "entangle/contact/contact_element.hpp"
+#include "entangle/contact/detection.hpp"
+
+namespace entangle::contact {
+
+/// Contact parameters (case keys `contact.*`, docs/case-format.md). Lengths in radii of the
+/// thinner fibre of each pair.
+struct ContactParameters {
+  bool enabled = false;
+  double friction = 0.2;         ///< Coulomb coefficient mu
+  double max_penetration = 0.05; ///< the adaptive penalty keeps penetrations below this
+  double penalty = 0.0;          ///< starting k_N (force per length); 0: E r_min
+  double regularization = 0.01;  ///< length of the quadratic branch of the penalty
+  double reversible_slip = 0.01; ///< u_T,rev of the regularized Coulomb law
+  bool adapt_penalty = true;
+  DetectionSettings detection;
+};
+
+/// One contact element of the current increment.
+struct ActiveContact {
+  ContactElementGeometry geometry;
+  double radius = 0.0; ///< the thinner of the two fibres
+  FrictionState history;
+};
+
+/// Per-zone state carried across increments.
+struct ZoneState {
+  Zone zone;
+  Vec3 normal = Vec3::UnitZ(); ///< normal at the zone's centre point
+  double penalty = 0.0;
+  double max_penetration = 0.0; ///< at the last converged state, as a fraction of the radius
+  bool active = false;
+};
+
+/// The set of contact elements, rebuilt at each increment.
+class ContactSet {
+public:
+  ContactSet(ContactParameters parameters, double default_penalty);
+
+  /// Detection from the converged state: new zones and elements; penalties, normals and
+  /// friction histories inherited from the matching zones and elements of the last increment.
+  void rebuild(const model::FibreModel& model, const VecX& state,
+               const std::optional<geometry::PeriodicBox>& box);
+  const std::vector<ActiveContact>& contacts() const { return contacts_; }
+  const std::vector<ZoneState>& zones() const { return zones_; }
+  const ContactParameters& parameters() const { return parameters_; }
+
+  /// The kernel input of contact k for the element unknowns now and at the increment start.
+  ContactInput input(int k, const ContactVector& current, const ContactVector& start) const;
+
+  /// Adaptive penalty (seed section 4): after convergence, a zone whose largest penetration
+  /// exceeds max_penetration gets a stiffer penalty (k <- k * 2 * p / p_max, at most x 10);
+  /// returns whether any did (the increment is then solved again).
+  bool adapt(const std::vector<ContactOutput>& outputs);
+  /// Keeps the friction histories and zone states of a converged increment; a zone whose
+  /// penetrations stay below a fifth of the limit relaxes its penalty by half, not below the
+  /// starting one.
+  void commit(const std::vector<ContactOutput>& outputs);
+
+  /// Statistics of the last committed increment.
+  int active_contacts() const { return active_contacts_; }
+  int active_zones() const { return active_zones_; }
+  double max_penetration() const { return max_penetration_; } ///< fraction of the radius
+  double dissipation() const { return dissipation_; }         ///< accumulated
+
+private:
+  ContactParameters parameters_;
+  double default_penalty_;
+  std::vector<ActiveContact> contacts_;
+  std::vector<ZoneState> zones_;
+  int active_contacts_ = 0;
+  int active_zones_ = 0;
+  double max_penetration_ = 0.0;
+  double dissipation_ = 0.0;
+};
+
+} // namespace entangle::contact

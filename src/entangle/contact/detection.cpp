@@ -1,0 +1,351 @@
+#include "entangle/contact/detection.hpp"
+
+#include <algorithm>
+#include <cmath>
+#include <functional>
+#include <map>
+#include <numbers>
+#include <numeric>
+#include <tuple>
+
+#include "entangle/geometry/segment_distance.hpp"
+#include "entangle/geometry/segment_grid.hpp"
+
+namespace entangle::contact {
+
+namespace {
+
+/// The current centreline of one fibre, by reference arc length.
+struct Curve {
+  const model::Fibre* fibre;
+  const VecX* state;
+  int first_element;
+
+  int elements() const { return fibre->n_nodes - 1; }
+  double length() const { return fibre->arc_length.back(); }
+  Vec3 node(int k, int component) const {
+    return state->segment<3>(model::dof_index(fibre->first_node + k, component));
+  }
+  /// Element and local coordinate of arc length sigma (clamped to the fibre).
+  std::pair<int, double> locate(double sigma) const {
+    const auto& arc = fibre->arc_length;
+    sigma = std::clamp(sigma, 0.0, arc.back());
+    int k = static_cast<int>(std::upper_bound(arc.begin(), arc.end(), sigma) - arc.begin()) - 1;
+    k = std::clamp(k, 0, elements() - 1);
+    return {k, (sigma - arc[static_cast<std::size_t>(k)]) /
+                   (arc[static_cast<std::size_t>(k) + 1] - arc[static_cast<std::size_t>(k)])};
+  }
+  Vec3 at(double sigma, int component = 0) const {
+    const auto [k, s] = locate(sigma);
+    return (1.0 - s) * node(k, component) + s * node(k + 1, component);
+  }
+  /// d x0 / d sigma (the element chord direction, scaled by its stretch).
+  Vec3 derivative(double sigma) const {
+    const auto [k, s] = locate(sigma);
+    const auto& arc = fibre->arc_length;
+    return (node(k + 1, 0) - node(k, 0)) /
+           (arc[static_cast<std::size_t>(k) + 1] - arc[static_cast<std::size_t>(k)]);
+  }
+};
+
+/// The point of the centreline (shifted by `shift`) in the plane through c normal to T,
+/// nearest to the expected abscissa within [lo, hi]; when the centreline runs (nearly) in that
+/// plane, or does not cross it there, the point of the centreline nearest to c instead.
+double section_in_plane(const Curve& curve, const Vec3& shift, const Vec3& c, const Vec3& t,
+                        double expected, double lo, double hi) {
+  const auto& arc = curve.fibre->arc_length;
+  lo = std::max(lo, 0.0);
+  hi = std::min(hi, curve.length());
+  const int k0 = curve.locate(lo).first;
+  const int k1 = curve.locate(hi).first;
+  double best = NAN;
+  double best_distance = INFINITY;
+  double closest = expected;
+  double closest_distance = INFINITY;
+  for (int k = k0; k <= k1; ++k) {
+    const Vec3 xa = curve.node(k, 0) + shift;
+    const Vec3 xb = curve.node(k + 1, 0) + shift;
+    const double sa = arc[static_cast<std::size_t>(k)];
+    const double sb = arc[static_cast<std::size_t>(k) + 1];
+    const Vec3 chord = xb - xa;
+    // Nearest point of the element to c (fallback).
+    const double u = std::clamp((c - xa).dot(chord) / chord.squaredNorm(), 0.0, 1.0);
+    const double d = (xa + u * chord - c).norm();
+    if (d < closest_distance) {
+      closest_distance = d;
+      closest = sa + u * (sb - sa);
+    }
+    // Intersection with the normal plane, if the element crosses it at a fair angle.
+    const double fa = (xa - c).dot(t);
+    const double fb = (xb - c).dot(t);
+    if (std::abs(chord.normalized().dot(t)) < 0.2) continue;
+    if ((fa <= 0.0 && fb >= 0.0) || (fa >= 0.0 && fb <= 0.0)) {
+      const double v = fa == fb ? 0.5 : fa / (fa - fb);
+      const double sigma = sa + v * (sb - sa);
+      const double distance = (xa + v * chord - c).norm();
+      if (distance < best_distance) {
+        best_distance = distance;
+        best = sigma;
+      }
+    }
+  }
+  // A crossing of the plane far from c belongs to another part of the fibre.
+  if (std::isfinite(best) && best_distance <= 2.0 * closest_distance + 1e-12) return best;
+  return closest;
+}
+
+/// Section coordinates of the border particle whose offset from the centroid points along
+/// `direction` projected on the section plane spanned by the current directors.
+std::pair<double, double> border_particle(const Vec3& g1, const Vec3& g2, const Vec3& direction,
+                                          double radius) {
+  Eigen::Matrix2d gram;
+  gram << g1.dot(g1), g1.dot(g2), g1.dot(g2), g2.dot(g2);
+  const Eigen::Vector2d a =
+      gram.ldlt().solve(Eigen::Vector2d(g1.dot(direction), g2.dot(direction)));
+  const double norm = a.norm();
+  if (!(norm > 0.0)) return {radius, 0.0};
+  return {radius * a(0) / norm, radius * a(1) / norm};
+}
+
+double smoothstep(double x) {
+  x = std::clamp(x, 0.0, 1.0);
+  return x * x * (3.0 - 2.0 * x);
+}
+
+struct ClosePair {
+  int element_p, element_q; // global, p < q
+  int fibre_p, fibre_q;
+  int local_p, local_q;
+  Eigen::Vector3i image; // of q, relative to p
+  double sigma_p, sigma_q, distance;
+};
+
+} // namespace
+
+Detection detect_contacts(const model::FibreModel& model, const VecX& state,
+                          const std::optional<geometry::PeriodicBox>& box,
+                          const DetectionSettings& settings,
+                          const std::vector<PreviousZone>& previous) {
+  Detection out;
+  const auto& fibres = model.fibres();
+  const auto& elements = model.elements();
+  if (elements.empty()) return out;
+  std::vector<Curve> curves;
+  std::vector<int> first_element(fibres.size(), 0);
+  for (std::size_t e = elements.size(); e-- > 0;)
+    first_element[static_cast<std::size_t>(elements[e].fibre)] = static_cast<int>(e);
+  double r_max = 0.0, longest = 0.0;
+  Vec3 lower = Vec3::Constant(INFINITY), upper = Vec3::Constant(-INFINITY);
+  for (std::size_t f = 0; f < fibres.size(); ++f) {
+    curves.push_back({&fibres[f], &state, first_element[f]});
+    r_max = std::max(r_max, fibres[f].radius);
+  }
+  for (const auto& e : elements) {
+    const Vec3 xa = state.segment<3>(model::dof_index(e.node_a, 0));
+    const Vec3 xb = state.segment<3>(model::dof_index(e.node_b, 0));
+    longest = std::max(longest, (xb - xa).norm());
+    lower = lower.cwiseMin(xa.cwiseMin(xb));
+    upper = upper.cwiseMax(xa.cwiseMax(xb));
+  }
+  const double cutoff = (2.0 + settings.proximity) * r_max;
+  // Without a periodic box, a box so large that no periodic image comes near.
+  geometry::PeriodicBox search_box;
+  if (box) {
+    search_box = *box;
+  } else {
+    search_box.lengths = (3.0 * (upper - lower)).cwiseMax(Vec3::Constant(0.0)) +
+                         Vec3::Constant(10.0 * (cutoff + longest));
+  }
+  const Vec3& lengths = search_box.lengths;
+
+  // Broad phase and closest points of element pairs.
+  std::vector<ClosePair> pairs;
+  geometry::SegmentGrid grid(search_box, cutoff, longest);
+  for (std::size_t e = 0; e < elements.size(); ++e) {
+    const auto& el = elements[e];
+    const Vec3 xa = state.segment<3>(model::dof_index(el.node_a, 0));
+    const Vec3 xb = state.segment<3>(model::dof_index(el.node_b, 0));
+    const Curve& ce = curves[static_cast<std::size_t>(el.fibre)];
+    const int local_e = static_cast<int>(e) - ce.first_element;
+    grid.for_each_candidate(xa, xb, [&](int id, const Vec3& a2, const Vec3& b2) {
+      const auto& other = elements[static_cast<std::size_t>(id)];
+      const Curve& co = curves[static_cast<std::size_t>(other.fibre)];
+      const int local_o = id - co.first_element;
+      const Vec3 original = state.segment<3>(model::dof_index(other.node_a, 0));
+      const Eigen::Vector3i image =
+          ((a2 - original).cwiseQuotient(lengths)).array().round().cast<int>();
+      const double r_e = ce.fibre->radius, r_o = co.fibre->radius;
+      if (el.fibre == other.fibre && image.isZero()) {
+        const auto& arc = ce.fibre->arc_length;
+        const double gap_along = std::max(
+            arc[static_cast<std::size_t>(local_e)] - arc[static_cast<std::size_t>(local_o) + 1],
+            arc[static_cast<std::size_t>(local_o)] - arc[static_cast<std::size_t>(local_e) + 1]);
+        if (gap_along < settings.self_exclusion * r_e) return;
+      }
+      const auto closest = geometry::closest_points(a2, b2, xa, xb);
+      if (closest.distance > r_e + r_o + settings.proximity * std::min(r_e, r_o)) return;
+      // p = the stored element (smaller index), q = e, whose image is -image relative to p.
+      const auto& arc_o = co.fibre->arc_length;
+      const auto& arc_e = ce.fibre->arc_length;
+      ClosePair p;
+      p.element_p = id;
+      p.element_q = static_cast<int>(e);
+      p.fibre_p = other.fibre;
+      p.fibre_q = el.fibre;
+      p.local_p = local_o;
+      p.local_q = local_e;
+      p.image = -image;
+      p.sigma_p = arc_o[static_cast<std::size_t>(local_o)] +
+                  closest.s * (arc_o[static_cast<std::size_t>(local_o) + 1] -
+                               arc_o[static_cast<std::size_t>(local_o)]);
+      p.sigma_q = arc_e[static_cast<std::size_t>(local_e)] +
+                  closest.t * (arc_e[static_cast<std::size_t>(local_e) + 1] -
+                               arc_e[static_cast<std::size_t>(local_e)]);
+      p.distance = closest.distance;
+      pairs.push_back(p);
+    });
+    grid.add(static_cast<int>(e), xa, xb);
+  }
+
+  // Zones: clusters of close pairs of the same two fibres (and image) that are neighbours
+  // along both fibres (union-find), in a deterministic order.
+  std::sort(pairs.begin(), pairs.end(), [](const ClosePair& a, const ClosePair& b) {
+    return std::tie(a.fibre_p, a.fibre_q, a.image.x(), a.image.y(), a.image.z(), a.local_p,
+                    a.local_q) < std::tie(b.fibre_p, b.fibre_q, b.image.x(), b.image.y(),
+                                          b.image.z(), b.local_p, b.local_q);
+  });
+  std::vector<int> parent(pairs.size());
+  std::iota(parent.begin(), parent.end(), 0);
+  const std::function<int(int)> root = [&](int i) {
+    while (parent[static_cast<std::size_t>(i)] != i)
+      i = parent[static_cast<std::size_t>(i)] =
+          parent[static_cast<std::size_t>(parent[static_cast<std::size_t>(i)])];
+    return i;
+  };
+  for (std::size_t a = 0; a < pairs.size(); ++a) {
+    for (std::size_t b = a + 1; b < pairs.size(); ++b) {
+      const ClosePair& x = pairs[a];
+      const ClosePair& y = pairs[b];
+      if (x.fibre_p != y.fibre_p || x.fibre_q != y.fibre_q || x.image != y.image) break;
+      if (y.local_p > x.local_p + 1) break; // sorted by local_p within the group
+      if (std::abs(x.local_q - y.local_q) <= 1)
+        parent[static_cast<std::size_t>(root(static_cast<int>(b)))] = root(static_cast<int>(a));
+    }
+  }
+  std::map<int, std::vector<int>> clusters;
+  for (std::size_t a = 0; a < pairs.size(); ++a)
+    clusters[root(static_cast<int>(a))].push_back(static_cast<int>(a));
+
+  const double cos_parallel = std::sin(settings.parallel_angle_deg * std::numbers::pi / 180.0);
+  const double cos_crossing = std::sin(settings.crossing_angle_deg * std::numbers::pi / 180.0);
+  for (const auto& [cluster_root, members] : clusters) {
+    const ClosePair& first = pairs[static_cast<std::size_t>(members.front())];
+    const Curve& ci = curves[static_cast<std::size_t>(first.fibre_p)];
+    const Curve& cj = curves[static_cast<std::size_t>(first.fibre_q)];
+    const Vec3 shift = first.image.cast<double>().cwiseProduct(lengths);
+    const ClosePair* centre = &first;
+    double lo_i = INFINITY, hi_i = -INFINITY, lo_j = INFINITY, hi_j = -INFINITY;
+    for (int m : members) {
+      const ClosePair& p = pairs[static_cast<std::size_t>(m)];
+      if (p.distance < centre->distance) centre = &p;
+      lo_i = std::min(lo_i, p.sigma_p);
+      hi_i = std::max(hi_i, p.sigma_p);
+      lo_j = std::min(lo_j, p.sigma_q);
+      hi_j = std::max(hi_j, p.sigma_q);
+    }
+    const double r_i = ci.fibre->radius, r_j = cj.fibre->radius;
+    // Seed 3.2 corrections: a minimal length, centred on the smallest distance, both parts
+    // walked in the same direction.
+    const double min_half = r_i + r_j;
+    const double half_i = std::max({centre->sigma_p - lo_i, hi_i - centre->sigma_p, min_half});
+    const double half_j = std::max({centre->sigma_q - lo_j, hi_j - centre->sigma_q, min_half});
+    Zone zone;
+    zone.fibre_i = first.fibre_p;
+    zone.fibre_j = first.fibre_q;
+    zone.image = first.image;
+    zone.min_distance = centre->distance;
+    zone.a_i = std::max(0.0, centre->sigma_p - half_i);
+    zone.b_i = std::min(ci.length(), centre->sigma_p + half_i);
+    const bool same_direction =
+        ci.derivative(centre->sigma_p).dot(cj.derivative(centre->sigma_q)) >= 0.0;
+    const double j_lo = std::max(0.0, centre->sigma_q - half_j);
+    const double j_hi = std::min(cj.length(), centre->sigma_q + half_j);
+    zone.a_j = same_direction ? j_lo : j_hi;
+    zone.b_j = same_direction ? j_hi : j_lo;
+    const int zone_index = static_cast<int>(out.zones.size());
+    out.zones.push_back(zone);
+
+    // The previous normal of this zone, if it persists.
+    const Vec3* previous_normal = nullptr;
+    for (const auto& pz : previous)
+      if (pz.zone.fibre_i == zone.fibre_i && pz.zone.fibre_j == zone.fibre_j &&
+          pz.zone.image == zone.image && pz.zone.a_i <= zone.b_i && zone.a_i <= pz.zone.b_i) {
+        previous_normal = &pz.normal;
+        break;
+      }
+
+    // Seed 3.3: N_c points on the intermediate geometry (eq. 9).
+    const double zone_length = std::max(zone.b_i - zone.a_i, std::abs(zone.b_j - zone.a_j));
+    const double spacing = settings.point_spacing * std::min(r_i, r_j);
+    int n_points = std::max(settings.min_points,
+                            static_cast<int>(std::ceil(zone_length / spacing - 1e-9)) + 1);
+    if (n_points % 2 == 0) ++n_points; // odd: a point at the zone's centre, the closest approach
+    const double window = 2.0 * min_half + spacing;
+    for (int k = 0; k < n_points; ++k) {
+      const double s = static_cast<double>(k) / (n_points - 1);
+      const double sigma_i = (1.0 - s) * zone.a_i + s * zone.b_i;
+      const double sigma_j = (1.0 - s) * zone.a_j + s * zone.b_j;
+      const Vec3 c = 0.5 * (ci.at(sigma_i) + cj.at(sigma_j) + shift);
+      Vec3 t = 0.5 * (ci.derivative(sigma_i) * (zone.b_i - zone.a_i) +
+                      cj.derivative(sigma_j) * (zone.b_j - zone.a_j));
+      if (t.norm() < 1e-12 * (r_i + r_j)) t = ci.derivative(sigma_i);
+      t.normalize();
+      // The centroids in the normal plane at c (seed Fig. 3).
+      const double si =
+          section_in_plane(ci, Vec3::Zero(), c, t, sigma_i, zone.a_i - window, zone.b_i + window);
+      const double sj =
+          section_in_plane(cj, shift, c, t, sigma_j, std::min(zone.a_j, zone.b_j) - window,
+                           std::max(zone.a_j, zone.b_j) + window);
+      const Vec3 xi = ci.at(si);
+      const Vec3 xj = cj.at(sj) + shift;
+      Vec3 d = xi - xj;
+      // Seed 3.4: the normal.
+      const Vec3 ti = ci.derivative(si).normalized();
+      const Vec3 tj = cj.derivative(sj).normalized();
+      Vec3 cross = ti.cross(tj);
+      const double sine = cross.norm();
+      Vec3 n_centroids =
+          d.norm() > 1e-12 * (r_i + r_j) ? Vec3(d.normalized()) : Vec3(cross.normalized());
+      if (previous_normal && n_centroids.dot(*previous_normal) < 0.0 && d.norm() < r_i + r_j)
+        n_centroids = -n_centroids;
+      Vec3 normal = n_centroids;
+      const double w = smoothstep((sine - cos_parallel) / (cos_crossing - cos_parallel));
+      if (w > 0.0 && sine > 0.0) {
+        cross /= sine;
+        if (cross.dot(n_centroids) < 0.0) cross = -cross;
+        normal = (w * cross + (1.0 - w) * n_centroids).normalized();
+      }
+      if (previous_normal && normal.dot(*previous_normal) < 0.0) normal = -normal;
+      // The particles on the section borders, facing each other.
+      const Vec3 facing = d.dot(normal) > 0.0 ? d : Vec3(normal);
+      const auto [ki, ui] = ci.locate(si);
+      const auto [kj, uj] = cj.locate(sj);
+      const auto pi = border_particle(ci.at(si, 3), ci.at(si, 6), -facing, r_i);
+      const auto pj = border_particle(cj.at(sj, 3), cj.at(sj, 6), facing, r_j);
+      ContactElementGeometry g;
+      g.zone = zone_index;
+      g.element_i = ci.first_element + ki;
+      g.element_j = cj.first_element + kj;
+      g.particle_i = {ui, pi.first, pi.second};
+      g.particle_j = {uj, pj.first, pj.second};
+      g.normal = normal;
+      g.offset_j = shift; // the kernel measures x_i - (x_j + offset_j)
+      g.abscissa_i = si;
+      g.abscissa_j = sj;
+      out.elements.push_back(g);
+    }
+  }
+  return out;
+}
+
+} // namespace entangle::contact

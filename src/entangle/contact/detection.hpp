@@ -1,0 +1,75 @@
+#pragma once
+/// @file
+/// Contact detection (seed section 3): proximity zones between close parts of fibre
+/// centrelines (3.2), the intermediate geometry of each zone (eq. 9), contact checking points
+/// spread on it (3.3), and at each point a contact element: the two centroids in the normal
+/// plane of the intermediate geometry, the two material particles on the section borders and
+/// the contact normal (3.4). A uniform grid over the (periodic) box finds the close pairs of
+/// elements in about linear time; the seed's construction runs on those.
+
+#include <Eigen/Core>
+
+#include <optional>
+#include <vector>
+
+#include "entangle/contact/contact_element.hpp"
+#include "entangle/core/types.hpp"
+#include "entangle/geometry/periodic_box.hpp"
+#include "entangle/model/fibre_model.hpp"
+
+namespace entangle::contact {
+
+/// Detection parameters (case keys `contact.*`; lengths in radii of the thinner fibre).
+struct DetectionSettings {
+  double proximity = 1.0;           ///< a zone where the surfaces are closer than this
+  double point_spacing = 1.0;       ///< spacing of the contact checking points on a zone
+  int min_points = 3;               ///< at least this many points per zone
+  double self_exclusion = 8.0;      ///< a fibre's parts closer than this along it never touch
+  double parallel_angle_deg = 15.0; ///< below: the normal is the centroid direction
+  double crossing_angle_deg = 30.0; ///< above: the normal is the tangents' cross product
+};
+
+/// A zone (seed eq. 8): [a_i, b_i] x [a_j, b_j] in reference arc length, with the periodic
+/// image of fibre j (`image`, in box lengths) that is close to fibre i. b_j < a_j when the
+/// fibres run in opposite directions (so that both intervals are walked the same way).
+struct Zone {
+  int fibre_i = 0;
+  int fibre_j = 0;
+  Eigen::Vector3i image = Eigen::Vector3i::Zero();
+  double a_i = 0, b_i = 0, a_j = 0, b_j = 0;
+  double min_distance = 0; ///< smallest axis distance found in it
+};
+
+/// A contact element as built: which beam elements, which particles, which normal.
+struct ContactElementGeometry {
+  int zone = 0;
+  int element_i = 0; ///< global beam element index
+  int element_j = 0;
+  Particle particle_i;
+  Particle particle_j;
+  Vec3 normal = Vec3::UnitZ();  ///< from j to i
+  Vec3 offset_j = Vec3::Zero(); ///< translation of fibre j's image
+  double abscissa_i = 0; ///< reference arc length of the particle on fibre i (history matching)
+  double abscissa_j = 0;
+};
+
+/// The geometric search: close element pairs, zones, contact elements. `previous_normals`,
+/// when given, orient the normals of zones that persist from the previous increment
+/// (matched by fibres, image and overlap on fibre i), so that fibres that have come to
+/// interpenetrate are pushed back, not through.
+struct Detection {
+  std::vector<Zone> zones;
+  std::vector<ContactElementGeometry> elements;
+};
+
+struct PreviousZone {
+  Zone zone;
+  Vec3 normal;
+};
+
+Detection detect_contacts(const model::FibreModel& model, const VecX& state,
+                          const std::optional<geometry::PeriodicBox>& box,
+                          const DetectionSettings& settings,
+                          const std::vector<PreviousZone>& previous = {});
+
+} // namespace entangle::contact
