@@ -69,3 +69,177 @@ TEST(CrossedFibres, ForceBalanceAndPenetrationUnderTheLimit) {
 
 } // namespace
 } // namespace entangle::validation
+
+namespace entangle::validation {
+namespace {
+
+/// Holds every node of fibre `f` fully (a rigid, fixed fibre).
+void hold_fibre(const model::FibreModel& model, int f, std::vector<model::NodeCondition>& out) {
+  const auto& fibre = model.fibres()[static_cast<std::size_t>(f)];
+  for (int k = 0; k < fibre.n_nodes; ++k) out.push_back(clamp(fibre.first_node + k));
+}
+
+model::NodeCondition hold(int node, std::initializer_list<int> components,
+                          const Vec3& displacement = Vec3::Zero()) {
+  model::NodeCondition c;
+  c.node = node;
+  for (int k : components) c.prescribed[static_cast<std::size_t>(k)] = true;
+  c.displacement = displacement;
+  return c;
+}
+
+// C2: Coulomb plateau. A short fibre crossing a fixed one, pressed on it by a dead load that
+// grows with the load factor while its ends are pulled along the fixed fibre: the tangential
+// force over the normal force follows the regularization (mu u / u_rev) while the slip is below
+// the reversible slip, then plateaus at mu.
+TEST(Friction, CoulombPlateau) {
+  const double r = 0.01, mu = 0.2;
+  const double penetration0 = 0.005 * r; // start just in contact: the normal has stiffness
+  const model::FibreModel model(
+      {{{Vec3(-0.3, 0, 0), Vec3(0.3, 0, 0)}, 24, r},
+       {{Vec3(0, -0.05, 2 * r - penetration0), Vec3(0, 0.05, 2 * r - penetration0)}, 8, r}},
+      beam::Material{1e4, 0.3});
+  contact::ContactParameters parameters;
+  parameters.enabled = true;
+  parameters.friction = mu;
+  parameters.reversible_slip = 0.01; // radii: u_rev = 1e-4
+  const double u_rev = parameters.reversible_slip * r;
+  const double pull = 10 * u_rev;
+  std::vector<model::NodeCondition> conditions;
+  hold_fibre(model, 0, conditions);
+  const int b0 = model.fibres()[1].first_node;
+  const int b_end = b0 + model.fibres()[1].n_nodes - 1;
+  // B's ends: pulled along x, held in y and in their sections, free in z.
+  for (int node : {b0, b_end})
+    conditions.push_back(hold(node, {0, 1, 3, 4, 5, 6, 7, 8}, Vec3(pull, 0, 0)));
+  conditions.push_back(load(b0 + 4, Vec3(0, 0, -1e-3)));
+  std::vector<std::pair<double, double>> ratio_by_slip;
+  double t = 0.0;
+  const auto run =
+      run_with_contact(model, conditions, steps(40), parameters, [&](const model::FibreProblem& p) {
+        double normal = 0.0;
+        Vec3 tangential = Vec3::Zero();
+        for (const auto& out : p.contact_outputs()) {
+          normal += out.pressure;
+          tangential += out.tangential_force;
+        }
+        t = p.load_factor();
+        if (normal > 0.0) ratio_by_slip.emplace_back(t * pull, tangential.norm() / normal);
+      });
+  ASSERT_GT(ratio_by_slip.size(), 10u);
+  for (const auto& [slip, ratio] : ratio_by_slip) {
+    if (slip < 0.7 * u_rev) {
+      EXPECT_NEAR(ratio / (mu * slip / u_rev), 1.0, 0.05) << "slip " << slip;
+    }
+    if (slip > 2.0 * u_rev) {
+      EXPECT_NEAR(ratio / mu, 1.0, 1e-3) << "slip " << slip;
+    }
+  }
+  EXPECT_GT(run.dissipation, 0.0);
+}
+
+// C4: a fibre pushed hard onto a fixed one (its clamps moved by four diameters) wraps over
+// it and never passes through: at every increment its axis stays above the fixed one by at
+// least two radii less the allowed penetration.
+TEST(NoCrossing, FibrePushedHardStaysOnItsSide) {
+  const double r = 0.01;
+  const model::FibreModel model({{{Vec3(-0.3, 0, 0), Vec3(0.3, 0, 0)}, 24, r},
+                                 {{Vec3(0, -0.4, 2.01 * r), Vec3(0, 0.4, 2.01 * r)}, 64, r}},
+                                beam::Material{1e4, 0.3});
+  contact::ContactParameters parameters;
+  parameters.enabled = true;
+  parameters.friction = 0.2;
+  std::vector<model::NodeCondition> conditions;
+  hold_fibre(model, 0, conditions);
+  const int b0 = model.fibres()[1].first_node;
+  const int b_end = b0 + model.fibres()[1].n_nodes - 1;
+  conditions.push_back(clamp(b0, Vec3(0, 0, -8 * r)));
+  conditions.push_back(clamp(b_end, Vec3(0, 0, -8 * r)));
+  int checked = 0;
+  run_with_contact(model, conditions, steps(40), parameters, [&](const model::FibreProblem& p) {
+    const VecX& x = p.state();
+    // Every node of B stays out of A (its axis is the line y = z = 0) by 2 r less the allowed
+    // penetration, and the part of B over A stays on top (z > 0 where |y| < r).
+    for (int k = 0; k < model.fibres()[1].n_nodes; ++k) {
+      const Vec3 xb = x.segment<3>(model::dof_index(b0 + k, 0));
+      EXPECT_GT(std::hypot(xb.y(), xb.z()), 2 * r * (1.0 - parameters.max_penetration) - 1e-9)
+          << "node " << k;
+      if (std::abs(xb.y()) < r) {
+        EXPECT_GT(xb.z(), 0.0) << "node " << k;
+        ++checked;
+      }
+    }
+    EXPECT_LE(p.contact()->max_penetration(), parameters.max_penetration * 1.0001);
+  });
+  EXPECT_GT(checked, 20);
+}
+
+// Contact across a face of the periodic box gives the same result as the same pair inside.
+TEST(PeriodicContact, AcrossAFaceAsInside) {
+  const double r = 0.01;
+  const geometry::PeriodicBox box{Vec3(1, 1, 1)};
+  // A along y near the face x = 1; B along z near the face x = 0, its image at x + 1 touching A.
+  const double xa = 1.0 - 0.005, xb = 0.005 + 2.01 * r - 0.01;
+  auto build = [&](double b_x) {
+    return model::FibreModel({{{Vec3(xa, 0.3, 0.5), Vec3(xa, 0.7, 0.5)}, 16, r},
+                              {{Vec3(b_x, 0.5, 0.3), Vec3(b_x, 0.5, 0.7)}, 16, r}},
+                             beam::Material{1e4, 0.3});
+  };
+  contact::ContactParameters parameters;
+  parameters.enabled = true;
+  parameters.friction = 0.2;
+  auto solve = [&](const model::FibreModel& model, std::optional<geometry::PeriodicBox> b) {
+    std::vector<model::NodeCondition> conditions;
+    const int a_end = model.fibres()[0].n_nodes - 1;
+    const int b0 = model.fibres()[1].first_node;
+    const int b_end = b0 + model.fibres()[1].n_nodes - 1;
+    conditions = {clamp(0), clamp(a_end), clamp(b0, Vec3(-0.01, 0.002, 0)),
+                  clamp(b_end, Vec3(-0.01, 0.002, 0))};
+    return run_with_contact(model, conditions, steps(8), parameters, {}, b);
+  };
+  const auto periodic = solve(build(xb), box);
+  const auto inside = solve(build(xb + 1.0), std::nullopt);
+  ASSERT_GT(periodic.contacts.size(), 0u);
+  double pressure = 0.0;
+  for (const auto& c : periodic.contacts) pressure += c.pressure;
+  ASSERT_GT(pressure, 0.0);
+  for (std::size_t i = 0; i < periodic.reactions.size(); ++i)
+    for (int k = 0; k < 6; ++k)
+      EXPECT_NEAR(periodic.reactions[i][static_cast<std::size_t>(k)],
+                  inside.reactions[i][static_cast<std::size_t>(k)], 1e-9 * pressure)
+          << "reaction " << i << "," << k;
+}
+
+// Two parallel fibres pressed together along their length by a load spread over the upper
+// one: the contact takes the whole load, spread along the zone, under the penetration limit.
+TEST(ParallelFibres, PressedAlongTheirLength) {
+  const double r = 0.01, penetration0 = 0.005 * r;
+  const model::FibreModel model(
+      {{{Vec3(0, 0, 0), Vec3(0.4, 0, 0)}, 32, r},
+       {{Vec3(0.05, 0, 2 * r - penetration0), Vec3(0.35, 0, 2 * r - penetration0)}, 24, r}},
+      beam::Material{1e4, 0.3});
+  contact::ContactParameters parameters;
+  parameters.enabled = true;
+  parameters.friction = 0.0;
+  std::vector<model::NodeCondition> conditions;
+  hold_fibre(model, 0, conditions);
+  const int b0 = model.fibres()[1].first_node;
+  const int nb = model.fibres()[1].n_nodes;
+  conditions.push_back(hold(b0, {0, 1, 3, 4, 5, 6, 7, 8}));
+  conditions.push_back(hold(b0 + nb - 1, {1}));
+  const double per_node = 1e-3;
+  for (int k = 1; k + 1 < nb; ++k) conditions.push_back(load(b0 + k, Vec3(0, 0, -per_node)));
+  const auto run = run_with_contact(model, conditions, steps(5), parameters);
+  double pressure = 0.0;
+  int active = 0;
+  for (const auto& c : run.contacts) {
+    pressure += c.pressure * c.normal.z() * -1.0; // normals point from B (j) down to A (i)? or up
+    if (c.gap < 0) ++active;
+  }
+  EXPECT_NEAR(std::abs(pressure) / (per_node * (nb - 2)), 1.0, 1e-6);
+  EXPECT_GT(active, 20);
+  EXPECT_LE(run.max_penetration, parameters.max_penetration * 1.0001);
+}
+
+} // namespace
+} // namespace entangle::validation

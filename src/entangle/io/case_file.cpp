@@ -236,6 +236,34 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
   return b;
 }
 
+void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
+  node.expect_keys({"enabled", "friction", "max_penetration", "penalty", "regularization",
+                    "reversible_slip", "adapt_penalty", "proximity", "point_spacing", "min_points",
+                    "self_exclusion", "parallel_angle_deg", "crossing_angle_deg"});
+  c.enabled = node.get_bool("enabled", true);
+  c.friction = node.get_double("friction", c.friction, Range::non_negative());
+  c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
+  c.penalty = node.get_double("penalty", c.penalty, Range::non_negative());
+  c.regularization = node.get_double("regularization", c.regularization, Range::positive());
+  c.reversible_slip = node.get_double("reversible_slip", c.reversible_slip, Range::positive());
+  c.adapt_penalty = node.get_bool("adapt_penalty", c.adapt_penalty);
+  auto& d = c.detection;
+  d.proximity = node.get_double("proximity", d.proximity, Range::positive());
+  d.point_spacing = node.get_double("point_spacing", d.point_spacing, Range::positive());
+  d.min_points = static_cast<int>(node.get_int("min_points", d.min_points, Range::closed(1, 1000)));
+  d.self_exclusion = node.get_double("self_exclusion", d.self_exclusion, Range::non_negative());
+  d.parallel_angle_deg =
+      node.get_double("parallel_angle_deg", d.parallel_angle_deg, Range::closed(0, 90));
+  d.crossing_angle_deg =
+      node.get_double("crossing_angle_deg", d.crossing_angle_deg, Range::closed(0, 90));
+  if (d.crossing_angle_deg <= d.parallel_angle_deg)
+    node.fail(fmt::format("crossing_angle_deg ({}) must be larger than parallel_angle_deg ({})",
+                          d.crossing_angle_deg, d.parallel_angle_deg));
+  if (c.regularization >= c.max_penetration)
+    node.fail(fmt::format("regularization ({}) must be smaller than max_penetration ({})",
+                          c.regularization, c.max_penetration));
+}
+
 void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   node.expect_keys({"increments", "min_step", "max_iterations", "residual_tolerance",
                     "energy_tolerance", "line_search", "easy_iterations", "growth"});
@@ -258,7 +286,7 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
 CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSource> source) {
   const CheckedNode root(root_node, source, "");
   if (root.is_null()) root.fail("the case file is empty");
-  root.expect_keys({"material", "fibres", "sample", "boundary", "loading", "output"});
+  root.expect_keys({"material", "fibres", "sample", "boundary", "contact", "loading", "output"});
   CaseSpec spec;
   spec.file = source->file;
   if (auto m = root.find("material")) {
@@ -297,6 +325,7 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
       spec.boundary.push_back(std::move(entry));
     }
   }
+  if (auto c = root.find("contact")) parse_contact(*c, spec.contact);
   if (auto l = root.find("loading")) parse_loading(*l, spec.loading);
   if (auto o = root.find("output")) {
     o->expect_keys({"directory", "every"});
@@ -405,6 +434,24 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["growth"] = number(s.growth);
   root["output"]["directory"] = spec.output.directory;
   root["output"]["every"] = spec.output.every;
+  if (spec.contact.enabled) {
+    const auto& c = spec.contact;
+    YAML::Node n;
+    n["enabled"] = true;
+    n["friction"] = number(c.friction);
+    n["max_penetration"] = number(c.max_penetration);
+    n["penalty"] = number(c.penalty);
+    n["regularization"] = number(c.regularization);
+    n["reversible_slip"] = number(c.reversible_slip);
+    n["adapt_penalty"] = c.adapt_penalty;
+    n["proximity"] = number(c.detection.proximity);
+    n["point_spacing"] = number(c.detection.point_spacing);
+    n["min_points"] = c.detection.min_points;
+    n["self_exclusion"] = number(c.detection.self_exclusion);
+    n["parallel_angle_deg"] = number(c.detection.parallel_angle_deg);
+    n["crossing_angle_deg"] = number(c.detection.crossing_angle_deg);
+    root["contact"] = n;
+  }
   return root;
 }
 

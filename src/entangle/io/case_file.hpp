@@ -12,6 +12,7 @@
 #include <vector>
 
 #include "entangle/beam/material.hpp"
+#include "entangle/contact/contact_set.hpp"
 #include "entangle/io/checked_yaml.hpp"
 #include "entangle/model/boundary.hpp"
 #include "entangle/model/fibre_model.hpp"
@@ -52,6 +53,7 @@ struct CaseSpec {
   std::vector<model::FibreGeometry> fibres; ///< from fibres.list, or the sample's fibres
   std::optional<SampleSpec> sample;
   std::vector<BoundaryEntry> boundary;
+  contact::ContactParameters contact;  ///< `contact:` (disabled when the block is absent)
   solver::SolverSettings loading;
   OutputSpec output;
 };

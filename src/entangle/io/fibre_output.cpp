@@ -41,6 +41,48 @@ PolyData fibre_poly_data(const model::FibreModel& model, const VecX& state) {
   return data;
 }
 
+PolyData contact_poly_data(const model::FibreModel& model, const VecX& state,
+                           const contact::ContactSet& contacts,
+                           const std::vector<contact::ContactOutput>& outputs) {
+  PolyData data;
+  DataArray normal_force{"normal_force", 3, {}};
+  DataArray pressure{"pressure", 1, {}};
+  DataArray tangential{"tangential_force", 3, {}};
+  DataArray gap{"gap", 1, {}};
+  DataArray state_array{"state", 1, {}};
+  DataArray zone{"zone", 1, {}};
+  DataArray penalty{"penalty", 1, {}};
+  const auto& elements = model.elements();
+  for (std::size_t k = 0; k < contacts.contacts().size() && k < outputs.size(); ++k) {
+    const auto& g = contacts.contacts()[k].geometry;
+    const auto& out = outputs[k];
+    auto particle = [&](int element, const contact::Particle& p, const Vec3& offset) {
+      const auto& e = elements[static_cast<std::size_t>(element)];
+      Eigen::Matrix<double, 18, 1> q;
+      for (int m = 0; m < 9; ++m) {
+        q(m) = state(model::dof_index(e.node_a, m));
+        q(9 + m) = state(model::dof_index(e.node_b, m));
+      }
+      return Vec3(contact::particle_map(p) * q + offset);
+    };
+    const Vec3 xi = particle(g.element_i, g.particle_i, Vec3::Zero());
+    const Vec3 xj = particle(g.element_j, g.particle_j, g.offset_j);
+    data.vertices.push_back(static_cast<int>(data.points.size()));
+    data.points.push_back(0.5 * (xi + xj));
+    for (int c = 0; c < 3; ++c) {
+      normal_force.values.push_back(out.pressure * g.normal(c));
+      tangential.values.push_back(out.tangential_force(c));
+    }
+    pressure.values.push_back(out.pressure);
+    gap.values.push_back(out.gap);
+    state_array.values.push_back(out.pressure <= 0.0 ? 0.0 : (out.history.sliding ? 2.0 : 1.0));
+    zone.values.push_back(g.zone);
+    penalty.values.push_back(contacts.zones()[static_cast<std::size_t>(g.zone)].penalty);
+  }
+  data.point_data = {normal_force, pressure, tangential, gap, state_array, zone, penalty};
+  return data;
+}
+
 void write_text_atomically(const std::string& path, const std::string& text) {
   const std::string tmp = path + ".tmp";
   {

@@ -4,6 +4,7 @@
 
 #include <string>
 
+#include "entangle/contact/contact_set.hpp"
 #include "entangle/core/types.hpp"
 #include "entangle/io/vtk_writer.hpp"
 #include "entangle/model/fibre_model.hpp"
@@ -14,6 +15,13 @@ namespace entangle::io {
 /// (centroid), `g1`, `g2` (current section directors) and cell data `fibre_id`. ParaView's
 /// Tube filter with "vary radius: by absolute scalar" on `radius` shows the real fibres.
 PolyData fibre_poly_data(const model::FibreModel& model, const VecX& state);
+
+/// Contact elements as vertices at the middle of their two particles, with point data
+/// `normal_force` (pressure times normal, on fibre i), `pressure`, `tangential_force`, `gap`,
+/// `state` (0 open, 1 stick, 2 slip), `zone`, `penalty`.
+PolyData contact_poly_data(const model::FibreModel& model, const VecX& state,
+                           const contact::ContactSet& contacts,
+                           const std::vector<contact::ContactOutput>& outputs);
 
 /// Writes `fibre,node,s,x,y,z` (s = reference arc length) for every node, atomically.
 void write_nodes_csv(const std::string& path, const model::FibreModel& model, const VecX& state);

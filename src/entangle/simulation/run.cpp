@@ -40,7 +40,9 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
 
   const model::FibreModel model(spec.fibres, spec.material);
   const model::BoundaryConditions boundary(model, io::node_conditions(spec));
-  model::FibreProblem problem(model, boundary);
+  std::optional<geometry::PeriodicBox> box;
+  if (spec.sample) box = spec.sample->sample.box;
+  model::FibreProblem problem(model, boundary, spec.contact, box);
 
   const fs::path out_dir(options.output_directory);
   fs::create_directories(out_dir / "vtk");
@@ -63,6 +65,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   for (int i : reaction_entries)
     for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
       history << ",reaction_" << i << "_" << c;
+  if (spec.contact.enabled)
+    history << ",active_contacts,contact_zones,max_penetration,friction_dissipation";
   history << ",elastic_energy,cutbacks,wall_time\n";
 
   if (spec.sample)
@@ -70,11 +74,20 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                              spec.sample->parameters.near_distance);
 
   io::PvdCollection pvd((out_dir / "fibres.pvd").string());
+  io::PvdCollection contacts_pvd((out_dir / "contacts.pvd").string());
   auto write_vtk = [&](int increment, double t) {
     const std::string name = fmt::format("vtk/fibres_{:06d}.vtp", increment);
     io::write_vtp((out_dir / name).string(), io::fibre_poly_data(model, problem.state()));
     pvd.add(t, name);
     pvd.write();
+    if (problem.contact()) {
+      const std::string contact_name = fmt::format("vtk/contacts_{:06d}.vtp", increment);
+      io::write_vtp((out_dir / contact_name).string(),
+                    io::contact_poly_data(model, problem.state(), *problem.contact(),
+                                          problem.contact_outputs()));
+      contacts_pvd.add(t, contact_name);
+      contacts_pvd.write();
+    }
   };
   write_vtk(0, 0.0);
 
@@ -90,6 +103,9 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
           boundary.reaction(i, problem.internal_force(), problem.external_force(), problem.state());
       for (double v : reaction) history << fmt::format(",{:.17g}", v);
     }
+    if (const auto* c = problem.contact())
+      history << fmt::format(",{},{},{:.6g},{:.17g}", c->active_contacts(), c->active_zones(),
+                             c->max_penetration(), c->dissipation());
     history << fmt::format(",{:.17g},{},{:.3f}\n", problem.elastic_energy(), r.cutbacks, elapsed());
     history.flush();
     if (r.increment % spec.output.every == 0 || r.load_factor >= 1.0) {
