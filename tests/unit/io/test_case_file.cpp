@@ -316,7 +316,7 @@ TEST(CaseFileErrors, UnknownKeyWithHint) {
 
 TEST(CaseFileErrors, UnknownKeyAtEachLevel) {
   EXPECT_EQ(error_of(kSmallCase + "solver: {increments: 2}\n"),
-            "case.yaml:11: solver: unknown key 'solver'; allowed: material, fibres, sample, boundary, "
+            "case.yaml:11: solver: unknown key 'solver'; allowed: material, fibres, sample, boundary, contact, "
             "loading, output");
   std::string text = kSmallCase;
   text.replace(text.find("      elements: 4"), 17, "      element: 4");
