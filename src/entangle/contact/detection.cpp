@@ -257,19 +257,23 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     // Seed 3.2 corrections: a minimal length, centred on the smallest distance, both parts
     // walked in the same direction.
     const double min_half = r_i + r_j;
-    const double half_i = std::max({centre->sigma_p - lo_i, hi_i - centre->sigma_p, min_half});
-    const double half_j = std::max({centre->sigma_q - lo_j, hi_j - centre->sigma_q, min_half});
+    // A short cluster (a crossing) is centred on its closest approach; a long one (fibres
+    // along each other, at a nearly constant distance) on its middle.
+    const double mid_i = hi_i - lo_i < 2.0 * min_half ? centre->sigma_p : 0.5 * (lo_i + hi_i);
+    const double mid_j = hi_j - lo_j < 2.0 * min_half ? centre->sigma_q : 0.5 * (lo_j + hi_j);
+    const double half_i = std::max({mid_i - lo_i, hi_i - mid_i, min_half});
+    const double half_j = std::max({mid_j - lo_j, hi_j - mid_j, min_half});
     Zone zone;
     zone.fibre_i = first.fibre_p;
     zone.fibre_j = first.fibre_q;
     zone.image = first.image;
     zone.min_distance = centre->distance;
-    zone.a_i = std::max(0.0, centre->sigma_p - half_i);
-    zone.b_i = std::min(ci.length(), centre->sigma_p + half_i);
+    zone.a_i = std::max(0.0, mid_i - half_i);
+    zone.b_i = std::min(ci.length(), mid_i + half_i);
     const bool same_direction =
         ci.derivative(centre->sigma_p).dot(cj.derivative(centre->sigma_q)) >= 0.0;
-    const double j_lo = std::max(0.0, centre->sigma_q - half_j);
-    const double j_hi = std::min(cj.length(), centre->sigma_q + half_j);
+    const double j_lo = std::max(0.0, mid_j - half_j);
+    const double j_hi = std::min(cj.length(), mid_j + half_j);
     zone.a_j = same_direction ? j_lo : j_hi;
     zone.b_j = same_direction ? j_hi : j_lo;
     const int zone_index = static_cast<int>(out.zones.size());

@@ -1,0 +1,173 @@
+// Contact detection on the geometries the issue names as normal, not edge cases: crossings,
+// long parallel stretches, a fibre wrapped around another, very different radii, a fibre
+// touching itself, and a pair that touches only through the periodic box.
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "entangle/contact/contact_element.hpp"
+#include "entangle/contact/detection.hpp"
+
+namespace entangle::contact {
+namespace {
+
+using std::numbers::pi;
+
+/// Gap of a detected element in the reference state (the kernel's eq. 11).
+double gap_of(const model::FibreModel& model, const ContactElementGeometry& g) {
+  const VecX& x = model.reference();
+  ContactInput in;
+  for (int side = 0; side < 2; ++side) {
+    const auto& e =
+        model.elements()[static_cast<std::size_t>(side == 0 ? g.element_i : g.element_j)];
+    for (int m = 0; m < 9; ++m) {
+      in.current(18 * side + m) = x(model::dof_index(e.node_a, m));
+      in.current(18 * side + 9 + m) = x(model::dof_index(e.node_b, m));
+    }
+  }
+  in.start = in.current;
+  in.particle_i = g.particle_i;
+  in.particle_j = g.particle_j;
+  in.normal = g.normal;
+  in.offset_j = g.offset_j;
+  in.offset_j_start = g.offset_j;
+  return contact_element(in, false).gap;
+}
+
+void expect_well_formed(const model::FibreModel& model, const Detection& d) {
+  for (const auto& g : d.elements) {
+    EXPECT_NEAR(g.normal.norm(), 1.0, 1e-12);
+    EXPECT_TRUE(g.normal.allFinite());
+    const double ri = model
+                          .fibres()[static_cast<std::size_t>(
+                              model.elements()[static_cast<std::size_t>(g.element_i)].fibre)]
+                          .radius;
+    const double rj = model
+                          .fibres()[static_cast<std::size_t>(
+                              model.elements()[static_cast<std::size_t>(g.element_j)].fibre)]
+                          .radius;
+    EXPECT_NEAR(std::hypot(g.particle_i.xi1, g.particle_i.xi2), ri, 1e-12 * ri); // on the border
+    EXPECT_NEAR(std::hypot(g.particle_j.xi1, g.particle_j.xi2), rj, 1e-12 * rj);
+    EXPECT_GE(g.particle_i.s, 0.0);
+    EXPECT_LE(g.particle_i.s, 1.0);
+  }
+}
+
+TEST(Detection, CrossingGivesOneZoneWithAPointAtTheCrossing) {
+  const double r = 0.01, gap = 0.002;
+  const model::FibreModel model(
+      {{{Vec3(-0.3, 0, 0), Vec3(0.3, 0, 0)}, 24, r},
+       {{Vec3(0.01, -0.3, 2 * r + gap), Vec3(0.01, 0.3, 2 * r + gap)}, 24, r}},
+      beam::Material{});
+  const Detection d = detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{});
+  ASSERT_EQ(d.zones.size(), 1u);
+  expect_well_formed(model, d);
+  double smallest = INFINITY;
+  for (const auto& g : d.elements) smallest = std::min(smallest, gap_of(model, g));
+  EXPECT_NEAR(smallest, gap, 1e-9);
+  // At 90 degrees the normal is the tangents' cross product, from the upper fibre down.
+  EXPECT_NEAR(std::abs(d.elements[d.elements.size() / 2].normal.z()), 1.0, 1e-12);
+}
+
+TEST(Detection, ParallelFibresGiveALongZoneWithCentroidNormals) {
+  const double r = 0.01, gap = 0.001;
+  const model::FibreModel model({{{Vec3(0, 0, 0), Vec3(0.5, 0, 0)}, 40, r},
+                                 {{Vec3(0.1, 0, 2 * r + gap), Vec3(0.4, 0, 2 * r + gap)}, 20, r}},
+                                beam::Material{});
+  const Detection d = detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{});
+  ASSERT_EQ(d.zones.size(), 1u);
+  expect_well_formed(model, d);
+  EXPECT_GE(d.elements.size(), 25u); // a point every radius over 0.3
+  int inside = 0;
+  for (const auto& g : d.elements) {
+    // Along the part where both fibres run (the zone reaches a little past B's ends).
+    const double x = 0.1 + g.abscissa_j;
+    if (x < 0.1 + 2 * r || x > 0.4 - 2 * r) continue;
+    ++inside;
+    EXPECT_NEAR(std::abs(g.normal.z()), 1.0, 1e-9);
+    EXPECT_NEAR(gap_of(model, g), gap, 1e-9);
+  }
+  EXPECT_GE(inside, 20);
+}
+
+TEST(Detection, FibreWrappedAroundAnother) {
+  // B wraps half-way around A's axis (the z axis) at a distance 2r + gap: A's axis lies in
+  // the normal plane of the intermediate geometry.
+  const double r = 0.01, gap = 0.001, radius = 2 * r + gap;
+  std::vector<Vec3> arc;
+  for (int k = 0; k <= 40; ++k) {
+    const double a = pi * k / 40;
+    arc.emplace_back(radius * std::cos(a), radius * std::sin(a), 0.0);
+  }
+  const model::FibreModel model({{{Vec3(0, 0, -0.2), Vec3(0, 0, 0.2)}, 20, r}, {arc, 20, r}},
+                                beam::Material{});
+  const Detection d = detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{});
+  ASSERT_GE(d.zones.size(), 1u);
+  expect_well_formed(model, d);
+  int touching = 0;
+  for (const auto& g : d.elements) {
+    const double gp = gap_of(model, g);
+    EXPECT_TRUE(std::isfinite(gp));
+    if (std::abs(gp - gap) < 0.2 * r) ++touching;
+  }
+  EXPECT_GE(touching, 3);
+}
+
+TEST(Detection, VeryDifferentRadii) {
+  const double thick = 0.05, thin = 0.002, gap = 0.0005;
+  const model::FibreModel model(
+      {{{Vec3(-0.3, 0, 0), Vec3(0.3, 0, 0)}, 24, thick},
+       {{Vec3(0, -0.1, thick + thin + gap), Vec3(0, 0.1, thick + thin + gap)}, 40, thin}},
+      beam::Material{});
+  const Detection d = detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{});
+  ASSERT_EQ(d.zones.size(), 1u);
+  expect_well_formed(model, d);
+  double smallest = INFINITY;
+  for (const auto& g : d.elements) smallest = std::min(smallest, gap_of(model, g));
+  EXPECT_NEAR(smallest, gap, 1e-9);
+}
+
+TEST(Detection, FibreTouchingItself) {
+  // A loop: straight along x, round a horizontal circle while rising by 2r + gap, then
+  // straight along -y over its own start, which it crosses 2r + gap higher.
+  const double r = 0.01, gap = 0.001, h = 2 * r + gap;
+  std::vector<Vec3> loop{Vec3(-0.2, 0, 0), Vec3(0, 0, 0)};
+  for (int k = 1; k <= 30; ++k) {
+    const double theta = -0.5 * pi + 1.5 * pi * k / 30;
+    loop.emplace_back(0.1 * std::cos(theta), 0.1 + 0.1 * std::sin(theta), h * k / 30.0);
+  }
+  loop.emplace_back(-0.1, -0.2, h);
+  const model::FibreModel model({{loop, 80, r}}, beam::Material{});
+  const Detection d = detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{});
+  ASSERT_GE(d.zones.size(), 1u);
+  for (const auto& z : d.zones) EXPECT_EQ(z.fibre_i, z.fibre_j);
+  expect_well_formed(model, d);
+  double smallest = INFINITY;
+  for (const auto& g : d.elements) smallest = std::min(smallest, gap_of(model, g));
+  EXPECT_NEAR(smallest, gap, 1e-6);
+}
+
+TEST(Detection, ThroughThePeriodicBoxOnly) {
+  const double r = 0.01, gap = 0.001;
+  const geometry::PeriodicBox box{Vec3(1, 1, 1)};
+  // A near x = 1, B near x = 0: they touch only through the face.
+  const model::FibreModel model(
+      {{{Vec3(0.995, 0.3, 0.5), Vec3(0.995, 0.7, 0.5)}, 16, r},
+       {{Vec3(0.995 + 2 * r + gap - 1.0, 0.5, 0.3), Vec3(0.995 + 2 * r + gap - 1.0, 0.5, 0.7)},
+        16,
+        r}},
+      beam::Material{});
+  EXPECT_TRUE(
+      detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{}).zones.empty());
+  const Detection d = detect_contacts(model, model.reference(), box, DetectionSettings{});
+  ASSERT_EQ(d.zones.size(), 1u);
+  EXPECT_EQ(std::abs(d.zones[0].image.x()), 1);
+  expect_well_formed(model, d);
+  double smallest = INFINITY;
+  for (const auto& g : d.elements) smallest = std::min(smallest, gap_of(model, g));
+  EXPECT_NEAR(smallest, gap, 1e-9);
+}
+
+} // namespace
+} // namespace entangle::contact
