@@ -12,7 +12,10 @@ ContactSet::ContactSet(ContactParameters parameters, double default_penalty)
 void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
                          const std::optional<geometry::PeriodicBox>& box) {
   std::vector<PreviousZone> previous;
-  for (const auto& z : zones_) previous.push_back({z.zone, z.normal});
+  for (const auto& z : zones_) previous.push_back({z.zone, {}});
+  for (const auto& c : contacts_)
+    previous[static_cast<std::size_t>(c.geometry.zone)].normals.emplace_back(c.geometry.abscissa_i,
+                                                                             c.geometry.normal);
   const Detection detection = detect_contacts(model, state, box, parameters_.detection, previous);
   std::vector<ZoneState> zones;
   std::vector<int> matched(detection.zones.size(), -1);

@@ -279,12 +279,13 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     const int zone_index = static_cast<int>(out.zones.size());
     out.zones.push_back(zone);
 
-    // The previous normal of this zone, if it persists.
-    const Vec3* previous_normal = nullptr;
+    // The previous normals of this zone, if it persists.
+    const PreviousZone* previous_zone = nullptr;
     for (const auto& pz : previous)
       if (pz.zone.fibre_i == zone.fibre_i && pz.zone.fibre_j == zone.fibre_j &&
-          pz.zone.image == zone.image && pz.zone.a_i <= zone.b_i && zone.a_i <= pz.zone.b_i) {
-        previous_normal = &pz.normal;
+          pz.zone.image == zone.image && pz.zone.a_i <= zone.b_i && zone.a_i <= pz.zone.b_i &&
+          !pz.normals.empty()) {
+        previous_zone = &pz;
         break;
       }
 
@@ -312,6 +313,15 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
                            std::max(zone.a_j, zone.b_j) + window);
       const Vec3 xi = ci.at(si);
       const Vec3 xj = cj.at(sj) + shift;
+      const Vec3* previous_normal = nullptr;
+      if (previous_zone) {
+        double nearest = INFINITY;
+        for (const auto& [abscissa, n] : previous_zone->normals)
+          if (std::abs(abscissa - si) < nearest) {
+            nearest = std::abs(abscissa - si);
+            previous_normal = &n;
+          }
+      }
       Vec3 d = xi - xj;
       // Seed 3.4: the normal.
       const Vec3 ti = ci.derivative(si).normalized();

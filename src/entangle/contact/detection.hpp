@@ -64,7 +64,10 @@ struct Detection {
 
 struct PreviousZone {
   Zone zone;
-  Vec3 normal;
+  /// Normals of the zone's contact points at the last increment, by abscissa on fibre i (the
+  /// normal turns along a zone where a fibre wraps around another: each point is oriented like
+  /// the nearest previous one).
+  std::vector<std::pair<double, Vec3>> normals;
 };
 
 Detection detect_contacts(const model::FibreModel& model, const VecX& state,

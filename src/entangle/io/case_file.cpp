@@ -152,7 +152,7 @@ void parse_fibres(const CheckedNode& node, CaseSpec& spec) {
 
 BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
                                    const std::vector<int>& first_node) {
-  e.expect_keys({"fibre", "end", "node", "fix", "displacement", "rotation", "force"});
+  e.expect_keys({"fibre", "end", "node", "fix", "displacement", "rotation", "force", "ramp"});
   BoundaryEntry b;
   const int n_fibres = static_cast<int>(spec.fibres.size());
   if (e.has("fibre")) {
@@ -229,6 +229,15 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
       if (c.force(k) != 0.0 && fixed[static_cast<std::size_t>(k)])
         f->fail(fmt::format("component {} of the force acts on a held component",
                             kComponentNames[static_cast<std::size_t>(k)]));
+  }
+  if (auto ramp = e.find("ramp")) {
+    const auto r = ramp->as_array<2>();
+    if (!(r[0] >= 0.0 && r[0] < r[1] && r[1] <= 1.0))
+      ramp->fail(fmt::format("expected [start, end] with 0 <= start < end <= 1, got [{}, {}]", r[0],
+                             r[1]));
+    c.ramp_start = r[0];
+    c.ramp_end = r[1];
+    b.has_ramp = true;
   }
   if (!has_fix && !b.has_displacement && !b.has_rotation && !b.has_force)
     e.fail("the entry does nothing: give fix, displacement, rotation or force");
@@ -420,6 +429,13 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     if (b.has_displacement) e["displacement"] = vec(b.condition.displacement);
     if (b.has_rotation) e["rotation"] = vec(b.condition.rotation);
     if (b.has_force) e["force"] = vec(b.condition.force);
+    if (b.has_ramp) {
+      YAML::Node ramp;
+      ramp.SetStyle(YAML::EmitterStyle::Flow);
+      ramp.push_back(number(b.condition.ramp_start));
+      ramp.push_back(number(b.condition.ramp_end));
+      e["ramp"] = ramp;
+    }
     root["boundary"].push_back(e);
   }
   if (spec.boundary.empty()) root["boundary"] = YAML::Node(YAML::NodeType::Sequence);

@@ -27,7 +27,7 @@ struct BoundaryEntry {
   std::string end; ///< "start", "end" or "" when `node` was given
   int node_in_fibre = 0;
   std::vector<std::string> fix; ///< the fix tokens as given ("all", "x", "section", ...)
-  bool has_displacement = false, has_rotation = false, has_force = false;
+  bool has_displacement = false, has_rotation = false, has_force = false, has_ramp = false;
   model::NodeCondition condition; ///< resolved: global node, prescribed unknowns, values
 };
 

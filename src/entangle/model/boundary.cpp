@@ -7,6 +7,12 @@
 
 namespace entangle::model {
 
+double NodeCondition::factor(double t) const {
+  if (t <= ramp_start) return 0.0;
+  if (t >= ramp_end) return 1.0;
+  return (t - ramp_start) / (ramp_end - ramp_start);
+}
+
 bool NodeCondition::constrains() const {
   for (bool p : prescribed)
     if (p) return true;
@@ -37,12 +43,13 @@ BoundaryConditions::BoundaryConditions(const FibreModel& model,
 
 void BoundaryConditions::apply_prescribed(double t, const VecX& reference, VecX& x) const {
   for (const auto& c : conditions_) {
-    const Mat3 rot = geometry::rotation_matrix(t * c.rotation);
+    const double f = c.factor(t);
+    const Mat3 rot = geometry::rotation_matrix(f * c.rotation);
     for (int k = 0; k < kDofsPerNode; ++k) {
       if (!c.prescribed[static_cast<std::size_t>(k)]) continue;
       const int d = dof_index(c.node, k);
       if (k < 3) {
-        x(d) = reference(d) + t * c.displacement(k);
+        x(d) = reference(d) + f * c.displacement(k);
       } else {
         const int director_start = dof_index(c.node, k < 6 ? 3 : 6);
         const Vec3 rotated = rot * reference.segment<3>(director_start);
@@ -54,7 +61,7 @@ void BoundaryConditions::apply_prescribed(double t, const VecX& reference, VecX&
 
 VecX BoundaryConditions::external_force(double t, int n_dofs) const {
   VecX f = VecX::Zero(n_dofs);
-  for (const auto& c : conditions_) f.segment<3>(dof_index(c.node, 0)) += t * c.force;
+  for (const auto& c : conditions_) f.segment<3>(dof_index(c.node, 0)) += c.factor(t) * c.force;
   return f;
 }
 

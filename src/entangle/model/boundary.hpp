@@ -12,9 +12,9 @@
 namespace entangle::model {
 
 /// One boundary entry, already resolved to a node. Values are totals, reached at load
-/// factor 1; at load factor t a prescribed displacement is t * displacement, a prescribed
-/// rotation is the rotation vector t * rotation applied to the reference directors, a load is
-/// t * force.
+/// factor 1 (or at ramp_end); with f = factor(t), a prescribed displacement is f * displacement,
+/// a prescribed rotation is the rotation vector f * rotation applied to the reference
+/// directors, a load is f * force.
 struct NodeCondition {
   int node = 0;
   /// Which of the node's 9 unknowns are prescribed (x, y, z, g1x..g1z, g2x..g2z).
@@ -24,6 +24,12 @@ struct NodeCondition {
   Vec3 force = Vec3::Zero();        ///< dead load on the centroid
   /// Whether this entry holds or prescribes anything (it then gets reaction columns).
   bool constrains() const;
+  /// Load sequencing: the values grow from 0 at load factor `ramp_start` to their totals at
+  /// `ramp_end` and stay there (default: over the whole load, 0 to 1).
+  double ramp_start = 0.0;
+  double ramp_end = 1.0;
+  /// The fraction of the totals applied at load factor t.
+  double factor(double t) const;
 };
 
 /// The conditions of a run, with the map from global unknowns to the free unknowns that the

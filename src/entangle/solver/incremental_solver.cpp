@@ -129,7 +129,9 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
     step = std::min(step, 1.0 - t);
     const double t_new = (1.0 - t - step < 1e-12) ? 1.0 : t + step;
     VecX secant;
-    const bool use_secant = t_previous >= 0.0 && cutbacks_here == 0;
+    // Not from the start state: it need not be in equilibrium (a contact set up with a small
+    // penetration), and the first increment then holds a jump that must not be extrapolated.
+    const bool use_secant = t_previous > start && cutbacks_here == 0;
     if (use_secant) secant = (u_committed - u_previous) * ((t_new - t) / (t - t_previous));
     problem.begin_increment(u_committed, t);
     NewtonOutcome outcome = newton_increment(problem, u, t, t_new, use_secant ? &secant : nullptr,

@@ -328,7 +328,7 @@ TEST(CaseFileErrors, UnknownKeyAtEachLevel) {
   text.replace(text.find("force:"), 6, "load:");
   EXPECT_EQ(error_of(text),
             "case.yaml:9: boundary[1].load: unknown key 'load'; allowed: fibre, end, node, fix, "
-            "displacement, rotation, force");
+            "displacement, rotation, force, ramp");
 }
 
 TEST(CaseFileErrors, DuplicateKey) {

@@ -62,6 +62,29 @@ TEST(SampleCase, GeneratesTheSampleAndResolvesToTheSameSample) {
   }
 }
 
+TEST(CaseRamps, ParsedCheckedAndResolved) {
+  const std::string text = R"(fibres:
+  radius: 0.01
+  list:
+    - points: [[0, 0, 0], [1, 0, 0]]
+      elements: 4
+boundary:
+  - {end: start, fix: all}
+  - {end: end, force: [0, 0, -1], ramp: [0, 0.3]}
+)";
+  const CaseSpec spec = parse_text(text);
+  EXPECT_EQ(spec.boundary[1].condition.ramp_start, 0.0);
+  EXPECT_EQ(spec.boundary[1].condition.ramp_end, 0.3);
+  YAML::Emitter emitter;
+  emitter << to_yaml(spec);
+  EXPECT_EQ(parse_text(emitter.c_str()).boundary[1].condition.ramp_end, 0.3);
+  std::string bad = text;
+  bad.replace(bad.find("ramp: [0, 0.3]"), 14, "ramp: [0.5, 0.2]");
+  EXPECT_EQ(error_of([&] { parse_text(bad); }),
+            "case.yaml:8: boundary[1].ramp: expected [start, end] with 0 <= start < end <= 1, got "
+            "[0.5, 0.2]");
+}
+
 TEST(SampleCase, BadSampleBlocks) {
   EXPECT_EQ(error_of([] { parse_text("sample: {seed: 1, volume_fractoin: 0.02}\n"); }),
             "case.yaml:1: sample.volume_fractoin: unknown key 'volume_fractoin' (did you mean "

@@ -58,6 +58,30 @@ TEST(BoundaryConditions, PrescribedValuesAndFreeNumbering) {
   EXPECT_THROW(BoundaryConditions(model, {clamp, clamp}), std::invalid_argument);
 }
 
+TEST(BoundaryConditions, RampsSequenceTheLoads) {
+  const FibreModel model({{{{0, 0, 0}, {1, 0, 0}}, 2, 0.01}}, beam::Material{});
+  NodeCondition c;
+  c.node = 2;
+  c.prescribed[0] = true;
+  c.displacement = Vec3(0.4, 0, 0);
+  c.ramp_start = 0.25;
+  c.ramp_end = 0.75;
+  NodeCondition f;
+  f.node = 1;
+  f.force = Vec3(0, 0, -2);
+  f.ramp_end = 0.5;
+  const BoundaryConditions bc(model, {c, f});
+  VecX x = model.reference();
+  bc.apply_prescribed(0.2, model.reference(), x);
+  EXPECT_EQ(x(dof_index(2, 0)), 1.0); // not started
+  bc.apply_prescribed(0.5, model.reference(), x);
+  EXPECT_DOUBLE_EQ(x(dof_index(2, 0)), 1.2); // half way
+  bc.apply_prescribed(0.9, model.reference(), x);
+  EXPECT_DOUBLE_EQ(x(dof_index(2, 0)), 1.4); // done, held
+  EXPECT_DOUBLE_EQ(bc.external_force(0.25, model.n_dofs())(dof_index(1, 2)), -1.0);
+  EXPECT_DOUBLE_EQ(bc.external_force(0.8, model.n_dofs())(dof_index(1, 2)), -2.0);
+}
+
 TEST(FibreProblem, AssemblyIsBitwiseIndependentOfThreads) {
   // 1500 elements: more than one block of parallel kernels.
   std::vector<FibreGeometry> fibres;

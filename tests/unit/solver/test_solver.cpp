@@ -128,6 +128,7 @@ TEST(IncrementalSolver, ReachesTheExactSolutionOfANonlinearProblem) {
   auto linear = make_direct_solver();
   VecX u = VecX::Zero(3);
   SolverSettings s;
+  s.residual_tolerance = 1e-13; // the checks below are at 1e-10
   s.increments = 5;
   int increments = 0;
   double last_t = 0.0;
@@ -167,6 +168,7 @@ TEST(IncrementalSolver, StopsWithAClearErrorAndKeepsTheLastConvergedState) {
   auto linear = make_direct_solver();
   VecX u = VecX::Zero(3);
   SolverSettings s;
+  s.residual_tolerance = 1e-13;
   s.increments = 4;
   s.min_step = 1e-3;
   double last_t = 0.0;
