@@ -138,7 +138,7 @@ TEST(Friction, CoulombPlateau) {
   EXPECT_GT(run.dissipation, 0.0);
 }
 
-// C4: a fibre pushed hard onto a fixed one (its clamps moved by four diameters) wraps over
+// C4: a fibre pushed hard onto a fixed one (its clamps moved by five diameters) wraps over
 // it and never passes through: at every increment its axis stays above the fixed one by at
 // least two radii less the allowed penetration.
 TEST(NoCrossing, FibrePushedHardStaysOnItsSide) {
@@ -153,8 +153,8 @@ TEST(NoCrossing, FibrePushedHardStaysOnItsSide) {
   hold_fibre(model, 0, conditions);
   const int b0 = model.fibres()[1].first_node;
   const int b_end = b0 + model.fibres()[1].n_nodes - 1;
-  conditions.push_back(clamp(b0, Vec3(0, 0, -8 * r)));
-  conditions.push_back(clamp(b_end, Vec3(0, 0, -8 * r)));
+  conditions.push_back(clamp(b0, Vec3(0, 0, -10 * r)));
+  conditions.push_back(clamp(b_end, Vec3(0, 0, -10 * r)));
   int checked = 0;
   run_with_contact(model, conditions, steps(40), parameters, [&](const model::FibreProblem& p) {
     const VecX& x = p.state();
@@ -239,6 +239,45 @@ TEST(ParallelFibres, PressedAlongTheirLength) {
   EXPECT_NEAR(std::abs(pressure) / (per_node * (nb - 2)), 1.0, 1e-6);
   EXPECT_GT(active, 20);
   EXPECT_LE(run.max_penetration, parameters.max_penetration * 1.0001);
+}
+
+} // namespace
+} // namespace entangle::validation
+
+namespace entangle::validation {
+namespace {
+
+// A thin fibre (radius ratio 100) pressed over a thick fixed one by moving its clamps, so that
+// it wraps over it: the wrapped part is a point of the thick fibre's axis (a degenerate zone).
+// Runs to the end; the thin fibre is in equilibrium between its clamps and the contact; the
+// penetration stays under the limit.
+TEST(WrapOverAThickFibre, RadiusRatios10And100) {
+  for (const auto& [big, thin, down, elements] :
+       {std::tuple{0.05, 0.0005, 0.05, 130}, std::tuple{0.02, 0.002, 0.03, 100}}) {
+    const model::FibreModel model(
+        {{{Vec3(0, 0, -0.05), Vec3(0, 0, 0.05)}, 10, big},
+         {{Vec3(-0.1, big + thin * 1.01, 0), Vec3(0.1, big + thin * 1.01, 0)}, elements, thin}},
+        beam::Material{1e6, 0.3});
+    contact::ContactParameters parameters;
+    parameters.enabled = true;
+    parameters.friction = 0.0;
+    std::vector<model::NodeCondition> conditions;
+    hold_fibre(model, 0, conditions);
+    const int b0 = model.fibres()[1].first_node;
+    const int b_end = b0 + model.fibres()[1].n_nodes - 1;
+    conditions.push_back(clamp(b0, Vec3(0, -down, 0)));
+    conditions.push_back(clamp(b_end, Vec3(0, -down, 0)));
+    const std::size_t first_b = conditions.size() - 2;
+    const auto run = run_with_contact(model, conditions, steps(20), parameters);
+    Vec3 on_a = Vec3::Zero();
+    for (const auto& c : run.contacts) on_a += c.pressure * c.normal;
+    ASSERT_GT(on_a.norm(), 0.0);
+    Vec3 clamps_b = Vec3::Zero();
+    for (std::size_t i = first_b; i < conditions.size(); ++i)
+      clamps_b += Vec3(run.reactions[i][0], run.reactions[i][1], run.reactions[i][2]);
+    EXPECT_LT((clamps_b - on_a).norm(), 1e-6 * on_a.norm()) << "radius ratio " << big / thin;
+    EXPECT_LE(run.max_penetration, parameters.max_penetration * 1.0001);
+  }
 }
 
 } // namespace

@@ -14,8 +14,8 @@ void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
   std::vector<PreviousZone> previous;
   for (const auto& z : zones_) previous.push_back({z.zone, {}});
   for (const auto& c : contacts_)
-    previous[static_cast<std::size_t>(c.geometry.zone)].normals.emplace_back(c.geometry.abscissa_i,
-                                                                             c.geometry.normal);
+    previous[static_cast<std::size_t>(c.geometry.zone)].normals.push_back(
+        {c.geometry.abscissa_i, c.geometry.abscissa_j, c.geometry.normal});
   const Detection detection = detect_contacts(model, state, box, parameters_.detection, previous);
   std::vector<ZoneState> zones;
   std::vector<int> matched(detection.zones.size(), -1);
@@ -53,7 +53,9 @@ void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
       double best = parameters_.detection.point_spacing * c.radius;
       for (const auto& old : contacts_) {
         if (old.geometry.zone != old_zone) continue;
-        const double d = std::abs(old.geometry.abscissa_i - g.abscissa_i);
+        // Nearest along both fibres (a wrap has all its points at one abscissa of one fibre).
+        const double d = std::abs(old.geometry.abscissa_i - g.abscissa_i) +
+                         std::abs(old.geometry.abscissa_j - g.abscissa_j);
         if (d <= best) {
           best = d;
           c.history = old.history;

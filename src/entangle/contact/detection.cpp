@@ -296,13 +296,20 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
                             static_cast<int>(std::ceil(zone_length / spacing - 1e-9)) + 1);
     if (n_points % 2 == 0) ++n_points; // odd: a point at the zone's centre, the closest approach
     const double window = 2.0 * min_half + spacing;
+    // Where one fibre's close part is a point next to the other's (a fibre wrapped around a
+    // thicker one), walking its stretched interval would tilt the intermediate geometry and
+    // drag it along that fibre, away from the contact: its part is held at its closest
+    // approach instead.
+    double walk_ai = zone.a_i, walk_bi = zone.b_i, walk_aj = zone.a_j, walk_bj = zone.b_j;
+    if (hi_i - lo_i < 0.1 * (hi_j - lo_j)) walk_ai = walk_bi = mid_i;
+    if (hi_j - lo_j < 0.1 * (hi_i - lo_i)) walk_aj = walk_bj = mid_j;
     for (int k = 0; k < n_points; ++k) {
       const double s = static_cast<double>(k) / (n_points - 1);
-      const double sigma_i = (1.0 - s) * zone.a_i + s * zone.b_i;
-      const double sigma_j = (1.0 - s) * zone.a_j + s * zone.b_j;
+      const double sigma_i = (1.0 - s) * walk_ai + s * walk_bi;
+      const double sigma_j = (1.0 - s) * walk_aj + s * walk_bj;
       const Vec3 c = 0.5 * (ci.at(sigma_i) + cj.at(sigma_j) + shift);
-      Vec3 t = 0.5 * (ci.derivative(sigma_i) * (zone.b_i - zone.a_i) +
-                      cj.derivative(sigma_j) * (zone.b_j - zone.a_j));
+      Vec3 t = 0.5 * (ci.derivative(sigma_i) * (walk_bi - walk_ai) +
+                      cj.derivative(sigma_j) * (walk_bj - walk_aj));
       if (t.norm() < 1e-12 * (r_i + r_j)) t = ci.derivative(sigma_i);
       t.normalize();
       // The centroids in the normal plane at c (seed Fig. 3).
@@ -316,11 +323,13 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       const Vec3* previous_normal = nullptr;
       if (previous_zone) {
         double nearest = INFINITY;
-        for (const auto& [abscissa, n] : previous_zone->normals)
-          if (std::abs(abscissa - si) < nearest) {
-            nearest = std::abs(abscissa - si);
-            previous_normal = &n;
+        for (const auto& pn : previous_zone->normals) {
+          const double distance = std::abs(pn.abscissa_i - si) + std::abs(pn.abscissa_j - sj);
+          if (distance < nearest) {
+            nearest = distance;
+            previous_normal = &pn.normal;
           }
+        }
       }
       Vec3 d = xi - xj;
       // Seed 3.4: the normal.

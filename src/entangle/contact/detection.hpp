@@ -64,10 +64,16 @@ struct Detection {
 
 struct PreviousZone {
   Zone zone;
-  /// Normals of the zone's contact points at the last increment, by abscissa on fibre i (the
-  /// normal turns along a zone where a fibre wraps around another: each point is oriented like
-  /// the nearest previous one).
-  std::vector<std::pair<double, Vec3>> normals;
+  /// Normals of the zone's contact points at the last increment, with their abscissas on both
+  /// fibres (the normal turns along a zone where a fibre wraps around another: each point is
+  /// oriented like the previous one nearest to it along both fibres; along one alone is not
+  /// enough, since all the points of a wrap sit at one abscissa of the fibre wrapped around).
+  struct PointNormal {
+    double abscissa_i;
+    double abscissa_j;
+    Vec3 normal;
+  };
+  std::vector<PointNormal> normals;
 };
 
 Detection detect_contacts(const model::FibreModel& model, const VecX& state,
