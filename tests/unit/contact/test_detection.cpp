@@ -35,6 +35,13 @@ double gap_of(const model::FibreModel& model, const ContactElementGeometry& g) {
   return contact_element(in, false).gap;
 }
 
+/// The smallest gap over the detected elements.
+double smallest_gap(const model::FibreModel& model, const Detection& d) {
+  double smallest = INFINITY;
+  for (const auto& g : d.elements) smallest = std::min(smallest, gap_of(model, g));
+  return smallest;
+}
+
 void expect_well_formed(const model::FibreModel& model, const Detection& d) {
   for (const auto& g : d.elements) {
     EXPECT_NEAR(g.normal.norm(), 1.0, 1e-12);
@@ -63,8 +70,7 @@ TEST(Detection, CrossingGivesOneZoneWithAPointAtTheCrossing) {
   const Detection d = detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{});
   ASSERT_EQ(d.zones.size(), 1u);
   expect_well_formed(model, d);
-  double smallest = INFINITY;
-  for (const auto& g : d.elements) smallest = std::min(smallest, gap_of(model, g));
+  const double smallest = smallest_gap(model, d);
   EXPECT_NEAR(smallest, gap, 1e-9);
   // At 90 degrees the normal is the tangents' cross product, from the upper fibre down.
   EXPECT_NEAR(std::abs(d.elements[d.elements.size() / 2].normal.z()), 1.0, 1e-12);
@@ -123,8 +129,7 @@ TEST(Detection, VeryDifferentRadii) {
   const Detection d = detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{});
   ASSERT_EQ(d.zones.size(), 1u);
   expect_well_formed(model, d);
-  double smallest = INFINITY;
-  for (const auto& g : d.elements) smallest = std::min(smallest, gap_of(model, g));
+  const double smallest = smallest_gap(model, d);
   EXPECT_NEAR(smallest, gap, 1e-9);
 }
 
@@ -143,8 +148,7 @@ TEST(Detection, FibreTouchingItself) {
   ASSERT_GE(d.zones.size(), 1u);
   for (const auto& z : d.zones) EXPECT_EQ(z.fibre_i, z.fibre_j);
   expect_well_formed(model, d);
-  double smallest = INFINITY;
-  for (const auto& g : d.elements) smallest = std::min(smallest, gap_of(model, g));
+  const double smallest = smallest_gap(model, d);
   EXPECT_NEAR(smallest, gap, 1e-6);
 }
 
@@ -164,8 +168,7 @@ TEST(Detection, ThroughThePeriodicBoxOnly) {
   ASSERT_EQ(d.zones.size(), 1u);
   EXPECT_EQ(std::abs(d.zones[0].image.x()), 1);
   expect_well_formed(model, d);
-  double smallest = INFINITY;
-  for (const auto& g : d.elements) smallest = std::min(smallest, gap_of(model, g));
+  const double smallest = smallest_gap(model, d);
   EXPECT_NEAR(smallest, gap, 1e-9);
 }
 
