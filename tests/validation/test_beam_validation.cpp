@@ -15,13 +15,6 @@ namespace {
 
 using std::numbers::pi;
 
-solver::SolverSettings settings(int increments) {
-  solver::SolverSettings s;
-  s.increments = increments;
-  s.max_iterations = 40;
-  return s;
-}
-
 // B1: large-deflection cantilever under a dead tip load, every lambda from 1 to 10, against
 // the exact inextensible elastica (computed by shooting; reproduces Mattiasson's table).
 // L/r = 1000 keeps the finite-section effects O((r kappa)^2) below 1e-4. 80 linear elements:
@@ -36,7 +29,7 @@ TEST(Elastica, TipLoadAllLambdasWithin1e3) {
   for (int lambda = 1; lambda <= 10; ++lambda) {
     const double force = lambda * ei / (length * length);
     const auto result =
-        run_fibres(model, {clamp(0), load(tip, Vec3(0, -force, 0))}, settings(4 + 2 * lambda));
+        run_fibres(model, {clamp(0), load(tip, Vec3(0, -force, 0))}, settings_with(4 + 2 * lambda));
     const auto exact = reference::elastica_tip_load(lambda);
     const Vec3 x = node_position(result.state, tip);
     const double u = (length - x.x()) / length;
@@ -66,7 +59,8 @@ TEST(SmallDeflection, CantileverForPoissonRatios) {
     const model::FibreModel model({straight_fibre(length, radius, 40)}, material);
     const int tip = model.n_nodes() - 1;
     const double force = 1e-4 * ei / (length * length);
-    const auto result = run_fibres(model, {clamp(0), load(tip, Vec3(0, 0, -force))}, settings(1));
+    const auto result =
+        run_fibres(model, {clamp(0), load(tip, Vec3(0, 0, -force))}, settings_with(1));
     const double expected = reference::cantilever_small_deflection(force, length, ei, kga);
     EXPECT_NEAR(-node_position(result.state, tip).z() / expected, 1.0, 0.01) << "nu " << nu;
   }
@@ -85,7 +79,8 @@ TEST(MeshConvergence, SecondOrderTipDeflection) {
   for (int n : {4, 8, 16, 32}) {
     const model::FibreModel model({straight_fibre(length, radius, n)}, material);
     const int tip = model.n_nodes() - 1;
-    const auto result = run_fibres(model, {clamp(0), load(tip, Vec3(0, force, 0))}, settings(1));
+    const auto result =
+        run_fibres(model, {clamp(0), load(tip, Vec3(0, force, 0))}, settings_with(1));
     deflection.push_back(node_position(result.state, tip).y());
   }
   for (std::size_t k = 0; k + 2 < deflection.size(); ++k) {
@@ -115,7 +110,7 @@ TEST(RollUp, FullCircleReturnsToTheClamp) {
     end.node = tip;
     for (int k = 3; k < 9; ++k) end.prescribed[static_cast<std::size_t>(k)] = true;
     end.rotation = Vec3(0, 0, 2 * pi);
-    const auto result = run_fibres(model, {clamp(0), end}, settings(40));
+    const auto result = run_fibres(model, {clamp(0), end}, settings_with(40));
     EXPECT_LT(node_position(result.state, tip).norm() / length, 1e-3);
     // Half-way node: the top of the circle, at height 2 R = L / pi.
     const Vec3 mid = node_position(result.state, tip / 2);
@@ -140,7 +135,7 @@ TEST(Torsion, ReactionTorqueIsGJTwistOverL) {
   end.node = tip;
   for (int k = 3; k < 9; ++k) end.prescribed[static_cast<std::size_t>(k)] = true;
   end.rotation = Vec3(twist, 0, 0);
-  const auto result = run_fibres(model, {clamp(0), end}, settings(2));
+  const auto result = run_fibres(model, {clamp(0), end}, settings_with(2));
   const double torque = gj * twist / length;
   EXPECT_NEAR(result.reactions[1][3] / torque, 1.0, 1e-3);
   EXPECT_NEAR(-result.reactions[0][3] / torque, 1.0, 1e-3);
@@ -167,7 +162,7 @@ TEST(Stretch, StVenantKirchhoffForceAndLateralContraction) {
     end.node = tip;
     end.prescribed = {true, true, true, false, false, false, false, false, false};
     end.displacement = Vec3((stretch - 1.0) * length, 0, 0);
-    const auto result = run_fibres(model, {start, end}, settings(4));
+    const auto result = run_fibres(model, {start, end}, settings_with(4));
     const double force = young * area(radius) * stretch * (stretch * stretch - 1.0) / 2.0;
     EXPECT_NEAR(result.reactions[1][0] / force, 1.0, 1e-8) << "nu " << nu;
     const double section = std::sqrt(1.0 - nu * (stretch * stretch - 1.0));
@@ -191,13 +186,13 @@ TEST(Buckling, ImperfectCantileverBeforeAndAfterPcr) {
   const int tip = model.n_nodes() - 1;
   {
     const double p = 0.5 * p_cr, h = 1e-4 * p;
-    const auto result = run_fibres(model, {clamp(0), load(tip, Vec3(-p, h, 0))}, settings(2));
+    const auto result = run_fibres(model, {clamp(0), load(tip, Vec3(-p, h, 0))}, settings_with(2));
     const double expected = reference::beam_column_cantilever_tip_deflection(p, h, ei, length);
     EXPECT_NEAR(node_position(result.state, tip).y() / expected, 1.0, 0.01);
   }
   {
     const double p = 1.5 * p_cr, h = 1e-5 * p;
-    const auto result = run_fibres(model, {clamp(0), load(tip, Vec3(-p, h, 0))}, settings(60));
+    const auto result = run_fibres(model, {clamp(0), load(tip, Vec3(-p, h, 0))}, settings_with(60));
     const auto exact = reference::buckled_cantilever(1.5, length);
     const Vec3 x = node_position(result.state, tip);
     EXPECT_NEAR(x.y() / exact.tip_lateral, 1.0, 0.01);
@@ -228,7 +223,7 @@ TEST(Objectivity, RigidMotionLeavesNoReactions) {
       const Vec3 x = ref.segment<3>(model::dof_index(node, 0));
       conditions.push_back(clamp(node, rot * x + shift - x, omega));
     }
-    const auto result = run_fibres(model, conditions, settings(16));
+    const auto result = run_fibres(model, conditions, settings_with(16));
     const double force_unit = material.young_modulus * radius * radius;
     for (const auto& r : result.reactions)
       for (double v : r) EXPECT_LT(std::abs(v), 1e-10 * force_unit);

@@ -9,13 +9,6 @@
 namespace entangle::validation {
 namespace {
 
-solver::SolverSettings steps(int n) {
-  solver::SolverSettings s;
-  s.increments = n;
-  s.max_iterations = 40;
-  return s;
-}
-
 // C3: two clamped-clamped fibres crossing at 90 degrees, the upper one pushed down onto the
 // lower by moving its clamps. The contact force balances the clamps' reactions, matches the
 // two beams in series (192 E I / L^3 each) while the deflections are small, and the
@@ -39,7 +32,7 @@ TEST(CrossedFibres, ForceBalanceAndPenetrationUnderTheLimit) {
     contact::ContactParameters parameters;
     parameters.enabled = true;
     parameters.friction = 0.0;
-    const auto run = run_with_contact(model, conditions, steps(10), parameters);
+    const auto run = run_with_contact(model, conditions, settings_with(10), parameters);
     // Total contact force on A (the normals point from B to A).
     Vec3 on_a = Vec3::Zero();
     double pressure = 0.0;
@@ -115,8 +108,8 @@ TEST(Friction, CoulombPlateau) {
   conditions.push_back(load(b0 + 4, Vec3(0, 0, -1e-3)));
   std::vector<std::pair<double, double>> ratio_by_slip;
   double t = 0.0;
-  const auto run =
-      run_with_contact(model, conditions, steps(40), parameters, [&](const model::FibreProblem& p) {
+  const auto run = run_with_contact(
+      model, conditions, settings_with(40), parameters, [&](const model::FibreProblem& p) {
         double normal = 0.0;
         Vec3 tangential = Vec3::Zero();
         for (const auto& out : p.contact_outputs()) {
@@ -156,21 +149,22 @@ TEST(NoCrossing, FibrePushedHardStaysOnItsSide) {
   conditions.push_back(clamp(b0, Vec3(0, 0, -10 * r)));
   conditions.push_back(clamp(b_end, Vec3(0, 0, -10 * r)));
   int checked = 0;
-  run_with_contact(model, conditions, steps(40), parameters, [&](const model::FibreProblem& p) {
-    const VecX& x = p.state();
-    // Every node of B stays out of A (its axis is the line y = z = 0) by 2 r less the allowed
-    // penetration, and the part of B over A stays on top (z > 0 where |y| < r).
-    for (int k = 0; k < model.fibres()[1].n_nodes; ++k) {
-      const Vec3 xb = x.segment<3>(model::dof_index(b0 + k, 0));
-      EXPECT_GT(std::hypot(xb.y(), xb.z()), 2 * r * (1.0 - parameters.max_penetration) - 1e-9)
-          << "node " << k;
-      if (std::abs(xb.y()) < r) {
-        EXPECT_GT(xb.z(), 0.0) << "node " << k;
-        ++checked;
-      }
-    }
-    EXPECT_LE(p.contact()->max_penetration(), parameters.max_penetration * 1.0001);
-  });
+  run_with_contact(
+      model, conditions, settings_with(40), parameters, [&](const model::FibreProblem& p) {
+        const VecX& x = p.state();
+        // Every node of B stays out of A (its axis is the line y = z = 0) by 2 r less the allowed
+        // penetration, and the part of B over A stays on top (z > 0 where |y| < r).
+        for (int k = 0; k < model.fibres()[1].n_nodes; ++k) {
+          const Vec3 xb = x.segment<3>(model::dof_index(b0 + k, 0));
+          EXPECT_GT(std::hypot(xb.y(), xb.z()), 2 * r * (1.0 - parameters.max_penetration) - 1e-9)
+              << "node " << k;
+          if (std::abs(xb.y()) < r) {
+            EXPECT_GT(xb.z(), 0.0) << "node " << k;
+            ++checked;
+          }
+        }
+        EXPECT_LE(p.contact()->max_penetration(), parameters.max_penetration * 1.0001);
+      });
   EXPECT_GT(checked, 20);
 }
 
@@ -195,7 +189,7 @@ TEST(PeriodicContact, AcrossAFaceAsInside) {
     const int b_end = b0 + model.fibres()[1].n_nodes - 1;
     conditions = {clamp(0), clamp(a_end), clamp(b0, Vec3(-0.01, 0.002, 0)),
                   clamp(b_end, Vec3(-0.01, 0.002, 0))};
-    return run_with_contact(model, conditions, steps(8), parameters, {}, b);
+    return run_with_contact(model, conditions, settings_with(8), parameters, {}, b);
   };
   const auto periodic = solve(build(xb), box);
   const auto inside = solve(build(xb + 1.0), std::nullopt);
@@ -229,7 +223,7 @@ TEST(ParallelFibres, PressedAlongTheirLength) {
   conditions.push_back(hold(b0 + nb - 1, {1}));
   const double per_node = 1e-3;
   for (int k = 1; k + 1 < nb; ++k) conditions.push_back(load(b0 + k, Vec3(0, 0, -per_node)));
-  const auto run = run_with_contact(model, conditions, steps(5), parameters);
+  const auto run = run_with_contact(model, conditions, settings_with(5), parameters);
   double pressure = 0.0;
   int active = 0;
   for (const auto& c : run.contacts) {
@@ -268,7 +262,7 @@ TEST(WrapOverAThickFibre, RadiusRatios10And100) {
     conditions.push_back(clamp(b0, Vec3(0, -down, 0)));
     conditions.push_back(clamp(b_end, Vec3(0, -down, 0)));
     const std::size_t first_b = conditions.size() - 2;
-    const auto run = run_with_contact(model, conditions, steps(20), parameters);
+    const auto run = run_with_contact(model, conditions, settings_with(20), parameters);
     Vec3 on_a = Vec3::Zero();
     for (const auto& c : run.contacts) on_a += c.pressure * c.normal;
     ASSERT_GT(on_a.norm(), 0.0);

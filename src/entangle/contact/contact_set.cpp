@@ -29,7 +29,6 @@ void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
       if (old.fibre_i == z.fibre_i && old.fibre_j == z.fibre_j && old.image == z.image &&
           old.a_i <= z.b_i && z.a_i <= old.b_i) {
         s.penalty = zones_[p].penalty;
-        s.normal = zones_[p].normal;
         matched[k] = static_cast<int>(p);
         break;
       }
@@ -63,19 +62,6 @@ void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
       }
     }
     contacts.push_back(c);
-  }
-  // Zone normals: the normal at each zone's middle point.
-  for (std::size_t k = 0; k < contacts.size(); ++k) {
-    ZoneState& z = zones[static_cast<std::size_t>(contacts[k].geometry.zone)];
-    z.normal = contacts[k].geometry.normal;
-  }
-  for (std::size_t k = 0; k < contacts.size(); ++k) {
-    // Overwrite with the middle element of the zone for a stable reference direction.
-    const int zone = contacts[k].geometry.zone;
-    std::size_t first = k, last = k;
-    while (last + 1 < contacts.size() && contacts[last + 1].geometry.zone == zone) ++last;
-    zones[static_cast<std::size_t>(zone)].normal = contacts[(first + last) / 2].geometry.normal;
-    k = last;
   }
   zones_ = std::move(zones);
   contacts_ = std::move(contacts);

@@ -34,7 +34,6 @@ struct ActiveContact {
 /// Per-zone state carried across increments.
 struct ZoneState {
   Zone zone;
-  Vec3 normal = Vec3::UnitZ(); ///< normal at the zone's centre point
   double penalty = 0.0;
   double max_penetration = 0.0; ///< at the last converged state, as a fraction of the radius
   bool active = false;

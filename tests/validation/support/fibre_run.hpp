@@ -23,6 +23,14 @@ struct FibreRunResult {
   int total_iterations = 0;
 };
 
+/// Solver settings of the validation cases: `increments` steps, up to 40 Newton iterations.
+inline solver::SolverSettings settings_with(int increments) {
+  solver::SolverSettings s;
+  s.increments = increments;
+  s.max_iterations = 40;
+  return s;
+}
+
 /// Conditions with every unknown of `node` prescribed ("fix: all"), plus optional values.
 inline model::NodeCondition clamp(int node, const Vec3& displacement = Vec3::Zero(),
                                   const Vec3& rotation = Vec3::Zero()) {
