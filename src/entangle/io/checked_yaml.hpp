@@ -54,7 +54,7 @@ struct YamlSource {
 };
 
 /// Loads a YAML file; a missing file or a syntax error becomes an InputError
-/// `FILE:LINE: parse error: ...` (or `FILE: cannot open: ...`).
+/// `FILE:LINE: parse error: ...` (or `FILE: cannot open file`).
 YAML::Node load_yaml_file(const std::string& file);
 /// The same, also keeping the text in `source` (source.file is set to `file`).
 YAML::Node load_yaml_file(const std::string& file, YamlSource& source);
