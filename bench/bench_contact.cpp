@@ -36,7 +36,7 @@ const Fixture& fixture(int fibres) {
     slot = std::make_unique<Fixture>();
     slot->sample = sample::generate_sample(p);
     slot->model = std::make_unique<model::FibreModel>(sample::fibre_geometries(slot->sample),
-                                                       beam::Material{1e4, 0.3});
+                                                      beam::Material{1e4, 0.3});
   }
   return *slot;
 }
@@ -91,7 +91,8 @@ void BM_ContactKernels(benchmark::State& state) {
         }
       }
       // Pressed by a tenth of a radius, so that every element computes force and tangent.
-      contact::ContactInput in = set.input(static_cast<int>(k), q, q);
+      contact::ContactInput in =
+          set.input(static_cast<int>(k), q, q, f.sample.box.lengths, f.sample.box.lengths);
       in.offset_j += 0.1 * 0.015 * in.normal;
       const auto out = contact::contact_element(in, true);
       sum += out.stiffness(0, 0);
@@ -103,4 +104,4 @@ void BM_ContactKernels(benchmark::State& state) {
 }
 BENCHMARK(BM_ContactKernels)->Arg(50)->Arg(1000)->Unit(benchmark::kMillisecond);
 
-}  // namespace
+} // namespace

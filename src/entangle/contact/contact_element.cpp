@@ -25,6 +25,7 @@ ContactOutput contact_element(const ContactInput& in, bool need_tangent) {
   out.gap = n.dot(d);
   const NormalResponse normal = normal_response(out.gap, in.normal_law);
   out.pressure = normal.pressure;
+  out.energy = normal_energy(out.gap, in.normal_law);
   const ContactVector b = g.transpose() * n; // d gap / dq
   // The normal reaction pushes i along +N: residual contribution -p dgap/dq.
   out.force = -normal.pressure * b;
@@ -43,6 +44,8 @@ ContactOutput contact_element(const ContactInput& in, bool need_tangent) {
       friction_response(trial, normal.pressure, in.friction, in.reversible_slip);
   out.tangential_force = f.force;
   out.history = f.state;
+  out.energy +=
+      0.5 * in.friction * normal.pressure / in.reversible_slip * f.state.elastic_slip.squaredNorm();
   // Slip dissipation of the increment: R_T . (du_T - change of the elastic slip).
   out.dissipation =
       f.force.dot(du_t - (f.state.elastic_slip - tangent_projector * in.history.elastic_slip));

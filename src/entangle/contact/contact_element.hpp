@@ -55,6 +55,9 @@ struct ContactOutput {
   ContactMatrix stiffness = ContactMatrix::Zero();
   FrictionState history;
   double dissipation = 0.0;
+  /// Stored energy: the penalty's (normal_energy) plus the elastic tangential spring's,
+  /// (mu p / u_rev) |elastic slip|^2 / 2.
+  double energy = 0.0;
 };
 
 ContactOutput contact_element(const ContactInput& input, bool need_tangent);

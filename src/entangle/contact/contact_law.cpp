@@ -12,6 +12,15 @@ NormalResponse normal_response(double gap, const NormalLaw& law) {
   return {k * (penetration - 0.5 * g), k};                                 // eq. (16)
 }
 
+double normal_energy(double gap, const NormalLaw& law) {
+  if (gap >= 0.0) return 0.0;
+  const double d = -gap;
+  const double k = law.penalty;
+  const double g = law.regularization;
+  if (d <= g) return k * d * d * d / (6.0 * g);
+  return k * (0.5 * d * d - 0.5 * g * d + g * g / 6.0);
+}
+
 FrictionResponse friction_response(const Vec3& u, double pressure, double friction,
                                    double reversible_slip) {
   FrictionResponse out;

@@ -26,6 +26,9 @@ struct NormalResponse {
 /// eq. (16) gap < -g_r: p = k (-gap - g_r / 2).
 NormalResponse normal_response(double gap, const NormalLaw& law);
 
+/// The penalty's stored energy: the integral of the pressure over the penetration.
+double normal_energy(double gap, const NormalLaw& law);
+
 /// History of a contact element: the elastic (reversible) part of the tangential relative
 /// displacement, and whether the last converged state slid.
 struct FrictionState {

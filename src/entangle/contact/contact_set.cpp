@@ -9,14 +9,19 @@ ContactSet::ContactSet(ContactParameters parameters, double default_penalty)
     : parameters_(std::move(parameters)),
       default_penalty_(parameters_.penalty > 0.0 ? parameters_.penalty : default_penalty) {}
 
-void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
-                         const std::optional<geometry::PeriodicBox>& box) {
+std::vector<PreviousZone> ContactSet::previous_zones() const {
   std::vector<PreviousZone> previous;
   for (const auto& z : zones_) previous.push_back({z.zone, {}});
   for (const auto& c : contacts_)
     previous[static_cast<std::size_t>(c.geometry.zone)].normals.push_back(
         {c.geometry.abscissa_i, c.geometry.abscissa_j, c.geometry.normal});
-  const Detection detection = detect_contacts(model, state, box, parameters_.detection, previous);
+  return previous;
+}
+
+void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
+                         const std::optional<geometry::PeriodicBox>& box) {
+  const Detection detection =
+      detect_contacts(model, state, box, parameters_.detection, previous_zones());
   std::vector<ZoneState> zones;
   std::vector<int> matched(detection.zones.size(), -1);
   for (std::size_t k = 0; k < detection.zones.size(); ++k) {
@@ -67,8 +72,13 @@ void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
   contacts_ = std::move(contacts);
 }
 
-ContactInput ContactSet::input(int k, const ContactVector& current,
-                               const ContactVector& start) const {
+Vec3 ContactSet::image(int k) const {
+  const ActiveContact& c = contacts_[static_cast<std::size_t>(k)];
+  return zones_[static_cast<std::size_t>(c.geometry.zone)].zone.image.cast<double>();
+}
+
+ContactInput ContactSet::input(int k, const ContactVector& current, const ContactVector& start,
+                               const Vec3& lengths, const Vec3& lengths_start) const {
   const ActiveContact& c = contacts_[static_cast<std::size_t>(k)];
   const ZoneState& z = zones_[static_cast<std::size_t>(c.geometry.zone)];
   ContactInput in;
@@ -77,8 +87,9 @@ ContactInput ContactSet::input(int k, const ContactVector& current,
   in.particle_i = c.geometry.particle_i;
   in.particle_j = c.geometry.particle_j;
   in.normal = c.geometry.normal;
-  in.offset_j = c.geometry.offset_j;
-  in.offset_j_start = c.geometry.offset_j;
+  const Vec3 image = z.zone.image.cast<double>();
+  in.offset_j = image.cwiseProduct(lengths);
+  in.offset_j_start = image.cwiseProduct(lengths_start);
   in.normal_law = {z.penalty, parameters_.regularization * c.radius};
   in.friction = parameters_.friction;
   in.reversible_slip = parameters_.reversible_slip * c.radius;
@@ -102,6 +113,19 @@ bool ContactSet::adapt(const std::vector<ContactOutput>& outputs) {
     }
   }
   return changed;
+}
+
+std::optional<std::string>
+ContactSet::missed_contact(const model::FibreModel& model, const VecX& state,
+                           const std::optional<geometry::PeriodicBox>& box, double seen) const {
+  const Detection detection = detect_contacts(model, state, box, parameters_.detection);
+  // Deeper than the elements saw, and beyond the adaptive penalty's reach.
+  const double overlap = detection.deepest_overlap;
+  if (overlap <= std::max(seen, 2.0 * parameters_.max_penetration)) return std::nullopt;
+  return "fibres " + std::to_string(detection.overlap_fibre_i) + " and " +
+         std::to_string(detection.overlap_fibre_j) +
+         " overlap at the end of the increment beyond what its contact elements saw (by " +
+         std::to_string(overlap) + " radius)";
 }
 
 void ContactSet::commit(const std::vector<ContactOutput>& outputs) {

@@ -4,6 +4,7 @@
 /// friction history carried from one increment to the next (seed sections 3-4).
 
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "entangle/contact/contact_element.hpp"
@@ -52,13 +53,27 @@ public:
   const std::vector<ZoneState>& zones() const { return zones_; }
   const ContactParameters& parameters() const { return parameters_; }
 
-  /// The kernel input of contact k for the element unknowns now and at the increment start.
-  ContactInput input(int k, const ContactVector& current, const ContactVector& start) const;
+  /// The kernel input of contact k for the element unknowns now and at the increment start,
+  /// with the periodic box lengths now and at the increment start (the image offset of
+  /// fibre j follows the box: image times lengths; any lengths without a box).
+  ContactInput input(int k, const ContactVector& current, const ContactVector& start,
+                     const Vec3& lengths, const Vec3& lengths_start) const;
+  /// The periodic image of fibre j of contact k, in box lengths.
+  Vec3 image(int k) const;
 
   /// Adaptive penalty (seed section 4): after convergence, a zone whose largest penetration
   /// exceeds max_penetration gets a stiffer penalty (k <- k * 2 * p / p_max, at most x 10);
   /// returns whether any did (the increment is then solved again).
   bool adapt(const std::vector<ContactOutput>& outputs);
+  /// A check of the set against the geometry at `state`: a description of the deepest
+  /// overlap of two fibres' sections (Detection::deepest_overlap) when it is deeper than
+  /// `seen` (the deepest penetration the set's elements see, in radii) and than twice
+  /// max_penetration, or nothing. The elements of an increment are frozen at its start;
+  /// fibres that came together unseen, or slid or rolled along one another, can overlap
+  /// where no element looks.
+  std::optional<std::string> missed_contact(const model::FibreModel& model, const VecX& state,
+                                            const std::optional<geometry::PeriodicBox>& box,
+                                            double seen) const;
   /// Keeps the friction histories and zone states of a converged increment; a zone whose
   /// penetrations stay below a fifth of the limit relaxes its penalty by half, not below the
   /// starting one.
@@ -71,6 +86,8 @@ public:
   double dissipation() const { return dissipation_; }         ///< accumulated
 
 private:
+  /// The zones and normals of the set, to orient a new detection like them.
+  std::vector<PreviousZone> previous_zones() const;
   ContactParameters parameters_;
   double default_penalty_;
   std::vector<ActiveContact> contacts_;

@@ -175,14 +175,26 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       const Eigen::Vector3i image =
           ((a2 - original).cwiseQuotient(lengths)).array().round().cast<int>();
       const double r_e = ce.fibre->radius, r_o = co.fibre->radius;
-      if (el.fibre == other.fibre && image.isZero()) {
-        const auto& arc = ce.fibre->arc_length;
-        const double gap_along = std::max(
-            arc[static_cast<std::size_t>(local_e)] - arc[static_cast<std::size_t>(local_o) + 1],
-            arc[static_cast<std::size_t>(local_o)] - arc[static_cast<std::size_t>(local_e) + 1]);
+      // Neighbours along one line (one fibre, or fibres linked across the box faces, met as
+      // the image that continues the line) never touch.
+      if (ce.fibre->chain == co.fibre->chain &&
+          image == co.fibre->chain_image - ce.fibre->chain_image) {
+        const auto& arc_e = ce.fibre->arc_length;
+        const auto& arc_o = co.fibre->arc_length;
+        const double se = ce.fibre->chain_offset, so = co.fibre->chain_offset;
+        const double gap_along = std::max(se + arc_e[static_cast<std::size_t>(local_e)] -
+                                              (so + arc_o[static_cast<std::size_t>(local_o) + 1]),
+                                          so + arc_o[static_cast<std::size_t>(local_o)] -
+                                              (se + arc_e[static_cast<std::size_t>(local_e) + 1]));
         if (gap_along < settings.self_exclusion * r_e) return;
       }
       const auto closest = geometry::closest_points(a2, b2, xa, xb);
+      const double overlap = (r_e + r_o - closest.distance) / std::min(r_e, r_o);
+      if (overlap > out.deepest_overlap) {
+        out.deepest_overlap = overlap;
+        out.overlap_fibre_i = other.fibre;
+        out.overlap_fibre_j = el.fibre;
+      }
       if (closest.distance > r_e + r_o + settings.proximity * std::min(r_e, r_o)) return;
       // p = the stored element (smaller index), q = e, whose image is -image relative to p.
       const auto& arc_o = co.fibre->arc_length;
@@ -339,8 +351,12 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       const double sine = cross.norm();
       Vec3 n_centroids =
           d.norm() > 1e-12 * (r_i + r_j) ? Vec3(d.normalized()) : Vec3(cross.normalized());
-      if (previous_normal && n_centroids.dot(*previous_normal) < 0.0 && d.norm() < r_i + r_j)
-        n_centroids = -n_centroids;
+      // The last increment's orientation only where the axes are closer than the larger
+      // radius (fibres that interpenetrate deeply, to be pushed back, not through):
+      // elsewhere the centroids' side is unambiguous, and the nearest previous point may
+      // belong to another part of the zone.
+      const bool ambiguous = previous_normal && d.norm() < std::max(r_i, r_j);
+      if (ambiguous && n_centroids.dot(*previous_normal) < 0.0) n_centroids = -n_centroids;
       Vec3 normal = n_centroids;
       const double w = smoothstep((sine - cos_parallel) / (cos_crossing - cos_parallel));
       if (w > 0.0 && sine > 0.0) {
@@ -348,7 +364,7 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
         if (cross.dot(n_centroids) < 0.0) cross = -cross;
         normal = (w * cross + (1.0 - w) * n_centroids).normalized();
       }
-      if (previous_normal && normal.dot(*previous_normal) < 0.0) normal = -normal;
+      if (ambiguous && normal.dot(*previous_normal) < 0.0) normal = -normal;
       // The particles on the section borders, facing each other.
       const Vec3 facing = d.dot(normal) > 0.0 ? d : Vec3(normal);
       const auto [ki, ui] = ci.locate(si);

@@ -60,6 +60,12 @@ struct ContactElementGeometry {
 struct Detection {
   std::vector<Zone> zones;
   std::vector<ContactElementGeometry> elements;
+  /// The deepest overlap of two fibres' sections anywhere: r_i + r_j minus the distance of
+  /// their centroid lines (element chords, the beams' own geometry), in radii of the
+  /// thinner, with its fibres (0 and -1, -1 where no two fibres overlap).
+  double deepest_overlap = 0.0;
+  int overlap_fibre_i = -1;
+  int overlap_fibre_j = -1;
 };
 
 struct PreviousZone {

@@ -290,12 +290,44 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   s.growth = node.get_double("growth", s.growth, Range::closed(1.0, 10.0));
 }
 
+void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has_increments) {
+  node.expect_keys({"axis", "strain", "lateral", "increments", "stabilization", "checkpoint_every",
+                    "checkpoint_keep"});
+  if (!spec.sample)
+    node.fail("a compression test needs a periodic sample: give a sample: block (generated or "
+              "from a file)");
+  CompressionSpec c;
+  c.axis = node.get_choice("axis", "z", {"x", "y", "z"})[0] - 'x';
+  c.strain = node.get_double("strain", c.strain, Range::open(0.0, 1.0));
+  c.lateral = node.get_choice("lateral", c.lateral, {"confined", "free"});
+  if (c.lateral == "free")
+    node.at("lateral").fail("lateral: free (lateral box lengths as unknowns) is not available "
+                            "yet; use lateral: confined");
+  if (node.has("increments")) {
+    if (loading_has_increments)
+      node.at("increments")
+          .fail("give the number of increments once: here or in "
+                "loading.increments");
+    spec.loading.increments =
+        static_cast<int>(node.get_int("increments", 200, Range::closed(1, 1e8)));
+  } else if (!loading_has_increments) {
+    spec.loading.increments = 200;
+  }
+  c.stabilization = node.get_double("stabilization", c.stabilization, Range::non_negative());
+  c.checkpoint_every =
+      static_cast<int>(node.get_int("checkpoint_every", c.checkpoint_every, Range::closed(0, 1e9)));
+  c.checkpoint_keep =
+      static_cast<int>(node.get_int("checkpoint_keep", c.checkpoint_keep, Range::closed(1, 1000)));
+  spec.compression = c;
+}
+
 } // namespace
 
 CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSource> source) {
   const CheckedNode root(root_node, source, "");
   if (root.is_null()) root.fail("the case file is empty");
-  root.expect_keys({"material", "fibres", "sample", "boundary", "contact", "loading", "output"});
+  root.expect_keys(
+      {"material", "fibres", "sample", "boundary", "contact", "compression", "loading", "output"});
   CaseSpec spec;
   spec.file = source->file;
   if (auto m = root.find("material")) {
@@ -336,6 +368,23 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
   }
   if (auto c = root.find("contact")) parse_contact(*c, spec.contact);
   if (auto l = root.find("loading")) parse_loading(*l, spec.loading);
+  if (auto c = root.find("compression")) {
+    const auto l = root.find("loading");
+    parse_compression(*c, spec, l && l->has("increments"));
+  }
+  if (spec.sample) {
+    // Ends paired across the box are tied to their partners: no boundary entry may hold them.
+    for (const auto& p : spec.sample->sample.pairs)
+      for (const auto& end : {p.a, p.b})
+        for (std::size_t i = 0; i < spec.boundary.size(); ++i) {
+          const BoundaryEntry& b = spec.boundary[i];
+          const int last = spec.fibres[static_cast<std::size_t>(b.fibre)].elements;
+          if (b.fibre == end.fibre && b.node_in_fibre == (end.end ? last : 0))
+            root.at("boundary")[i].fail(
+                "this fibre end is paired across the periodic box (it follows its partner): it "
+                "cannot be held too");
+        }
+  }
   if (auto o = root.find("output")) {
     o->expect_keys({"directory", "every"});
     spec.output.directory = o->get_string("directory", spec.output.directory);
@@ -450,6 +499,17 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["growth"] = number(s.growth);
   root["output"]["directory"] = spec.output.directory;
   root["output"]["every"] = spec.output.every;
+  if (spec.compression) {
+    const auto& c = *spec.compression;
+    YAML::Node n;
+    n["axis"] = std::string(1, static_cast<char>('x' + c.axis));
+    n["strain"] = number(c.strain);
+    n["lateral"] = c.lateral;
+    n["stabilization"] = number(c.stabilization);
+    n["checkpoint_every"] = c.checkpoint_every;
+    n["checkpoint_keep"] = c.checkpoint_keep;
+    root["compression"] = n;
+  }
   if (spec.contact.enabled) {
     const auto& c = spec.contact;
     YAML::Node n;

@@ -45,6 +45,16 @@ struct SampleSpec {
   sample::Sample sample;
 };
 
+/// `compression:` block: the compression test of a periodic sample (seed section 6).
+struct CompressionSpec {
+  int axis = 2;                     ///< 0, 1, 2 for x, y, z
+  double strain = 0.9;              ///< final nominal strain, 1 - H / H0
+  std::string lateral = "confined"; ///< lateral box sides held
+  double stabilization = 1e-3;      ///< viscosity in units of E I / H0^4 (0: none)
+  int checkpoint_every = 10;        ///< increments between checkpoints (0: none)
+  int checkpoint_keep = 3;          ///< checkpoints kept
+};
+
 /// A whole case, resolved (every default filled in).
 struct CaseSpec {
   std::string file;
@@ -53,7 +63,8 @@ struct CaseSpec {
   std::vector<model::FibreGeometry> fibres; ///< from fibres.list, or the sample's fibres
   std::optional<SampleSpec> sample;
   std::vector<BoundaryEntry> boundary;
-  contact::ContactParameters contact;  ///< `contact:` (disabled when the block is absent)
+  contact::ContactParameters contact; ///< `contact:` (disabled when the block is absent)
+  std::optional<CompressionSpec> compression;
   solver::SolverSettings loading;
   OutputSpec output;
 };

@@ -43,7 +43,8 @@ PolyData fibre_poly_data(const model::FibreModel& model, const VecX& state) {
 
 PolyData contact_poly_data(const model::FibreModel& model, const VecX& state,
                            const contact::ContactSet& contacts,
-                           const std::vector<contact::ContactOutput>& outputs) {
+                           const std::vector<contact::ContactOutput>& outputs,
+                           const Vec3& box_lengths) {
   PolyData data;
   DataArray normal_force{"normal_force", 3, {}};
   DataArray pressure{"pressure", 1, {}};
@@ -66,7 +67,8 @@ PolyData contact_poly_data(const model::FibreModel& model, const VecX& state,
       return Vec3(contact::particle_map(p) * q + offset);
     };
     const Vec3 xi = particle(g.element_i, g.particle_i, Vec3::Zero());
-    const Vec3 xj = particle(g.element_j, g.particle_j, g.offset_j);
+    const Vec3 xj = particle(g.element_j, g.particle_j,
+                             contacts.image(static_cast<int>(k)).cwiseProduct(box_lengths));
     data.vertices.push_back(static_cast<int>(data.points.size()));
     data.points.push_back(0.5 * (xi + xj));
     for (int c = 0; c < 3; ++c) {
@@ -80,6 +82,17 @@ PolyData contact_poly_data(const model::FibreModel& model, const VecX& state,
     penalty.values.push_back(contacts.zones()[static_cast<std::size_t>(g.zone)].penalty);
   }
   data.point_data = {normal_force, pressure, tangential, gap, state_array, zone, penalty};
+  return data;
+}
+
+PolyData box_poly_data(const geometry::PeriodicBox& box) {
+  PolyData data;
+  for (int k = 0; k < 8; ++k)
+    data.points.push_back(Vec3((k & 1) ? box.lengths.x() : 0.0, (k & 2) ? box.lengths.y() : 0.0,
+                               (k & 4) ? box.lengths.z() : 0.0));
+  for (int k = 0; k < 8; ++k)
+    for (int bit : {1, 2, 4})
+      if (!(k & bit)) data.polylines.push_back({k, k | bit});
   return data;
 }
 

@@ -18,10 +18,15 @@ PolyData fibre_poly_data(const model::FibreModel& model, const VecX& state);
 
 /// Contact elements as vertices at the middle of their two particles, with point data
 /// `normal_force` (pressure times normal, on fibre i), `pressure`, `tangential_force`, `gap`,
-/// `state` (0 open, 1 stick, 2 slip), `zone`, `penalty`.
+/// `state` (0 open, 1 stick, 2 slip), `zone`, `penalty`. Images of fibres in a periodic box
+/// are placed with the current `box_lengths` (any value without a box).
 PolyData contact_poly_data(const model::FibreModel& model, const VecX& state,
                            const contact::ContactSet& contacts,
-                           const std::vector<contact::ContactOutput>& outputs);
+                           const std::vector<contact::ContactOutput>& outputs,
+                           const Vec3& box_lengths);
+
+/// The 12 edges of a periodic box as polylines (for ParaView: the compression is visible).
+PolyData box_poly_data(const geometry::PeriodicBox& box);
 
 /// Writes `fibre,node,s,x,y,z` (s = reference arc length) for every node, atomically.
 void write_nodes_csv(const std::string& path, const model::FibreModel& model, const VecX& state);

@@ -184,6 +184,12 @@ sample::Sample read_sample_file(const std::string& path, double element_length_r
           fail(where + "." + side, "this end is already paired");
         (side[0] == 'a' ? pair.a : pair.b) = end;
       }
+      if (pair.a.end == pair.b.end)
+        fail(where, "a pair joins the end of one fibre to the start of another (the line goes on "
+                    "through the face); here both are " +
+                        std::string(pair.a.end ? "ends" : "starts"));
+      if (pair.a.fibre == pair.b.fibre)
+        fail(where, "a fibre paired with itself (a closed ring) is not supported");
       auto position = [&](const sample::FibreEnd& e) {
         const auto& pts = s.fibres[static_cast<std::size_t>(e.fibre)].points;
         return e.end ? pts.back() : pts.front();

@@ -4,9 +4,11 @@
 /// section directors via a prescribed rotation) and dead loads; reactions.
 
 #include <array>
+#include <optional>
 #include <vector>
 
 #include "entangle/core/types.hpp"
+#include "entangle/geometry/periodic_box.hpp"
 #include "entangle/model/fibre_model.hpp"
 
 namespace entangle::model {
@@ -32,21 +34,60 @@ struct NodeCondition {
   double factor(double t) const;
 };
 
+/// Two fibre ends paired across a periodic box (seed section 5.2): `node`, on the upper face
+/// of `axis`, follows `partner` on the lower face: x_node = x_partner + L_axis e_axis with the
+/// current box length, section directors equal. The node's unknowns are not free: they are
+/// the partner's.
+struct PeriodicTie {
+  int node = 0;
+  int partner = 0;
+  int axis = 2;
+};
+
+/// The periodic box of a run and how it deforms (seed section 6): its length along `axis`
+/// goes linearly from the initial one at load factor 0 to (1 - strain) times it at load
+/// factor 1; the other lengths stay (confined lateral sides).
+struct BoxLoading {
+  geometry::PeriodicBox initial;
+  int axis = 2;
+  double strain = 0.0;
+  Vec3 lengths(double t) const;
+  geometry::PeriodicBox box(double t) const { return {lengths(t)}; }
+};
+
+/// Periodic conditions: the box, its loading and the tied ends.
+struct Periodicity {
+  BoxLoading box;
+  std::vector<PeriodicTie> ties;
+};
+
 /// The conditions of a run, with the map from global unknowns to the free unknowns that the
 /// solver sees.
 class BoundaryConditions {
 public:
-  /// Throws std::invalid_argument if two conditions prescribe the same unknown or a node does
-  /// not exist (the case reader reports these with file and line before this is reached).
-  BoundaryConditions(const FibreModel& model, std::vector<NodeCondition> conditions);
+  /// Throws std::invalid_argument if two conditions prescribe the same unknown, a node does
+  /// not exist, a tied node is also held or tied twice, or a tie's two ends are not one box
+  /// length apart in the reference (the case reader reports these with file and line before
+  /// this is reached).
+  BoundaryConditions(const FibreModel& model, std::vector<NodeCondition> conditions,
+                     std::optional<Periodicity> periodicity = std::nullopt);
 
   const std::vector<NodeCondition>& conditions() const { return conditions_; }
-  /// Free index of each global unknown, -1 where prescribed.
+  const std::optional<Periodicity>& periodicity() const { return periodicity_; }
+  /// Free index of each global unknown, -1 where prescribed; a tied node's unknowns have the
+  /// free indices of its partner's.
   const std::vector<int>& free_index() const { return free_index_; }
   int n_free() const { return n_free_; }
+  /// The global unknown that each free unknown is (never a tied node's).
+  const std::vector<int>& free_dofs() const { return free_dofs_; }
   /// Global indices of the prescribed unknowns.
   const std::vector<int>& prescribed_dofs() const { return prescribed_dofs_; }
 
+  /// The full state for free unknowns `u` at load factor `t`: prescribed values, tied nodes
+  /// placed from their partners in the box of load factor t.
+  VecX full_state(const VecX& u, double t, const VecX& reference) const;
+  /// The free unknowns of a full state.
+  VecX free_values(const VecX& x) const;
   /// Writes the prescribed values at load factor `t` into the global state `x`.
   void apply_prescribed(double t, const VecX& reference, VecX& x) const;
   /// External dead loads at load factor `t` as a global vector.
@@ -60,7 +101,9 @@ public:
 
 private:
   std::vector<NodeCondition> conditions_;
+  std::optional<Periodicity> periodicity_;
   std::vector<int> free_index_;
+  std::vector<int> free_dofs_;
   std::vector<int> prescribed_dofs_;
   int n_free_ = 0;
 };

@@ -30,8 +30,10 @@ std::vector<Vec3> resample_polyline(const std::vector<Vec3>& polyline, int n_ele
   return nodes;
 }
 
-FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Material& material)
+FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Material& material,
+                       const std::vector<FibreLink>& links)
     : material_(material) {
+  const std::size_t n_fibres = fibres.size();
   int total_nodes = 0;
   for (const auto& f : fibres) {
     if (f.points.size() < 2 || f.elements < 1 || !(f.radius > 0.0))
@@ -39,39 +41,98 @@ FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Mat
           "FibreModel: a fibre needs >= 2 points, >= 1 element, radius > 0");
     total_nodes += f.elements + 1;
   }
-  reference_.resize(kDofsPerNode * total_nodes);
-  node_fibre_.reserve(static_cast<std::size_t>(total_nodes));
-  for (std::size_t fi = 0; fi < fibres.size(); ++fi) {
-    const FibreGeometry& geometry = fibres[fi];
-    Fibre fibre;
-    fibre.radius = geometry.radius;
-    fibre.first_node = n_nodes_;
-    const std::vector<Vec3> nodes =
-        resample_polyline(geometry.points, geometry.elements, &fibre.arc_length);
-    fibre.n_nodes = static_cast<int>(nodes.size());
-    for (std::size_t k = 1; k < nodes.size(); ++k)
-      if ((nodes[k] - nodes[k - 1]).norm() <= 1e-12 * fibre.arc_length.back())
+  std::vector<int> next(n_fibres, -1), previous(n_fibres, -1);
+  std::vector<Eigen::Vector3i> next_image(n_fibres, Eigen::Vector3i::Zero());
+  for (const auto& l : links) {
+    if (l.from < 0 || l.to < 0 || static_cast<std::size_t>(l.from) >= n_fibres ||
+        static_cast<std::size_t>(l.to) >= n_fibres)
+      throw std::invalid_argument("FibreModel: a link names a fibre that does not exist");
+    if (next[static_cast<std::size_t>(l.from)] >= 0 ||
+        previous[static_cast<std::size_t>(l.to)] >= 0)
+      throw std::invalid_argument("FibreModel: a fibre end is linked twice");
+    next[static_cast<std::size_t>(l.from)] = l.to;
+    next_image[static_cast<std::size_t>(l.from)] = l.image;
+    previous[static_cast<std::size_t>(l.to)] = l.from;
+  }
+  std::vector<std::vector<Vec3>> nodes(n_fibres);
+  std::vector<std::vector<double>> arcs(n_fibres);
+  for (std::size_t fi = 0; fi < n_fibres; ++fi) {
+    nodes[fi] = resample_polyline(fibres[fi].points, fibres[fi].elements, &arcs[fi]);
+    for (std::size_t k = 1; k < nodes[fi].size(); ++k)
+      if ((nodes[fi][k] - nodes[fi][k - 1]).norm() <= 1e-12 * arcs[fi].back())
         throw std::invalid_argument(
             "FibreModel: an element has zero length (the fibre folds back)");
-    // Node tangents: the mean of the adjacent unit chords.
-    std::vector<Vec3> tangents(nodes.size());
-    for (std::size_t k = 0; k < nodes.size(); ++k) {
+  }
+  // Node tangents: the mean of the adjacent unit chords, across links too.
+  auto first_chord = [&](std::size_t f) { return (nodes[f][1] - nodes[f][0]).normalized(); };
+  auto last_chord = [&](std::size_t f) {
+    const auto& n = nodes[f];
+    return (n[n.size() - 1] - n[n.size() - 2]).normalized();
+  };
+  std::vector<std::vector<Vec3>> tangents(n_fibres);
+  for (std::size_t fi = 0; fi < n_fibres; ++fi) {
+    const auto& n = nodes[fi];
+    for (std::size_t k = 0; k < n.size(); ++k) {
       Vec3 t = Vec3::Zero();
-      if (k > 0) t += (nodes[k] - nodes[k - 1]).normalized();
-      if (k + 1 < nodes.size()) t += (nodes[k + 1] - nodes[k]).normalized();
+      if (k > 0)
+        t += (n[k] - n[k - 1]).normalized();
+      else if (previous[fi] >= 0)
+        t += last_chord(static_cast<std::size_t>(previous[fi]));
+      if (k + 1 < n.size())
+        t += (n[k + 1] - n[k]).normalized();
+      else if (next[fi] >= 0)
+        t += first_chord(static_cast<std::size_t>(next[fi]));
       if (t.norm() < 1e-12) throw std::invalid_argument("FibreModel: a fibre folds back on itself");
-      tangents[k] = t.normalized();
+      tangents[fi].push_back(t.normalized());
     }
-    Vec3 g1 = geometry::any_perpendicular(tangents[0]);
-    for (std::size_t k = 0; k < nodes.size(); ++k) {
-      if (k > 0) {
-        g1 = geometry::parallel_transport(g1, tangents[k - 1], tangents[k]);
-        g1 = (g1 - g1.dot(tangents[k]) * tangents[k]).normalized();
+  }
+  // Directors by parallel transport along each chain of linked fibres, from its first fibre.
+  std::vector<std::vector<Vec3>> g1(n_fibres);
+  std::vector<int> chain(n_fibres, 0);
+  std::vector<double> chain_offset(n_fibres, 0.0);
+  std::vector<Eigen::Vector3i> chain_image(n_fibres, Eigen::Vector3i::Zero());
+  std::size_t done = 0;
+  for (std::size_t head = 0; head < n_fibres; ++head) {
+    if (previous[head] >= 0) continue;
+    Vec3 g = geometry::any_perpendicular(tangents[head][0]);
+    double offset = 0.0;
+    Eigen::Vector3i image = Eigen::Vector3i::Zero();
+    for (int f = static_cast<int>(head); f >= 0; f = next[static_cast<std::size_t>(f)]) {
+      const auto fi = static_cast<std::size_t>(f);
+      chain[fi] = static_cast<int>(head);
+      chain_offset[fi] = offset;
+      chain_image[fi] = image;
+      offset += arcs[fi].back();
+      image += next_image[fi];
+      const auto& t = tangents[fi];
+      for (std::size_t k = 0; k < t.size(); ++k) {
+        if (k > 0) {
+          g = geometry::parallel_transport(g, t[k - 1], t[k]);
+          g = (g - g.dot(t[k]) * t[k]).normalized();
+        }
+        g1[fi].push_back(g);
       }
+      ++done;
+    }
+  }
+  if (done != n_fibres) throw std::invalid_argument("FibreModel: linked fibres form a closed loop");
+
+  reference_.resize(kDofsPerNode * total_nodes);
+  node_fibre_.reserve(static_cast<std::size_t>(total_nodes));
+  for (std::size_t fi = 0; fi < n_fibres; ++fi) {
+    Fibre fibre;
+    fibre.radius = fibres[fi].radius;
+    fibre.first_node = n_nodes_;
+    fibre.n_nodes = static_cast<int>(nodes[fi].size());
+    fibre.arc_length = std::move(arcs[fi]);
+    fibre.chain = chain[fi];
+    fibre.chain_offset = chain_offset[fi];
+    fibre.chain_image = chain_image[fi];
+    for (std::size_t k = 0; k < nodes[fi].size(); ++k) {
       const int node = n_nodes_ + static_cast<int>(k);
-      reference_.segment<3>(dof_index(node, 0)) = nodes[k];
-      reference_.segment<3>(dof_index(node, 3)) = g1;
-      reference_.segment<3>(dof_index(node, 6)) = tangents[k].cross(g1);
+      reference_.segment<3>(dof_index(node, 0)) = nodes[fi][k];
+      reference_.segment<3>(dof_index(node, 3)) = g1[fi][k];
+      reference_.segment<3>(dof_index(node, 6)) = tangents[fi][k].cross(g1[fi][k]);
       node_fibre_.push_back(static_cast<int>(fi));
       if (k > 0) elements_.push_back({static_cast<int>(fi), node - 1, node});
     }

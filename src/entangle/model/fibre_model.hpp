@@ -5,6 +5,8 @@
 
 #include <vector>
 
+#include <Eigen/Core>
+
 #include "entangle/beam/material.hpp"
 #include "entangle/core/types.hpp"
 
@@ -30,6 +32,12 @@ struct Fibre {
   int first_node = 0;
   int n_nodes = 0;
   std::vector<double> arc_length; ///< reference arc length of each node from the start
+  /// Linked fibres (FibreLink) form chains, pieces of one line: the first fibre of this one's
+  /// chain, the arc length along the chain at this fibre's start, and the periodic image of
+  /// this fibre that continues the chain's first fibre. A fibre alone is its own chain.
+  int chain = 0;
+  double chain_offset = 0.0;
+  Eigen::Vector3i chain_image = Eigen::Vector3i::Zero();
 };
 
 /// A two-node element joining consecutive nodes of one fibre.
@@ -44,13 +52,28 @@ inline int dof_index(int node, int component) {
   return kDofsPerNode * node + component;
 }
 
+/// Fibre `to` continues fibre `from`: the end of `from` and the start of `to` are one point of
+/// the same line (on opposite faces of a periodic box), with the same tangent.
+struct FibreLink {
+  int from = 0;
+  int to = 0;
+  /// The periodic image of `to` (in box lengths) that continues `from` (e.g. +e_z when `from`
+  /// leaves through the upper z face).
+  Eigen::Vector3i image = Eigen::Vector3i::Zero();
+};
+
 /// The meshed assembly and its reference configuration. Immutable once built.
 class FibreModel {
 public:
   /// Meshes every fibre: nodes equally spaced in arc length along the polyline; reference
   /// directors perpendicular to the mean of the adjacent element chords, carried from node to
   /// node by parallel transport (no reference twist), right-handed: g1 x g2 = tangent.
-  FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Material& material);
+  /// Along `links` the transport goes on from one fibre into the next, and the two joined
+  /// nodes take the mean of the chords on both sides: they get the same directors, so that
+  /// the line is as stress-free across the join as along a fibre. Throws
+  /// std::invalid_argument for a fibre linked twice at one end, or links forming a loop.
+  FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Material& material,
+             const std::vector<FibreLink>& links = {});
 
   int n_nodes() const { return n_nodes_; }
   int n_dofs() const { return kDofsPerNode * n_nodes_; }

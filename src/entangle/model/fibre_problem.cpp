@@ -18,13 +18,12 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
                            const contact::ContactParameters& contact,
                            std::optional<geometry::PeriodicBox> box)
     : FibreProblem(model, boundary) {
+  box_ = box;
   if (!contact.enabled) return;
   double r_min = std::numeric_limits<double>::infinity();
   for (const auto& f : model.fibres()) r_min = std::min(r_min, f.radius);
   // Starting penalty: E r (force per length), stiff against the bending of fibre spans.
   contact_.emplace(contact, model.material().young_modulus * r_min);
-  box_ = box;
-  increment_start_ = model.reference();
 }
 
 FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& boundary)
@@ -57,7 +56,21 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
                     std::max(1.0, extent / h_min) *
                     std::sqrt(static_cast<double>(std::max<std::size_t>(1, elements.size())));
   force_floor_ = residual_floor_;
+  // Stabilization weights: each node's share of fibre length; times r^2 on the directors
+  // (a director change moves the section border by r times it).
+  weight_ = VecX::Zero(model.n_dofs());
+  for (const auto& e : elements) {
+    const double h =
+        (ref.segment<3>(dof_index(e.node_b, 0)) - ref.segment<3>(dof_index(e.node_a, 0))).norm();
+    const double r = model.fibres()[static_cast<std::size_t>(e.fibre)].radius;
+    for (int node : {e.node_a, e.node_b})
+      for (int k = 0; k < kDofsPerNode; ++k)
+        weight_(dof_index(node, k)) += 0.5 * h * (k < 3 ? 1.0 : r * r);
+  }
+  for (int d = 0; d < model.n_dofs(); ++d)
+    if (boundary.free_index()[static_cast<std::size_t>(d)] < 0) weight_(d) = 0.0;
   state_ = model.reference();
+  increment_start_ = state_;
   internal_force_ = VecX::Zero(model.n_dofs());
   external_force_ = VecX::Zero(model.n_dofs());
 }
@@ -84,53 +97,72 @@ void FibreProblem::build_assembler() {
   assembler_ = std::make_unique<solver::SparseAssembler>(boundary_.n_free(), dofs, offsets);
 }
 
+Vec3 FibreProblem::lengths(double t) const {
+  if (const auto& p = boundary_.periodicity()) return p->box.lengths(t);
+  return box_ ? box_->lengths : Vec3::Ones();
+}
+
+std::optional<geometry::PeriodicBox> FibreProblem::box(double t) const {
+  if (const auto& p = boundary_.periodicity()) return p->box.box(t);
+  return box_;
+}
+
 void FibreProblem::begin_increment(const VecX& u, double t) {
-  if (!contact_) return;
   increment_start_ = full_state(u, t);
-  contact_->rebuild(model_, increment_start_, box_);
+  t_start_ = t;
+  redetections_ = 0;
+  if (!contact_) return;
+  contact_->rebuild(model_, increment_start_, box(t));
   build_assembler();
 }
 
-bool FibreProblem::adapt(const VecX& u, double t) {
-  if (!contact_) return false;
+solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t) {
+  if (!contact_) return Verdict::accept;
+  const VecX x = full_state(u, t);
   VecX f_int;
   std::vector<contact::ContactOutput> outputs;
-  assemble(full_state(u, t), false, nullptr, f_int, nullptr, nullptr, &outputs);
-  return contact_->adapt(outputs);
+  Pass pass;
+  pass.contact_out = &outputs;
+  assemble(x, t, f_int, pass);
+  if (contact_->adapt(outputs)) return Verdict::redo;
+  double seen = 0.0;
+  for (std::size_t k = 0; k < outputs.size(); ++k)
+    seen = std::max(seen, -outputs[k].gap / contact_->contacts()[k].radius);
+  if (const auto missed = contact_->missed_contact(model_, x, box(t), seen)) {
+    // Contact elements built again where the fibres are now, and the increment solved again;
+    // if a few rounds do not settle it, the step is too long.
+    if (redetections_ < kMaxRedetections) {
+      ++redetections_;
+      contact_->rebuild(model_, x, box(t));
+      build_assembler();
+      return Verdict::redo;
+    }
+    rejection_ = *missed;
+    return Verdict::reject;
+  }
+  return Verdict::accept;
 }
 
 VecX FibreProblem::initial_unknowns() const {
-  VecX u(size());
-  const VecX& ref = model_.reference();
-  for (int d = 0; d < model_.n_dofs(); ++d) {
-    const int f = boundary_.free_index()[static_cast<std::size_t>(d)];
-    if (f >= 0) u(f) = ref(d);
-  }
-  return u;
+  return boundary_.free_values(model_.reference());
 }
 
 VecX FibreProblem::full_state(const VecX& u, double t) const {
-  VecX x = model_.reference();
-  for (int d = 0; d < model_.n_dofs(); ++d) {
-    const int f = boundary_.free_index()[static_cast<std::size_t>(d)];
-    if (f >= 0) x(d) = u(f);
-  }
-  boundary_.apply_prescribed(t, model_.reference(), x);
-  return x;
+  return boundary_.full_state(u, t, model_.reference());
 }
 
-double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX& f_int,
-                              VecX* coupled, bool* symmetric,
-                              std::vector<contact::ContactOutput>* contact_out) {
+void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
   const auto& elements = model_.elements();
   const auto& fibres = model_.fibres();
   const VecX& ref = model_.reference();
   const int n_elements = static_cast<int>(elements.size());
+  const bool tangent = pass.tangent;
+  const VecX* dx = pass.dx;
   const beam::Need need = (tangent || dx) ? beam::Need::tangent : beam::Need::force;
   f_int.setZero(model_.n_dofs());
   if (tangent) assembler_->zero();
   const std::vector<int>& free_index = boundary_.free_index();
-  double energy = 0.0;
+  auto free_of = [&](int d) { return free_index[static_cast<std::size_t>(d)]; };
   std::vector<beam::ElementOutput> block(static_cast<std::size_t>(std::min(kBlock, n_elements)));
   for (int start = 0; start < n_elements; start += kBlock) {
     const int count = std::min(kBlock, n_elements - start);
@@ -154,25 +186,31 @@ double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX&
       const int e = start + i;
       const beam::ElementOutput& out = block[static_cast<std::size_t>(i)];
       const int* dofs = element_global_dofs_.data() + 18 * static_cast<std::size_t>(e);
-      energy += out.energy;
+      pass.beam_energy += out.energy;
       for (int k = 0; k < 18; ++k) f_int(dofs[k]) += out.force(k);
+      if (pass.virial)
+        for (int node = 0; node < 2; ++node)
+          for (int k = 0; k < 3; ++k)
+            pass.virial_sum(k) += x(dofs[9 * node + k]) * out.force(9 * node + k);
       if (tangent) assembler_->add(e, out.stiffness.data());
       if (dx) {
         for (int c = 0; c < 18; ++c) {
           const double dxc = (*dx)(dofs[c]);
-          if (dxc == 0.0 || free_index[static_cast<std::size_t>(dofs[c])] >= 0) continue;
+          if (dxc == 0.0) continue;
           for (int r = 0; r < 18; ++r) {
-            const int fr = free_index[static_cast<std::size_t>(dofs[r])];
-            if (fr >= 0) (*coupled)(fr) += out.stiffness(r, c) * dxc;
+            const int fr = free_of(dofs[r]);
+            if (fr >= 0) (*pass.coupled)(fr) += out.stiffness(r, c) * dxc;
           }
         }
       }
     }
   }
-  if (symmetric) *symmetric = true;
   if (contact_) {
+    const Vec3 l_now = lengths(t);
+    const Vec3 l_start = lengths(t_start_);
+    const Vec3 l_change = dx ? Vec3(lengths(pass.t_next) - l_now) : Vec3::Zero();
     const auto& contacts = contact_->contacts();
-    if (contact_out) contact_out->assign(contacts.size(), contact::ContactOutput{});
+    if (pass.contact_out) pass.contact_out->assign(contacts.size(), contact::ContactOutput{});
     for (std::size_t k = 0; k < contacts.size(); ++k) {
       contact::ContactVector current, start;
       std::array<int, 36> dofs{};
@@ -186,28 +224,69 @@ double FibreProblem::assemble(const VecX& x, bool tangent, const VecX* dx, VecX&
         current(m) = x(dofs[static_cast<std::size_t>(m)]);
         start(m) = increment_start_(dofs[static_cast<std::size_t>(m)]);
       }
-      const contact::ContactOutput out = contact::contact_element(
-          contact_->input(static_cast<int>(k), current, start), tangent || dx);
+      const contact::ContactInput in =
+          contact_->input(static_cast<int>(k), current, start, l_now, l_start);
+      const contact::ContactOutput out = contact::contact_element(in, tangent || dx);
       for (int m = 0; m < 36; ++m) f_int(dofs[static_cast<std::size_t>(m)]) += out.force(m);
-      if (out.pressure > 0.0 && contact_->parameters().friction > 0.0 && symmetric)
-        *symmetric = false;
+      pass.contact_energy += out.energy;
+      // Fibre j is met as its image x_j + offset_j: d energy / d L_k = image_k sum f_j,k.
+      const Vec3 image = contact_->image(static_cast<int>(k));
+      for (int node = 0; node < 2; ++node) {
+        const Vec3 f_i = out.force.segment<3>(9 * node);
+        const Vec3 f_j = out.force.segment<3>(18 + 9 * node);
+        pass.box_force += image.cwiseProduct(f_j);
+        if (pass.virial)
+          pass.virial_sum += current.segment<3>(9 * node).cwiseProduct(f_i) +
+                             (current.segment<3>(18 + 9 * node) + in.offset_j).cwiseProduct(f_j);
+      }
+      if (out.pressure > 0.0 && contact_->parameters().friction > 0.0) pass.symmetric = false;
       if (tangent) assembler_->add(n_elements + static_cast<int>(k), out.stiffness.data());
       if (dx) {
+        contact::ContactVector dq;
+        for (int m = 0; m < 36; ++m) dq(m) = (*dx)(dofs[static_cast<std::size_t>(m)]);
+        const Vec3 offset_change = image.cwiseProduct(l_change);
+        for (int node = 0; node < 2; ++node) dq.segment<3>(18 + 9 * node) += offset_change;
         for (int c = 0; c < 36; ++c) {
-          const double dxc = (*dx)(dofs[static_cast<std::size_t>(c)]);
-          if (dxc == 0.0 ||
-              free_index[static_cast<std::size_t>(dofs[static_cast<std::size_t>(c)])] >= 0)
-            continue;
+          if (dq(c) == 0.0) continue;
           for (int r = 0; r < 36; ++r) {
-            const int fr = free_index[static_cast<std::size_t>(dofs[static_cast<std::size_t>(r)])];
-            if (fr >= 0) (*coupled)(fr) += out.stiffness(r, c) * dxc;
+            const int fr = free_of(dofs[static_cast<std::size_t>(r)]);
+            if (fr >= 0) (*pass.coupled)(fr) += out.stiffness(r, c) * dq(c);
           }
         }
       }
-      if (contact_out) (*contact_out)[k] = out;
+      if (pass.contact_out) (*pass.contact_out)[k] = out;
     }
   }
-  return energy;
+  const double dt = (dx ? pass.t_next : t) - t_start_;
+  if (viscosity_ > 0.0 && dt > 0.0) {
+    // The start state carried by the box's affine motion; directors stay.
+    const Vec3 scale = lengths(t).cwiseQuotient(lengths(t_start_));
+    const Vec3 scale_next =
+        dx ? Vec3(lengths(pass.t_next).cwiseQuotient(lengths(t_start_))) : scale;
+    VecX diagonal;
+    if (tangent) diagonal = VecX::Zero(size());
+    const double c = viscosity_ / dt;
+    for (int d = 0; d < model_.n_dofs(); ++d) {
+      const double w = weight_(d);
+      if (w == 0.0) continue;
+      const int k = d % kDofsPerNode;
+      const double anchor = increment_start_(d) * (k < 3 ? scale(k) : 1.0);
+      const double f = c * w * (x(d) - anchor);
+      f_int(d) += f;
+      pass.stabilization_work += f * (x(d) - increment_start_(d));
+      if (pass.virial && k < 3) pass.virial_sum(k) += x(d) * f;
+      const int fd = free_of(d);
+      if (tangent) diagonal(fd) += c * w;
+      if (dx) {
+        const double anchor_change = increment_start_(d) * (k < 3 ? scale_next(k) - scale(k) : 0.0);
+        (*pass.coupled)(fd) += c * w * ((*dx)(d)-anchor_change);
+      }
+    }
+    if (tangent) assembler_->add_diagonal(diagonal);
+  }
+  if (const auto& p = boundary_.periodicity())
+    for (const auto& tie : p->ties)
+      pass.box_force(tie.axis) += f_int(dof_index(tie.node, tie.axis));
 }
 
 solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,
@@ -217,18 +296,22 @@ solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,
   VecX dx;
   solver::Evaluation ev;
   const VecX f_ext = boundary_.external_force(t, model_.n_dofs());
+  Pass pass;
+  pass.tangent = request.tangent;
   if (request.load_target) {
-    const double t_next = *request.load_target;
-    dx = full_state(u, t_next) - x; // non-zero only on prescribed unknowns
+    pass.t_next = *request.load_target;
+    dx = full_state(u, pass.t_next) - x; // non-zero only on prescribed and tied unknowns
     ev.load_change = VecX::Zero(size());
+    pass.dx = &dx;
+    pass.coupled = &ev.load_change;
   }
-  assemble(x, request.tangent, request.load_target ? &dx : nullptr, f_int,
-           request.load_target ? &ev.load_change : nullptr, &ev.symmetric);
-  ev.residual.resize(size());
+  assemble(x, t, f_int, pass);
+  ev.symmetric = pass.symmetric;
+  ev.residual = VecX::Zero(size());
   const std::vector<int>& free_index = boundary_.free_index();
   for (int d = 0; d < model_.n_dofs(); ++d) {
     const int f = free_index[static_cast<std::size_t>(d)];
-    if (f >= 0) ev.residual(f) = f_int(d) - f_ext(d);
+    if (f >= 0) ev.residual(f) += f_int(d) - f_ext(d);
   }
   if (request.load_target) {
     const VecX df = boundary_.external_force(*request.load_target, model_.n_dofs()) - f_ext;
@@ -246,10 +329,35 @@ solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,
 void FibreProblem::commit(const VecX& u, double t) {
   state_ = full_state(u, t);
   external_force_ = boundary_.external_force(t, model_.n_dofs());
-  energy_ = assemble(state_, false, nullptr, internal_force_, nullptr, nullptr,
-                     contact_ ? &contact_outputs_ : nullptr);
+  Pass pass;
+  pass.contact_out = contact_ ? &contact_outputs_ : nullptr;
+  pass.virial = true;
+  assemble(state_, t, internal_force_, pass);
+  beam_energy_ = pass.beam_energy;
+  energy_ = pass.beam_energy + pass.contact_energy;
+  box_force_ = pass.box_force;
+  virial_ = pass.virial_sum;
+  stabilization_work_ += pass.stabilization_work;
   if (contact_) contact_->commit(contact_outputs_);
   load_factor_ = t;
+}
+
+void FibreProblem::restore(const VecX& state, double t, double stabilization_work) {
+  state_ = state;
+  increment_start_ = state;
+  t_start_ = t;
+  load_factor_ = t;
+  stabilization_work_ = stabilization_work;
+  external_force_ = boundary_.external_force(t, model_.n_dofs());
+  if (contact_) build_assembler();
+  Pass pass;
+  pass.contact_out = contact_ ? &contact_outputs_ : nullptr;
+  pass.virial = true;
+  assemble(state_, t, internal_force_, pass);
+  beam_energy_ = pass.beam_energy;
+  energy_ = pass.beam_energy + pass.contact_energy;
+  box_force_ = pass.box_force;
+  virial_ = pass.virial_sum;
 }
 
 } // namespace entangle::model

@@ -5,6 +5,7 @@
 
 #include <memory>
 #include <optional>
+#include <string>
 #include <vector>
 
 #include "entangle/contact/contact_set.hpp"
@@ -18,64 +19,127 @@ namespace entangle::model {
 /// Residual r(u, t) = f_int(x) - f_ext(t) on the free unknowns u, where the full state x holds
 /// u and the values prescribed at load factor t. Elements are evaluated in parallel in fixed
 /// blocks and summed in element order, so results are bitwise the same for any thread count.
+///
+/// In a periodic box (BoundaryConditions::periodicity) the box lengths follow the load factor,
+/// tied nodes follow their partners, and contacts with periodic images of fibres follow the
+/// box. An optional viscous stabilization (docs/theory.md, "Compression") holds every free
+/// node back against its motion relative to the box's affine motion in the increment.
 class FibreProblem final : public solver::IncrementalProblem {
 public:
   FibreProblem(const FibreModel& model, const BoundaryConditions& boundary);
   /// With contact-friction between the fibres (seed sections 3-4), in a periodic box or not.
+  /// The box of the periodicity of `boundary`, if any, takes the place of `box`.
   FibreProblem(const FibreModel& model, const BoundaryConditions& boundary,
                const contact::ContactParameters& contact,
                std::optional<geometry::PeriodicBox> box = std::nullopt);
+
+  /// Viscous stabilization: on every free unknown a force (c / dt) w (x - x_a), with dt the
+  /// load-factor step of the increment, x_a the increment's start state carried by the box's
+  /// affine motion, w the node's share of fibre length (times r^2 on directors); c >= 0 is
+  /// `viscosity` (force per length^2). 0 (the default) turns it off.
+  void set_stabilization(double viscosity) { viscosity_ = viscosity; }
+  double stabilization() const { return viscosity_; }
 
   int size() const override { return boundary_.n_free(); }
   solver::Evaluation evaluate(const VecX& u, double t,
                               const solver::EvaluationRequest& request) override;
   void commit(const VecX& u, double t) override;
   void begin_increment(const VecX& u, double t) override;
-  bool adapt(const VecX& u, double t) override;
+  /// Adaptive penalty (redo), and a check against contacts that the increment's frozen
+  /// elements missed: where a new detection at the converged state finds fibres
+  /// interpenetrating by more than twice the allowed penetration, the elements are built
+  /// again there and the increment solved again (redo), up to kMaxRedetections times; then
+  /// the increment is rejected (the step is cut back).
+  Verdict adapt(const VecX& u, double t) override;
+  static constexpr int kMaxRedetections = 3;
+  std::string rejection() const override { return rejection_; }
 
   /// The contact set (null without contact) and the kernel outputs at the committed state.
   const contact::ContactSet* contact() const { return contact_ ? &*contact_ : nullptr; }
+  contact::ContactSet* contact() { return contact_ ? &*contact_ : nullptr; }
   const std::vector<contact::ContactOutput>& contact_outputs() const { return contact_outputs_; }
 
   /// The free unknowns of the reference state (the start of a run).
   VecX initial_unknowns() const;
   /// The full state for free unknowns `u` at load factor `t`.
   VecX full_state(const VecX& u, double t) const;
+  /// The box at load factor `t` (none without a box).
+  std::optional<geometry::PeriodicBox> box(double t) const;
 
-  /// Committed state: full unknowns, internal and external forces on all unknowns, energy.
+  /// Committed state: full unknowns, internal and external forces on all unknowns (internal:
+  /// elements, contacts and stabilization), energies.
   const VecX& state() const { return state_; }
   const VecX& internal_force() const { return internal_force_; }
   const VecX& external_force() const { return external_force_; }
+  /// Stored energy of the beams and of the contacts (penalty and elastic tangential springs).
   double elastic_energy() const { return energy_; }
+  double beam_energy() const { return beam_energy_; }
   double load_factor() const { return load_factor_; }
+  /// Generalized force conjugate to each box length at the committed state: d(energy)/dL_k
+  /// through the ties and the contacts with periodic images (with the stabilization forces
+  /// on tied nodes). The compressive load along the loading axis is minus its component.
+  const Vec3& box_force() const { return box_force_; }
+  /// Virial of the committed state, diagonal: sum over elements and contacts of x_k f_k over
+  /// their nodes (images where they act on one), plus the stabilization forces' x_k f_k. In
+  /// equilibrium it equals L_k box_force_k (a check of the load, docs/theory.md).
+  const Vec3& virial() const { return virial_; }
+  /// Work of the stabilization forces, accumulated over the committed increments.
+  double stabilization_work() const { return stabilization_work_; }
+
+  /// Restores the committed state of a checkpoint (state, load factor, accumulated work);
+  /// the contact set is restored through contact().
+  void restore(const VecX& state, double t, double stabilization_work);
 
   const FibreModel& model() const { return model_; }
   const BoundaryConditions& boundary() const { return boundary_; }
 
 private:
-  /// Element sums at full state x: energy, internal force on all unknowns; tangent into the
-  /// assembler when asked; K_(free,prescribed) dx into `coupled` when `dx` is given.
-  double assemble(const VecX& x, bool tangent, const VecX* dx, VecX& f_int, VecX* coupled,
-                  bool* symmetric = nullptr,
-                  std::vector<contact::ContactOutput>* contact_out = nullptr);
+  /// What one pass over the elements computes besides forces.
+  struct Pass {
+    bool tangent = false;
+    const VecX* dx = nullptr; ///< change of the full state with the load, u held
+    double t_next = 0.0;      ///< ... to this load factor
+    VecX* coupled = nullptr;  ///< K dx on the free unknowns (with the box's motion)
+    std::vector<contact::ContactOutput>* contact_out = nullptr;
+    bool virial = false;
+    // outputs
+    double beam_energy = 0.0;
+    double contact_energy = 0.0;
+    double stabilization_work = 0.0; ///< f_stab . (x - x_start)
+    bool symmetric = true;
+    Vec3 box_force = Vec3::Zero();
+    Vec3 virial_sum = Vec3::Zero();
+  };
+  void assemble(const VecX& x, double t, VecX& f_int, Pass& pass);
   void build_assembler();
+  Vec3 lengths(double t) const;
 
   const FibreModel& model_;
   const BoundaryConditions& boundary_;
   std::vector<int> element_global_dofs_; ///< 18 per element
   std::optional<contact::ContactSet> contact_;
-  std::optional<geometry::PeriodicBox> box_;
+  std::optional<geometry::PeriodicBox> box_; ///< a fixed box (no periodicity)
   VecX increment_start_; ///< full state at the start of the increment (friction slip)
+  double t_start_ = 0.0; ///< load factor at the start of the increment
   std::vector<contact::ContactOutput> contact_outputs_;
   std::unique_ptr<solver::SparseAssembler> assembler_;
   double force_floor_ = 0.0;
   double residual_floor_ = 0.0;
+  double viscosity_ = 0.0;
+  std::string rejection_;
+  int redetections_ = 0; ///< in this increment
+
+  VecX weight_; ///< stabilization weight of every global unknown (0 where prescribed)
 
   VecX state_;
   VecX internal_force_;
   VecX external_force_;
   double energy_ = 0.0;
+  double beam_energy_ = 0.0;
   double load_factor_ = 0.0;
+  Vec3 box_force_ = Vec3::Zero();
+  Vec3 virial_ = Vec3::Zero();
+  double stabilization_work_ = 0.0;
 };
 
 } // namespace entangle::model

@@ -1,1 +1,1 @@
-target_sources(entangle_lib PRIVATE random_line.cpp sample_stats.cpp)
+target_sources(entangle_lib PRIVATE random_line.cpp sample_stats.cpp periodic_conditions.cpp)

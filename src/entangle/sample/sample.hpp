@@ -10,6 +10,7 @@
 
 #include "entangle/core/types.hpp"
 #include "entangle/geometry/periodic_box.hpp"
+#include "entangle/model/boundary.hpp"
 #include "entangle/model/fibre_model.hpp"
 
 namespace entangle::sample {
@@ -98,6 +99,17 @@ Sample generate_sample(const SampleParameters& parameters);
 
 /// The fibres of a sample as beam geometries for the model.
 std::vector<model::FibreGeometry> fibre_geometries(const Sample& sample);
+
+/// The links of the sample's fibres along its line: for each pair, the fibre that ends on one
+/// face continues into the fibre that starts on the opposite one. Throws std::invalid_argument
+/// for a pair that joins two starts or two ends (it does not continue a line).
+std::vector<model::FibreLink> fibre_links(const Sample& sample);
+
+/// The periodic conditions of a sample meshed into `model` (built with fibre_links): every
+/// pair becomes a tie of the end on the upper face to its partner on the lower face, in the
+/// box with the given loading.
+model::Periodicity periodic_conditions(const Sample& sample, const model::FibreModel& model,
+                                       int axis, double strain);
 
 /// Number of elements for a fibre polyline: about `length / target_element_length`, refined
 /// until every element chord stays within `max_deviation` of the polyline it replaces.

@@ -12,6 +12,9 @@ namespace entangle::solver {
 
 namespace {
 
+/// Rounds of a problem's adaptation of one increment before it is taken as it is.
+constexpr int kMaxRedo = 10;
+
 struct NewtonOutcome {
   bool converged = false;
   int iterations = 0;
@@ -138,7 +141,15 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
                                              settings, linear_solver, method);
     // The problem may adapt its parameters to the converged state and ask for the same
     // load factor again (a few times at most).
-    for (int redo = 0; outcome.converged && redo < 5 && problem.adapt(u, t_new); ++redo) {
+    for (int redo = 0; outcome.converged; ++redo) {
+      const IncrementalProblem::Verdict verdict = problem.adapt(u, t_new);
+      if (verdict == IncrementalProblem::Verdict::reject) {
+        outcome.converged = false;
+        outcome.why = problem.rejection();
+        spdlog::debug("    increment rejected: {}", outcome.why);
+        break;
+      }
+      if (verdict == IncrementalProblem::Verdict::accept || redo == kMaxRedo) break;
       const int iterations = outcome.iterations;
       outcome =
           newton_increment(problem, u, t_new, t_new, nullptr, settings, linear_solver, method);

@@ -42,10 +42,16 @@ public:
   /// Called before every attempt of an increment, from the last converged state (u, t): the
   /// place to rebuild what depends on the configuration, such as contact elements.
   virtual void begin_increment(const VecX& /*u*/, double /*t*/) {}
-  /// Called when an increment has converged at (u, t), before commit: returns true when the
-  /// problem changed its own parameters (an adaptive penalty) and wants the increment solved
-  /// again from u at the same load factor.
-  virtual bool adapt(const VecX& /*u*/, double /*t*/) { return false; }
+  /// What the problem makes of a converged increment.
+  enum class Verdict {
+    accept, ///< commit it
+    redo,   ///< it changed its own parameters (an adaptive penalty): solve again from u at t
+    reject  ///< the step was too long for it (a contact missed): cut the step back
+  };
+  /// Called when an increment has converged at (u, t), before commit.
+  virtual Verdict adapt(const VecX& /*u*/, double /*t*/) { return Verdict::accept; }
+  /// Why the last adapt() rejected (for the log and the error message).
+  virtual std::string rejection() const { return {}; }
   /// A converged state at load factor t.
   virtual void commit(const VecX& u, double t) = 0;
 };

@@ -50,8 +50,12 @@ void SparseAssembler::build(int n_rows, std::span<const int> element_dofs,
   matrix_.resizeNonZeros(outer.back());
   std::copy(outer.begin(), outer.end(), matrix_.outerIndexPtr());
   int* inner = matrix_.innerIndexPtr();
-  for (std::size_t c = 0; c < columns.size(); ++c)
+  diagonal_.resize(columns.size());
+  for (std::size_t c = 0; c < columns.size(); ++c) {
     std::copy(columns[c].begin(), columns[c].end(), inner + outer[c]);
+    diagonal_[c] = static_cast<int>(
+        std::lower_bound(inner + outer[c], inner + outer[c + 1], static_cast<int>(c)) - inner);
+  }
   zero();
 
   sizes_.resize(n_elements);
@@ -85,6 +89,12 @@ void SparseAssembler::add(int e, const double* local) {
   double* values = matrix_.valuePtr();
   for (int k = 0; k < n * n; ++k)
     if (pos[k] >= 0) values[pos[k]] += local[k];
+}
+
+void SparseAssembler::add_diagonal(const VecX& diagonal) {
+  double* values = matrix_.valuePtr();
+  for (std::size_t i = 0; i < diagonal_.size(); ++i)
+    values[diagonal_[i]] += diagonal(static_cast<Eigen::Index>(i));
 }
 
 } // namespace entangle::solver

@@ -30,6 +30,8 @@ public:
   void zero() { std::fill(matrix_.valuePtr(), matrix_.valuePtr() + matrix_.nonZeros(), 0.0); }
   /// Adds the local matrix of element `e` (column-major, size^2 values).
   void add(int e, const double* local);
+  /// Adds `diagonal(i)` to entry (i, i) for every row (the diagonal is always in the pattern).
+  void add_diagonal(const VecX& diagonal);
   const SparseMatrix& matrix() const { return matrix_; }
 
 private:
@@ -38,6 +40,7 @@ private:
   std::vector<int> sizes_;                  ///< unknowns of each element
   std::vector<std::size_t> first_position_; ///< start of each element's block in positions_
   std::vector<int> positions_; ///< per element, per local (row, col): value index or -1
+  std::vector<int> diagonal_;  ///< value index of each (i, i)
 };
 
 } // namespace entangle::solver

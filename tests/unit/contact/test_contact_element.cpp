@@ -33,6 +33,17 @@ TEST(NormalLaw, RegularizedPenaltyIsC1AndLinearBeyondTheThreshold) {
   }
 }
 
+TEST(NormalLaw, EnergyIsThePotentialOfThePressure) {
+  const NormalLaw law{2.0e3, 1e-3};
+  EXPECT_EQ(normal_energy(1e-6, law), 0.0);
+  // d energy / d penetration = pressure, on both branches and across the threshold.
+  for (double gap : {-2e-4, -8e-4, -1e-3, -2e-3, -1e-2}) {
+    const double h = 1e-9;
+    const double fd = (normal_energy(gap - h, law) - normal_energy(gap + h, law)) / (2 * h);
+    EXPECT_NEAR(fd, normal_response(gap, law).pressure, 1e-6 * law.penalty) << gap;
+  }
+}
+
 TEST(FrictionLaw, StickIsElasticAndSlipSaturatesAtMuP) {
   const double mu = 0.2, p = 3.0, rev = 1e-3;
   // Stick: linear in the slip, reaching mu p at the reversible slip.
