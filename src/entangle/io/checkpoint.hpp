@@ -52,10 +52,11 @@ public:
   /// highest-numbered files (`keep` >= 1, else std::invalid_argument).
   explicit CheckpointSeries(std::string directory, int keep = 2);
 
-  /// Writes the checkpoint of `increment` (>= 0) atomically (write_checkpoint; a file of the
-  /// same number is replaced), then deletes the lowest-numbered files beyond `keep` (a file
-  /// that cannot be deleted is left). Returns its path. Files numbered above `increment`
-  /// (from a run that went further before a restart) count as newer and are kept.
+  /// Writes the checkpoint of `increment` (>= 0, else std::invalid_argument) atomically
+  /// (write_checkpoint; a file of the same number is replaced), then deletes the lowest-numbered
+  /// files beyond `keep` (a file that cannot be deleted is left). Returns its path. Files
+  /// numbered above `increment` (from a run that went further before a restart) count as
+  /// newer and are kept.
   std::string save(int increment, const Checkpoint& checkpoint) const;
 
   /// The path of the highest-numbered checkpoint, or empty when there is none. Only whole
