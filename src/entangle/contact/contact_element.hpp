@@ -2,8 +2,11 @@
 /// @file
 /// The contact element (seed eq. 10-13): a pair of material particles, one on the border of a
 /// section of each of two beam elements, with a contact normal, all frozen for the increment
-/// (the seed's linearized contact condition, eq. 11). Pure kernel: state in, local residual,
-/// tangent and updated friction history out.
+/// (the seed's linearized contact condition, eq. 11). The normal gap is measured between the
+/// points of the section borders farthest along the normal, at the particles' abscissas (a
+/// section turning in its plane does not move them); the tangential relative displacement
+/// between the frozen material particles. Pure kernel: state in, local residual, tangent and
+/// updated friction history out.
 
 #include <Eigen/Core>
 

@@ -76,6 +76,17 @@ ContactInput crossing(std::mt19937& rng, double penetration, const Vec3& slide, 
   return in;
 }
 
+/// Turns the section directors of both nodes of element `side` (0: i, 1: j) by `angle` about
+/// `axis` and scales them by `stretch`.
+void turn_sections(ContactInput& in, int side, const Vec3& axis, double angle, double stretch) {
+  const Mat3 rotation = Eigen::AngleAxisd(angle, axis.normalized()).toRotationMatrix();
+  for (int node = 0; node < 2; ++node)
+    for (int director = 0; director < 2; ++director) {
+      auto g = in.current.segment<3>(18 * side + 9 * node + 3 + 3 * director);
+      g = stretch * (rotation * Vec3(g));
+    }
+}
+
 void expect_tangent_matches_finite_differences(const ContactInput& in, const char* regime) {
   const ContactOutput out = contact_element(in, true);
   ContactMatrix fd;
@@ -99,6 +110,13 @@ TEST(ContactElement, TangentMatchesFiniteDifferencesInEveryRegime) {
     ASSERT_LT(contact_element(in, false).gap, 0.0);
     expect_tangent_matches_finite_differences(in, penetration < 2e-4 ? "quadratic" : "linear");
   }
+  // Sections turned, tilted and stretched: the border point along the normal moves on them.
+  {
+    ContactInput in = crossing(rng, 1e-3, Vec3(1e-5, 2e-5, 0), 0.3);
+    turn_sections(in, 0, Vec3(1, 0.3, 0.2), 0.5, 1.05);
+    turn_sections(in, 1, Vec3(0.2, 1, -0.1), -0.3, 0.97);
+    expect_tangent_matches_finite_differences(in, "turned sections");
+  }
   // Stick: a tangential motion below the reversible slip.
   {
     const ContactInput in = crossing(rng, 1e-3, Vec3(1e-5, 2e-5, 0), 0.3);
@@ -119,6 +137,30 @@ TEST(ContactElement, TangentMatchesFiniteDifferencesInEveryRegime) {
     const ContactMatrix k = contact_element(in, true).stiffness;
     EXPECT_GT((k - k.transpose()).norm(), 1e-6 * k.norm());
   }
+}
+
+// The normal gap is measured to the border point of each section farthest along the normal,
+// whatever the section's turn in its plane: a material particle on the border would turn away
+// from the contact with the section (a spurious negative torsional stiffness, p r per element,
+// that made wrapped fibres twist without end). Section stretch (lateral contraction) counts.
+TEST(ContactElement, GapFollowsTheSectionBorderAlongTheNormal) {
+  std::mt19937 rng(5);
+  ContactInput in = crossing(rng, 1e-3, Vec3::Zero(), 0.0);
+  in.current = in.start;
+  in.normal = Vec3::UnitZ();
+  in.current(2) -= 1e-3;
+  in.current(11) -= 1e-3;
+  const double gap = contact_element(in, false).gap;
+  EXPECT_NEAR(gap, -1e-3, 1e-15);
+  ContactInput turned = in;
+  turn_sections(turned, 0, Vec3::UnitX(), 0.4, 1.0); // i along x: a twist of 0.4 rad
+  turn_sections(turned, 1, Vec3::UnitY(), -0.7, 1.0);
+  EXPECT_NEAR(contact_element(turned, false).gap, gap, 1e-15);
+  // Sections contracted by 2%: the borders recede by 2% of the radii.
+  ContactInput contracted = in;
+  turn_sections(contracted, 0, Vec3::UnitX(), 0.0, 0.98);
+  turn_sections(contracted, 1, Vec3::UnitY(), 0.0, 0.98);
+  EXPECT_NEAR(contact_element(contracted, false).gap, gap + 0.02 * 0.02, 1e-15);
 }
 
 TEST(ContactElement, ForcesBalanceAndSeparatedElementsDoNothing) {
