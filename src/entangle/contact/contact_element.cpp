@@ -88,6 +88,7 @@ ContactOutput contact_element(const ContactInput& in, bool need_tangent) {
   g.leftCols<18>() = particle_map(in.particle_i);
   g.rightCols<18>() = -particle_map(in.particle_j);
   const Vec3 d = g * in.current - in.offset_j;
+  out.separation = d;
   out.history = in.history;
   if (in.friction <= 0.0 || normal.pressure <= 0.0) {
     out.history = FrictionState{}; // out of contact: no memory of slip

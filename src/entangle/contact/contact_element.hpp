@@ -58,6 +58,10 @@ struct ContactOutput {
   ContactMatrix stiffness = ContactMatrix::Zero();
   FrictionState history;
   double dissipation = 0.0;
+  /// x_i - x_j of the frozen material particles (to the image offset): how far they have
+  /// moved from each other since detection tells whether the element still describes the
+  /// contact (ContactSet::follow).
+  Vec3 separation = Vec3::Zero();
 };
 
 ContactOutput contact_element(const ContactInput& input, bool need_tangent);

@@ -5,12 +5,38 @@
 
 namespace entangle::contact {
 
+namespace {
+
+/// x_i - x_j of the particles of contact element `g` in the full state `x`.
+Vec3 separation(const model::FibreModel& model, const VecX& x, const ContactElementGeometry& g) {
+  Vec3 placement[2];
+  for (int side = 0; side < 2; ++side) {
+    const auto& e =
+        model.elements()[static_cast<std::size_t>(side == 0 ? g.element_i : g.element_j)];
+    Eigen::Matrix<double, 18, 1> q;
+    q << x.segment<9>(model::dof_index(e.node_a, 0)), x.segment<9>(model::dof_index(e.node_b, 0));
+    placement[side] = particle_map(side == 0 ? g.particle_i : g.particle_j) * q;
+  }
+  return placement[0] - placement[1] - g.offset_j;
+}
+
+} // namespace
+
 ContactSet::ContactSet(ContactParameters parameters, double default_penalty)
     : parameters_(std::move(parameters)),
       default_penalty_(parameters_.penalty > 0.0 ? parameters_.penalty : default_penalty) {}
 
 void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
                          const std::optional<geometry::PeriodicBox>& box) {
+  // From the last converged increment, whatever an attempt that did not converge left (its
+  // elements, normals and penalties).
+  zones_ = committed_zones_;
+  contacts_ = committed_contacts_;
+  build(model, state, box);
+}
+
+void ContactSet::build(const model::FibreModel& model, const VecX& state,
+                       const std::optional<geometry::PeriodicBox>& box) {
   std::vector<PreviousZone> previous;
   for (const auto& z : zones_) previous.push_back({z.zone, {}});
   for (const auto& c : contacts_)
@@ -61,6 +87,7 @@ void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
         }
       }
     }
+    c.detected_separation = separation(model, state, g);
     contacts.push_back(c);
   }
   zones_ = std::move(zones);
@@ -104,6 +131,24 @@ bool ContactSet::adapt(const std::vector<ContactOutput>& outputs) {
   return changed;
 }
 
+bool ContactSet::follow(const model::FibreModel& model, const VecX& state,
+                        const std::optional<geometry::PeriodicBox>& box,
+                        const std::vector<ContactOutput>& outputs) {
+  if (!(parameters_.follow_slip > 0.0)) return false;
+  bool slid = false;
+  for (std::size_t k = 0; k < contacts_.size() && !slid; ++k) {
+    if (!(outputs[k].pressure > 0.0)) continue;
+    const Vec3& n = contacts_[k].geometry.normal;
+    Vec3 moved = outputs[k].separation - contacts_[k].detected_separation;
+    moved -= n.dot(moved) * n;
+    slid = moved.norm() > parameters_.follow_slip * contacts_[k].radius;
+  }
+  // Normals, friction histories (those of the last converged increment, carried by the
+  // elements of this attempt) and penalties from the elements of this attempt.
+  if (slid) build(model, state, box);
+  return slid;
+}
+
 void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
   active_contacts_ = 0;
   max_penetration_ = 0.0;
@@ -128,6 +173,8 @@ void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
     if (parameters_.adapt_penalty && worst[z] < 0.2 * parameters_.max_penetration)
       zones_[z].penalty = std::max(default_penalty_, 0.5 * zones_[z].penalty);
   }
+  committed_zones_ = zones_;
+  committed_contacts_ = contacts_;
 }
 
 } // namespace entangle::contact

@@ -21,6 +21,11 @@ struct ContactParameters {
   double regularization = 0.01;  ///< length of the quadratic branch of the penalty
   double reversible_slip = 0.01; ///< u_T,rev of the regularized Coulomb law
   bool adapt_penalty = true;
+  /// Contact elements follow sliding: once an increment has converged, if the material
+  /// particles of an element in contact have slid further apart than this (radii) since the
+  /// elements were built, they are built again from the converged state and the increment is
+  /// solved again (ContactSet::follow). 0: never.
+  double follow_slip = 0.1;
   DetectionSettings detection;
 };
 
@@ -29,6 +34,7 @@ struct ActiveContact {
   ContactElementGeometry geometry;
   double radius = 0.0; ///< the thinner of the two fibres
   FrictionState history;
+  Vec3 detected_separation = Vec3::Zero(); ///< x_i - x_j of its particles when it was built
 };
 
 /// Per-zone state carried across increments.
@@ -59,6 +65,17 @@ public:
   /// exceeds max_penetration gets a stiffer penalty (k <- k * 2 * p / p_max, at most x 10);
   /// returns whether any did (the increment is then solved again).
   bool adapt(const std::vector<ContactOutput>& outputs);
+  /// After convergence: when the particles of an element in contact have slid apart by more
+  /// than `follow_slip` radii (tangentially to its normal) since it was built, the elements
+  /// are built again from the converged `state` (rebuild: friction histories, penalties and
+  /// normals carried over) and true is returned: the increment is then solved again from the
+  /// same start. Frozen for an increment, an element measures the gap along a normal and
+  /// between particles that no longer face each other once the fibres have slid far: round a
+  /// curved surface of radius R, a slide s tilts the normal by s / R, a tangential force of
+  /// p s / R that acts as extra friction.
+  bool follow(const model::FibreModel& model, const VecX& state,
+              const std::optional<geometry::PeriodicBox>& box,
+              const std::vector<ContactOutput>& outputs);
   /// Keeps the friction histories and zone states of a converged increment; a zone whose
   /// penetrations stay below a fifth of the limit relaxes its penalty by half, not below the
   /// starting one.
@@ -71,10 +88,17 @@ public:
   double dissipation() const { return dissipation_; }         ///< accumulated
 
 private:
+  /// Detection from `state`; penalties, normals and friction histories from the current
+  /// elements and zones.
+  void build(const model::FibreModel& model, const VecX& state,
+             const std::optional<geometry::PeriodicBox>& box);
+
   ContactParameters parameters_;
   double default_penalty_;
   std::vector<ActiveContact> contacts_;
   std::vector<ZoneState> zones_;
+  std::vector<ActiveContact> committed_contacts_; ///< as committed by the last increment
+  std::vector<ZoneState> committed_zones_;
   int active_contacts_ = 0;
   int active_zones_ = 0;
   double max_penetration_ = 0.0;

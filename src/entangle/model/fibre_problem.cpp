@@ -95,8 +95,15 @@ bool FibreProblem::adapt(const VecX& u, double t) {
   if (!contact_) return false;
   VecX f_int;
   std::vector<contact::ContactOutput> outputs;
-  assemble(full_state(u, t), false, nullptr, f_int, nullptr, nullptr, &outputs);
-  return contact_->adapt(outputs);
+  const VecX x = full_state(u, t);
+  assemble(x, false, nullptr, f_int, nullptr, nullptr, &outputs);
+  bool again = contact_->adapt(outputs);
+  // Elements that the fibres have slid far past are built again from the converged state.
+  if (contact_->follow(model_, x, box_, outputs)) {
+    build_assembler();
+    again = true;
+  }
+  return again;
 }
 
 VecX FibreProblem::initial_unknowns() const {
