@@ -1,3 +1,4 @@
 entangle_add_test(test_analytic validation support/test_analytic.cpp)
 entangle_add_test(test_beam_validation validation test_beam_validation.cpp)
 entangle_add_test(test_contact_validation validation test_contact_validation.cpp)
+entangle_add_test(test_capstan_slow slow test_capstan_slow.cpp)

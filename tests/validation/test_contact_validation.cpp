@@ -4,6 +4,7 @@
 #include <cmath>
 #include <numbers>
 
+#include "support/capstan.hpp"
 #include "support/contact_run.hpp"
 
 namespace entangle::validation {
@@ -272,6 +273,35 @@ TEST(WrapOverAThickFibre, RadiusRatios10And100) {
     EXPECT_LT((clamps_b - on_a).norm(), 1e-6 * on_a.norm()) << "radius ratio " << big / thin;
     EXPECT_LE(run.max_penetration, parameters.max_penetration * 1.0001);
   }
+}
+
+} // namespace
+} // namespace entangle::validation
+
+namespace entangle::validation {
+namespace {
+
+// C1: the capstan. A thin fibre (r = 5e-4) over a thick fixed one (R = 100 r), held at T1 by a
+// dead load at one end and pulled at the other until the whole wrap slides: T2 / T1 =
+// exp(mu theta) within 2% (VALIDATION.md C1) at every increment of the sliding phase.
+// expect_capstan (support/capstan.hpp) also checks the mean ratio against the thick-belt value.
+// Quarter turns: test_capstan_slow.cpp (label slow).
+TEST(Capstan, HalfTurnFrictionless) {
+  CapstanCase c;
+  c.friction = 0.0;
+  expect_capstan(c);
+}
+
+TEST(Capstan, HalfTurnMu01) {
+  CapstanCase c;
+  c.friction = 0.1;
+  expect_capstan(c);
+}
+
+TEST(Capstan, HalfTurnMu03) {
+  CapstanCase c;
+  c.friction = 0.3;
+  expect_capstan(c);
 }
 
 } // namespace
