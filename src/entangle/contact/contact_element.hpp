@@ -2,8 +2,11 @@
 /// @file
 /// The contact element (seed eq. 10-13): a pair of material particles, one on the border of a
 /// section of each of two beam elements, with a contact normal, all frozen for the increment
-/// (the seed's linearized contact condition, eq. 11). Pure kernel: state in, local residual,
-/// tangent and updated friction history out.
+/// (the seed's linearized contact condition, eq. 11). The normal gap is measured between the
+/// points of the section borders farthest along the normal, at the particles' abscissas (a
+/// section turning in its plane does not move them); the tangential relative displacement
+/// between the frozen material particles. Pure kernel: state in, local residual, tangent and
+/// updated friction history out.
 
 #include <Eigen/Core>
 
@@ -58,6 +61,10 @@ struct ContactOutput {
   /// Stored energy: the penalty's (normal_energy) plus the elastic tangential spring's,
   /// (mu p / u_rev) |elastic slip|^2 / 2.
   double energy = 0.0;
+  /// x_i - x_j of the frozen material particles (to the image offset): how far they have
+  /// moved from each other since detection tells whether the element still describes the
+  /// contact (ContactSet::follow).
+  Vec3 separation = Vec3::Zero();
 };
 
 ContactOutput contact_element(const ContactInput& input, bool need_tangent);

@@ -5,9 +5,35 @@
 
 namespace entangle::contact {
 
+namespace {
+
+/// x_i - x_j of the particles of contact element `g` in the full state `x`.
+Vec3 separation(const model::FibreModel& model, const VecX& x, const ContactElementGeometry& g) {
+  Vec3 placement[2];
+  for (int side = 0; side < 2; ++side) {
+    const auto& e =
+        model.elements()[static_cast<std::size_t>(side == 0 ? g.element_i : g.element_j)];
+    Eigen::Matrix<double, 18, 1> q;
+    q << x.segment<9>(model::dof_index(e.node_a, 0)), x.segment<9>(model::dof_index(e.node_b, 0));
+    placement[side] = particle_map(side == 0 ? g.particle_i : g.particle_j) * q;
+  }
+  return placement[0] - placement[1] - g.offset_j;
+}
+
+} // namespace
+
 ContactSet::ContactSet(ContactParameters parameters, double default_penalty)
     : parameters_(std::move(parameters)),
       default_penalty_(parameters_.penalty > 0.0 ? parameters_.penalty : default_penalty) {}
+
+void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
+                         const std::optional<geometry::PeriodicBox>& box) {
+  // From the last converged increment, whatever an attempt that did not converge left (its
+  // elements, normals and penalties).
+  zones_ = committed_zones_;
+  contacts_ = committed_contacts_;
+  build(model, state, box);
+}
 
 std::vector<PreviousZone> ContactSet::previous_zones() const {
   std::vector<PreviousZone> previous;
@@ -18,8 +44,8 @@ std::vector<PreviousZone> ContactSet::previous_zones() const {
   return previous;
 }
 
-void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
-                         const std::optional<geometry::PeriodicBox>& box) {
+void ContactSet::build(const model::FibreModel& model, const VecX& state,
+                       const std::optional<geometry::PeriodicBox>& box) {
   const Detection detection =
       detect_contacts(model, state, box, parameters_.detection, previous_zones());
   std::vector<ZoneState> zones;
@@ -66,6 +92,7 @@ void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
         }
       }
     }
+    c.detected_separation = separation(model, state, g);
     contacts.push_back(c);
   }
   zones_ = std::move(zones);
@@ -119,13 +146,32 @@ std::optional<std::string>
 ContactSet::missed_contact(const model::FibreModel& model, const VecX& state,
                            const std::optional<geometry::PeriodicBox>& box, double seen) const {
   const Detection detection = detect_contacts(model, state, box, parameters_.detection);
-  // Deeper than the elements saw, and beyond the adaptive penalty's reach.
+  // Deeper than the elements saw by more than the allowed penetration, and beyond twice it.
   const double overlap = detection.deepest_overlap;
-  if (overlap <= std::max(seen, 2.0 * parameters_.max_penetration)) return std::nullopt;
+  const double limit = parameters_.max_penetration;
+  if (overlap <= std::max(seen + limit, 2.0 * limit)) return std::nullopt;
   return "fibres " + std::to_string(detection.overlap_fibre_i) + " and " +
          std::to_string(detection.overlap_fibre_j) +
          " overlap at the end of the increment beyond what its contact elements saw (by " +
          std::to_string(overlap) + " radius)";
+}
+
+bool ContactSet::follow(const model::FibreModel& model, const VecX& state,
+                        const std::optional<geometry::PeriodicBox>& box,
+                        const std::vector<ContactOutput>& outputs) {
+  if (!(parameters_.follow_slip > 0.0)) return false;
+  bool slid = false;
+  for (std::size_t k = 0; k < contacts_.size() && !slid; ++k) {
+    if (!(outputs[k].pressure > 0.0)) continue;
+    const Vec3& n = contacts_[k].geometry.normal;
+    Vec3 moved = outputs[k].separation - contacts_[k].detected_separation;
+    moved -= n.dot(moved) * n;
+    slid = moved.norm() > parameters_.follow_slip * contacts_[k].radius;
+  }
+  // Normals, friction histories (those of the last converged increment, carried by the
+  // elements of this attempt) and penalties from the elements of this attempt.
+  if (slid) build(model, state, box);
+  return slid;
 }
 
 void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
@@ -152,6 +198,8 @@ void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
     if (parameters_.adapt_penalty && worst[z] < 0.2 * parameters_.max_penetration)
       zones_[z].penalty = std::max(default_penalty_, 0.5 * zones_[z].penalty);
   }
+  committed_zones_ = zones_;
+  committed_contacts_ = contacts_;
 }
 
 } // namespace entangle::contact

@@ -22,6 +22,11 @@ struct ContactParameters {
   double regularization = 0.01;  ///< length of the quadratic branch of the penalty
   double reversible_slip = 0.01; ///< u_T,rev of the regularized Coulomb law
   bool adapt_penalty = true;
+  /// Contact elements follow sliding: once an increment has converged, if the material
+  /// particles of an element in contact have slid further apart than this (radii) since the
+  /// elements were built, they are built again from the converged state and the increment is
+  /// solved again (ContactSet::follow). 0: never.
+  double follow_slip = 0.1;
   DetectionSettings detection;
 };
 
@@ -30,6 +35,7 @@ struct ActiveContact {
   ContactElementGeometry geometry;
   double radius = 0.0; ///< the thinner of the two fibres
   FrictionState history;
+  Vec3 detected_separation = Vec3::Zero(); ///< x_i - x_j of its particles when it was built
 };
 
 /// Per-zone state carried across increments.
@@ -67,13 +73,28 @@ public:
   bool adapt(const std::vector<ContactOutput>& outputs);
   /// A check of the set against the geometry at `state`: a description of the deepest
   /// overlap of two fibres' sections (Detection::deepest_overlap) when it is deeper than
-  /// `seen` (the deepest penetration the set's elements see, in radii) and than twice
-  /// max_penetration, or nothing. The elements of an increment are frozen at its start;
-  /// fibres that came together unseen, or slid or rolled along one another, can overlap
-  /// where no element looks.
+  /// `seen` (the deepest penetration the set's elements see, in radii) by more than
+  /// max_penetration, and deeper than twice max_penetration; or nothing. The elements of an
+  /// increment are frozen at its start; fibres that came together unseen, or slid or rolled along
+  /// one another, can overlap where no element looks.
   std::optional<std::string> missed_contact(const model::FibreModel& model, const VecX& state,
                                             const std::optional<geometry::PeriodicBox>& box,
                                             double seen) const;
+  /// After convergence: when the particles of an element in contact have slid apart by more
+  /// than `follow_slip` radii (tangentially to its normal) since it was built, the elements
+  /// are built again from the converged `state` (rebuild: friction histories, penalties and
+  /// normals carried over) and true is returned: the increment is then solved again from the
+  /// same start. Frozen for an increment, an element measures the gap along a normal and
+  /// between particles that no longer face each other once the fibres have slid far: round a
+  /// curved surface of radius R, a slide s tilts the normal by s / R, a tangential force of
+  /// p s / R that acts as extra friction.
+  bool follow(const model::FibreModel& model, const VecX& state,
+              const std::optional<geometry::PeriodicBox>& box,
+              const std::vector<ContactOutput>& outputs);
+  /// Detection from `state`; penalties, normals and friction histories from the current
+  /// elements and zones (within an increment: the elements built again where the fibres are).
+  void build(const model::FibreModel& model, const VecX& state,
+             const std::optional<geometry::PeriodicBox>& box);
   /// Keeps the friction histories and zone states of a converged increment; a zone whose
   /// penetrations stay below a fifth of the limit relaxes its penalty by half, not below the
   /// starting one.
@@ -92,6 +113,8 @@ private:
   double default_penalty_;
   std::vector<ActiveContact> contacts_;
   std::vector<ZoneState> zones_;
+  std::vector<ActiveContact> committed_contacts_; ///< as committed by the last increment
+  std::vector<ZoneState> committed_zones_;
   int active_contacts_ = 0;
   int active_zones_ = 0;
   double max_penetration_ = 0.0;

@@ -177,11 +177,21 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       const double r_e = ce.fibre->radius, r_o = co.fibre->radius;
       // Neighbours along one line (one fibre, or fibres linked across the box faces, met as
       // the image that continues the line) never touch.
-      if (ce.fibre->chain == co.fibre->chain &&
-          image == co.fibre->chain_image - ce.fibre->chain_image) {
+      // On a ring, the image k turns further round is the line k loop lengths further.
+      const Eigen::Vector3i delta = image - (co.fibre->chain_image - ce.fibre->chain_image);
+      const Eigen::Vector3i& loop = co.fibre->loop_image;
+      int turns = 0;
+      bool same_line = delta.isZero();
+      if (!same_line && !loop.isZero()) {
+        const int axis = loop.x() != 0 ? 0 : (loop.y() != 0 ? 1 : 2);
+        turns = delta(axis) / loop(axis);
+        same_line = delta == turns * loop;
+      }
+      if (ce.fibre->chain == co.fibre->chain && same_line) {
         const auto& arc_e = ce.fibre->arc_length;
         const auto& arc_o = co.fibre->arc_length;
-        const double se = ce.fibre->chain_offset, so = co.fibre->chain_offset;
+        const double se = ce.fibre->chain_offset;
+        const double so = co.fibre->chain_offset + turns * co.fibre->loop_length;
         const double gap_along = std::max(se + arc_e[static_cast<std::size_t>(local_e)] -
                                               (so + arc_o[static_cast<std::size_t>(local_o) + 1]),
                                           so + arc_o[static_cast<std::size_t>(local_o)] -
@@ -189,7 +199,24 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
         if (gap_along < settings.self_exclusion * r_e) return;
       }
       const auto closest = geometry::closest_points(a2, b2, xa, xb);
-      const double overlap = (r_e + r_o - closest.distance) / std::min(r_e, r_o);
+      // The sections as they are (the enriched kinematics lets them flatten): the extent of
+      // the section at the closest point along the line between the axes, r |G^T u|.
+      const double overlap = [&] {
+        if (closest.distance > r_e + r_o) return 0.0;
+        const Vec3 po = a2 + closest.s * (b2 - a2), pe = xa + closest.t * (xb - xa);
+        if (!(closest.distance > 0.0)) return (r_e + r_o) / std::min(r_e, r_o);
+        const Vec3 u = (pe - po) / closest.distance;
+        auto extent = [&](const model::Element& el2, double s, double radius) {
+          Eigen::Vector2d gu;
+          for (int a = 0; a < 2; ++a)
+            gu(a) = ((1.0 - s) * state.segment<3>(model::dof_index(el2.node_a, 3 + 3 * a)) +
+                     s * state.segment<3>(model::dof_index(el2.node_b, 3 + 3 * a)))
+                        .dot(u);
+          return radius * gu.norm();
+        };
+        return (extent(other, closest.s, r_o) + extent(el, closest.t, r_e) - closest.distance) /
+               std::min(r_e, r_o);
+      }();
       if (overlap > out.deepest_overlap) {
         out.deepest_overlap = overlap;
         out.overlap_fibre_i = other.fibre;

@@ -10,11 +10,14 @@ SegmentGrid::SegmentGrid(const PeriodicBox& box, double cutoff, double max_segme
     : box_(box) {
   const double min_cell = cutoff + max_segment_length;
   if (!(min_cell > 0.0)) throw std::invalid_argument("SegmentGrid: cutoff must be > 0");
-  for (int k = 0; k < 3; ++k)
-    if (!(box.lengths(k) > 2.0 * min_cell))
-      throw std::invalid_argument(
-          "SegmentGrid: the box must be wider than 2 (cutoff + segment length)");
   for (int k = 0; k < 3; ++k) {
+    if (!(box.lengths(k) > 0.0)) throw std::invalid_argument("SegmentGrid: empty box");
+    // Along an axis narrower than 2 (cutoff + segment length), more than the nearest image
+    // can be close: all those within reach are visited.
+    images_[static_cast<std::size_t>(k)] =
+        box.lengths(k) > 2.0 * min_cell
+            ? 0
+            : static_cast<int>(std::ceil(min_cell / box.lengths(k) + 0.5));
     // At least 3 cells per axis so that the 27 neighbours are distinct; fewer cells than that
     // (a box under three cutoffs wide) fall back to one cell scanned with every image.
     cells_[static_cast<std::size_t>(k)] =
@@ -73,7 +76,12 @@ void SegmentGrid::for_each_candidate(
           // The periodic translation that brings the stored segment nearest to [a, b].
           const Vec3 stored_mid = 0.5 * (s.a + s.b);
           const Vec3 shift = mid + box_.minimum_image(stored_mid - mid) - stored_mid;
-          visit(s.id, s.a + shift, s.b + shift);
+          for (int mz = -images_[2]; mz <= images_[2]; ++mz)
+            for (int my = -images_[1]; my <= images_[1]; ++my)
+              for (int mx = -images_[0]; mx <= images_[0]; ++mx) {
+                const Vec3 more = Vec3(mx, my, mz).cwiseProduct(box_.lengths);
+                visit(s.id, s.a + shift + more, s.b + shift + more);
+              }
         }
       }
 }

@@ -15,8 +15,10 @@ namespace entangle::geometry {
 
 /// Segments are added with an integer id; `for_each_candidate` visits every stored segment
 /// that may be closer than `cutoff` to a query segment, in a deterministic order (cell by
-/// cell, then insertion order). The box must be wider than 2 (cutoff + max_segment_length)
-/// along every axis, so that only the nearest periodic image can be close.
+/// cell, then insertion order). Along an axis where the box is narrower than
+/// 2 (cutoff + max_segment_length), several periodic images of a segment can be close: all
+/// those that may be are visited (a segment's own images are not: it is not stored when it
+/// is queried).
 class SegmentGrid {
 public:
   /// `cutoff`: the distance of interest; `max_segment_length`: an upper bound on the length of
@@ -45,6 +47,7 @@ private:
   int cell_index(const Vec3& wrapped_point) const;
   PeriodicBox box_;
   std::array<int, 3> cells_{};
+  std::array<int, 3> images_{}; ///< images visited each way beyond the nearest, per axis
   Vec3 cell_size_;
   std::vector<std::vector<int>> buckets_; ///< indices into segments_
   std::vector<Stored> segments_;

@@ -247,8 +247,8 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
 
 void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
   node.expect_keys({"enabled", "friction", "max_penetration", "penalty", "regularization",
-                    "reversible_slip", "adapt_penalty", "proximity", "point_spacing", "min_points",
-                    "self_exclusion", "parallel_angle_deg", "crossing_angle_deg"});
+                    "reversible_slip", "adapt_penalty", "follow_slip", "proximity", "point_spacing",
+                    "min_points", "self_exclusion", "parallel_angle_deg", "crossing_angle_deg"});
   c.enabled = node.get_bool("enabled", true);
   c.friction = node.get_double("friction", c.friction, Range::non_negative());
   c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
@@ -256,6 +256,7 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
   c.regularization = node.get_double("regularization", c.regularization, Range::positive());
   c.reversible_slip = node.get_double("reversible_slip", c.reversible_slip, Range::positive());
   c.adapt_penalty = node.get_bool("adapt_penalty", c.adapt_penalty);
+  c.follow_slip = node.get_double("follow_slip", c.follow_slip, Range::non_negative());
   auto& d = c.detection;
   d.proximity = node.get_double("proximity", d.proximity, Range::positive());
   d.point_spacing = node.get_double("point_spacing", d.point_spacing, Range::positive());
@@ -520,6 +521,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["regularization"] = number(c.regularization);
     n["reversible_slip"] = number(c.reversible_slip);
     n["adapt_penalty"] = c.adapt_penalty;
+    n["follow_slip"] = number(c.follow_slip);
     n["proximity"] = number(c.detection.proximity);
     n["point_spacing"] = number(c.detection.point_spacing);
     n["min_points"] = c.detection.min_points;

@@ -91,31 +91,41 @@ FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Mat
   std::vector<int> chain(n_fibres, 0);
   std::vector<double> chain_offset(n_fibres, 0.0);
   std::vector<Eigen::Vector3i> chain_image(n_fibres, Eigen::Vector3i::Zero());
-  std::size_t done = 0;
-  for (std::size_t head = 0; head < n_fibres; ++head) {
-    if (previous[head] >= 0) continue;
-    Vec3 g = geometry::any_perpendicular(tangents[head][0]);
-    double offset = 0.0;
-    Eigen::Vector3i image = Eigen::Vector3i::Zero();
-    for (int f = static_cast<int>(head); f >= 0; f = next[static_cast<std::size_t>(f)]) {
-      const auto fi = static_cast<std::size_t>(f);
-      chain[fi] = static_cast<int>(head);
-      chain_offset[fi] = offset;
-      chain_image[fi] = image;
-      offset += arcs[fi].back();
-      image += next_image[fi];
-      const auto& t = tangents[fi];
-      for (std::size_t k = 0; k < t.size(); ++k) {
-        if (k > 0) {
-          g = geometry::parallel_transport(g, t[k - 1], t[k]);
-          g = (g - g.dot(t[k]) * t[k]).normalized();
+  std::vector<double> loop_length(n_fibres, 0.0);
+  std::vector<Eigen::Vector3i> loop_image(n_fibres, Eigen::Vector3i::Zero());
+  std::vector<bool> placed(n_fibres, false);
+  // Open chains from their first fibre, then closed loops (rings) from their lowest fibre.
+  for (int pass = 0; pass < 2; ++pass)
+    for (std::size_t head = 0; head < n_fibres; ++head) {
+      if (placed[head] || (pass == 0 && previous[head] >= 0)) continue;
+      Vec3 g = geometry::any_perpendicular(tangents[head][0]);
+      double offset = 0.0;
+      Eigen::Vector3i image = Eigen::Vector3i::Zero();
+      for (int f = static_cast<int>(head); f >= 0 && !placed[static_cast<std::size_t>(f)];
+           f = next[static_cast<std::size_t>(f)]) {
+        const auto fi = static_cast<std::size_t>(f);
+        placed[fi] = true;
+        chain[fi] = static_cast<int>(head);
+        chain_offset[fi] = offset;
+        chain_image[fi] = image;
+        offset += arcs[fi].back();
+        image += next_image[fi];
+        const auto& t = tangents[fi];
+        for (std::size_t k = 0; k < t.size(); ++k) {
+          if (k > 0) {
+            g = geometry::parallel_transport(g, t[k - 1], t[k]);
+            g = (g - g.dot(t[k]) * t[k]).normalized();
+          }
+          g1[fi].push_back(g);
         }
-        g1[fi].push_back(g);
       }
-      ++done;
+      if (pass == 1) // a ring: the walk came back to its head
+        for (std::size_t f = 0; f < n_fibres; ++f)
+          if (chain[f] == static_cast<int>(head) && placed[f]) {
+            loop_length[f] = offset;
+            loop_image[f] = image;
+          }
     }
-  }
-  if (done != n_fibres) throw std::invalid_argument("FibreModel: linked fibres form a closed loop");
 
   reference_.resize(kDofsPerNode * total_nodes);
   node_fibre_.reserve(static_cast<std::size_t>(total_nodes));
@@ -128,6 +138,8 @@ FibreModel::FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Mat
     fibre.chain = chain[fi];
     fibre.chain_offset = chain_offset[fi];
     fibre.chain_image = chain_image[fi];
+    fibre.loop_length = loop_length[fi];
+    fibre.loop_image = loop_image[fi];
     for (std::size_t k = 0; k < nodes[fi].size(); ++k) {
       const int node = n_nodes_ + static_cast<int>(k);
       reference_.segment<3>(dof_index(node, 0)) = nodes[fi][k];

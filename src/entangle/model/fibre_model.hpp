@@ -38,6 +38,10 @@ struct Fibre {
   int chain = 0;
   double chain_offset = 0.0;
   Eigen::Vector3i chain_image = Eigen::Vector3i::Zero();
+  /// For a chain that closes on itself (a ring through the periodic box): its length and the
+  /// image that one turn round it shifts by (zero for an open chain).
+  double loop_length = 0.0;
+  Eigen::Vector3i loop_image = Eigen::Vector3i::Zero();
 };
 
 /// A two-node element joining consecutive nodes of one fibre.
@@ -70,8 +74,9 @@ public:
   /// node by parallel transport (no reference twist), right-handed: g1 x g2 = tangent.
   /// Along `links` the transport goes on from one fibre into the next, and the two joined
   /// nodes take the mean of the chords on both sides: they get the same directors, so that
-  /// the line is as stress-free across the join as along a fibre. Throws
-  /// std::invalid_argument for a fibre linked twice at one end, or links forming a loop.
+  /// the line is as stress-free across the join as along a fibre (a closed loop, a ring,
+  /// only if its directors come back to themselves: straight, or untwisted by its shape).
+  /// Throws std::invalid_argument for a fibre linked twice at one end.
   FibreModel(const std::vector<FibreGeometry>& fibres, const beam::Material& material,
              const std::vector<FibreLink>& links = {});
 

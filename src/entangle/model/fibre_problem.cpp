@@ -124,7 +124,13 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   Pass pass;
   pass.contact_out = &outputs;
   assemble(x, t, f_int, pass);
-  if (contact_->adapt(outputs)) return Verdict::redo;
+  bool again = contact_->adapt(outputs);
+  // Elements that the fibres have slid far past are built again from the converged state.
+  if (contact_->follow(model_, x, box(t), outputs)) {
+    build_assembler();
+    again = true;
+  }
+  if (again) return Verdict::redo;
   double seen = 0.0;
   for (std::size_t k = 0; k < outputs.size(); ++k)
     seen = std::max(seen, -outputs[k].gap / contact_->contacts()[k].radius);
@@ -133,7 +139,7 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
     // if a few rounds do not settle it, the step is too long.
     if (redetections_ < kMaxRedetections) {
       ++redetections_;
-      contact_->rebuild(model_, x, box(t));
+      contact_->build(model_, x, box(t));
       build_assembler();
       return Verdict::redo;
     }

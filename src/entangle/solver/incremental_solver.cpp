@@ -141,7 +141,9 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
                                              settings, linear_solver, method);
     // The problem may adapt its parameters to the converged state and ask for the same
     // load factor again (a few times at most).
-    for (int redo = 0; outcome.converged; ++redo) {
+    // After kMaxRedo rounds the last solution (with the problem's last parameters) is kept
+    // without asking again: what is committed is always in equilibrium with them.
+    for (int redo = 0; outcome.converged && redo < kMaxRedo; ++redo) {
       const IncrementalProblem::Verdict verdict = problem.adapt(u, t_new);
       if (verdict == IncrementalProblem::Verdict::reject) {
         outcome.converged = false;
@@ -149,7 +151,7 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
         spdlog::debug("    increment rejected: {}", outcome.why);
         break;
       }
-      if (verdict == IncrementalProblem::Verdict::accept || redo == kMaxRedo) break;
+      if (verdict == IncrementalProblem::Verdict::accept) break;
       const int iterations = outcome.iterations;
       outcome =
           newton_increment(problem, u, t_new, t_new, nullptr, settings, linear_solver, method);

@@ -36,7 +36,7 @@ const std::string kSampleCase = R"(sample:
   bending_angle_deg: [0, 60]
   seed: 4
 boundary:
-  - {fibre: 3, end: start, fix: all}
+  - {fibre: 3, node: 1, fix: all}
 )";
 
 TEST(SampleCase, GeneratesTheSampleAndResolvesToTheSameSample) {
@@ -49,8 +49,18 @@ TEST(SampleCase, GeneratesTheSampleAndResolvesToTheSameSample) {
   EXPECT_EQ(spec.boundary[0].condition.node, [&] {
     int first = 0;
     for (int i = 0; i < 3; ++i) first += spec.fibres[static_cast<std::size_t>(i)].elements + 1;
-    return first;
+    return first + 1;
   }());
+  // Its ends are paired across the box (the line goes on): they cannot be held.
+  ASSERT_FALSE(spec.sample->sample.pairs.empty());
+  const auto end = spec.sample->sample.pairs[0].a;
+  std::string held = kSampleCase;
+  held.replace(held.find("node: 1"), 7,
+               "fibre: " + std::to_string(end.fibre) + ", end: " + (end.end ? "end" : "start"));
+  held.replace(held.find("fibre: 3, "), 10, "");
+  EXPECT_EQ(error_of([&] { parse_text(held); }),
+            "case.yaml:8: boundary[0]: this fibre end is paired across the periodic box (it "
+            "follows its partner): it cannot be held too");
   YAML::Emitter emitter;
   emitter << to_yaml(spec);
   const CaseSpec again = parse_text(emitter.c_str());
@@ -168,10 +178,18 @@ TEST_F(SampleFileTest, BadSampleFilesNameTheEntry) {
             "fibres[0].points[1]: y = 2 is outside the box [0, 1]");
   EXPECT_EQ(err(box + R"("fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}])"),
             "fibres[0].radius: must be > 0 (give it here or as the top-level radius)");
+  const std::string two =
+      R"("radius": 0.01, "fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}, {"points": [[0,0.5,0], [0.5, 0.5, 0]]}], )";
   EXPECT_EQ(
-      err(box +
-          R"("radius": 0.01, "fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}], "pairs": [{"axis": "x", "a": {"fibre": 0, "end": "end"}, "b": {"fibre": 0, "end": "start"}}])"),
+      err(box + two +
+          R"("pairs": [{"axis": "x", "a": {"fibre": 0, "end": "end"}, "b": {"fibre": 1, "end": "start"}}])"),
       "pairs[0]: end a must lie on the face x = 1 and end b on x = 0");
+  EXPECT_EQ(
+      err(box + two +
+          R"("pairs": [{"axis": "x", "a": {"fibre": 0, "end": "end"}, "b": {"fibre": 1, "end": "end"}}])"),
+      "pairs[0]: a pair joins the end of one fibre to the start of another (the line goes on "
+      "through the face); here both are ends");
+
   EXPECT_EQ(
       err(box +
           R"("radius": 0.01, "fibres": [{"points": [[0,0,0], [0.5, 0.5, 0]]}], "pairs": [{"axis": "x", "a": {"fibre": 2, "end": "end"}, "b": {"fibre": 0, "end": "start"}}])"),

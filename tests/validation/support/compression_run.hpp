@@ -1,0 +1,94 @@
+#pragma once
+// Harness for the compression validation cases: a periodic sample compressed along z through
+// the library's API, with the measures of every converged increment.
+#include <cmath>
+#include <numbers>
+#include <vector>
+
+#include "entangle/model/fibre_problem.hpp"
+#include "entangle/sample/sample.hpp"
+#include "entangle/solver/incremental_solver.hpp"
+#include "entangle/solver/linear_solver.hpp"
+
+namespace entangle::validation {
+
+struct CompressionRow {
+  double t, height, force, elastic, friction, stabilization, work, max_penetration;
+  Vec3 virial;
+  Vec3 box_force;
+  int active_contacts;
+};
+
+struct CompressionRun {
+  std::vector<CompressionRow> rows;
+  VecX state;
+  double height0 = 0.0;
+  int tie_violations = 0; ///< increments where a tie did not hold to round-off
+};
+
+/// Compresses `sample` along z by `strain` in `increments`, with contact (friction `mu`) and
+/// the stabilization factor `stabilization` (in E I / H0^4, as the case key).
+inline CompressionRun compress(const sample::Sample& sample, const beam::Material& material,
+                               double strain, int increments, double mu, double stabilization,
+                               bool contact = true) {
+  const model::FibreModel model(sample::fibre_geometries(sample), material,
+                                sample::fibre_links(sample));
+  const model::BoundaryConditions boundary(model, {},
+                                           sample::periodic_conditions(sample, model, 2, strain));
+  contact::ContactParameters parameters;
+  parameters.enabled = contact;
+  parameters.friction = mu;
+  // Elements rebuilt after sliding (ContactParameters::follow_slip) multiply the run time of
+  // a random sample by about 20 here: off in these checks of the load's bookkeeping.
+  parameters.follow_slip = 0.0;
+  model::FibreProblem problem(model, boundary, parameters);
+  double r = model.fibres()[0].radius;
+  const double h0 = sample.box.lengths.z();
+  problem.set_stabilization(stabilization * material.young_modulus * std::numbers::pi *
+                            std::pow(r, 4) / (4.0 * std::pow(h0, 4)));
+  solver::SolverSettings settings;
+  settings.increments = increments;
+  settings.max_iterations = 30;
+  auto linear = solver::make_direct_solver();
+  VecX u = problem.initial_unknowns();
+  CompressionRun run;
+  run.height0 = h0;
+  double previous_force = 0.0, previous_height = h0, work = 0.0;
+  solver::solve_incrementally(problem, u, settings, *linear, [&](const solver::IncrementReport&) {
+    const double t = problem.load_factor();
+    const Vec3 l = boundary.periodicity()->box.lengths(t);
+    CompressionRow row{};
+    row.t = t;
+    row.height = l.z();
+    row.force = -problem.box_force().z();
+    work += 0.5 * (previous_force + row.force) * (previous_height - row.height);
+    previous_force = row.force;
+    previous_height = row.height;
+    row.work = work;
+    row.elastic = problem.elastic_energy();
+    row.stabilization = problem.stabilization_work();
+    row.virial = problem.virial();
+    row.box_force = problem.box_force();
+    if (const auto* c = problem.contact()) {
+      row.friction = c->dissipation();
+      row.max_penetration = c->max_penetration();
+      row.active_contacts = c->active_contacts();
+    }
+    // The ties: paired ends one box length apart along their axis, directors equal.
+    const VecX& x = problem.state();
+    for (const auto& tie : boundary.periodicity()->ties) {
+      Vec3 d = x.segment<3>(model::dof_index(tie.node, 0)) -
+               x.segment<3>(model::dof_index(tie.partner, 0));
+      d(tie.axis) -= l(tie.axis);
+      const double g = (x.segment<6>(model::dof_index(tie.node, 3)) -
+                        x.segment<6>(model::dof_index(tie.partner, 3)))
+                           .norm();
+      if (d.norm() > 1e-12 * l.maxCoeff() || g != 0.0) ++run.tie_violations;
+    }
+    run.rows.push_back(row);
+  });
+  run.state = problem.state();
+  return run;
+}
+
+} // namespace entangle::validation

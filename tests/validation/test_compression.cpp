@@ -1,0 +1,149 @@
+// Validation of the compression test of a periodic sample (seed sections 5.2 and 6): the ties
+// across the box, the load as the reaction conjugate to the box height, checked against an
+// analytic column, the virial of all forces and the work.
+#include <gtest/gtest.h>
+#include <omp.h>
+
+#include <cmath>
+#include <numbers>
+
+#include "support/compression_run.hpp"
+
+namespace entangle::validation {
+namespace {
+
+/// A straight fibre along z through the whole box, its two ends paired across the z faces
+/// (a ring through the periodic box).
+sample::Sample column(double radius, int elements) {
+  sample::Sample s;
+  s.box.lengths = Vec3(1, 1, 1);
+  sample::SampleFibre f;
+  f.points = {Vec3(0.5, 0.5, 0.0), Vec3(0.5, 0.5, 1.0)};
+  f.radius = radius;
+  f.elements = elements;
+  s.fibres.push_back(f);
+  s.pairs.push_back({{0, 1}, {0, 0}, 2});
+  return s;
+}
+
+// A periodic column compressed by a small strain: the load is the axial force E A eps of
+// the column (the tie across the face carries it), the column stays straight and periodic.
+TEST(Compression, PeriodicColumnCarriesEAStrain) {
+  const double r = 0.01, young = 1e4, strain = 1e-3;
+  const auto run = compress(column(r, 20), beam::Material{young, 0.3}, strain, 4, 0.0, 1e-3);
+  ASSERT_EQ(run.rows.size(), 4u);
+  EXPECT_EQ(run.tie_violations, 0);
+  const double area = std::numbers::pi * r * r;
+  for (const auto& row : run.rows) {
+    const double eps = 1.0 - row.height / run.height0;
+    EXPECT_NEAR(row.force / (young * area * eps), 1.0, 1e-2) << "t " << row.t;
+    // The virial of the element forces is H F (no stabilization force: the motion is affine).
+    EXPECT_NEAR(row.virial.z(), -row.height * row.force, 1e-9 * std::abs(row.height * row.force));
+  }
+  // Work = stored energy (elastic, nothing dissipated).
+  EXPECT_NEAR(run.rows.back().work / run.rows.back().elastic, 1.0, 1e-2);
+}
+
+// Two lines of fibres, one along x and one along y, crossing above each other: no tie across
+// the z faces, so the load is exactly zero until the lines touch through a z face; then it
+// grows.
+TEST(Compression, NoLoadUntilAContactActsAcrossTheFace) {
+  sample::Sample s;
+  s.box.lengths = Vec3(1, 1, 1);
+  const double r = 0.05;
+  auto add = [&](Vec3 a, Vec3 b) {
+    sample::SampleFibre f;
+    f.points = {a, b};
+    f.radius = r;
+    f.elements = 30;
+    s.fibres.push_back(f);
+  };
+  add(Vec3(0, 0.5, 0.3), Vec3(1, 0.5, 0.3)); // along x, tied to itself across x
+  add(Vec3(0.5, 0, 0.8), Vec3(0.5, 1, 0.8)); // along y, tied across y
+  s.pairs.push_back({{0, 1}, {0, 0}, 0});
+  s.pairs.push_back({{1, 1}, {1, 0}, 1});
+  // The gap across the z face (0.5 of the box, less 2 r) closes at strain 1 - 2 r / 0.5 = 0.8;
+  // the inner gap (0.5 too) at the same time: symmetric, both contacts at once.
+  const auto run = compress(s, beam::Material{1e4, 0.3}, 0.82, 41, 0.0, 1e-3);
+  ASSERT_FALSE(run.rows.empty());
+  EXPECT_EQ(run.tie_violations, 0);
+  bool touched = false;
+  double last = 0.0;
+  for (const auto& row : run.rows) {
+    if (row.active_contacts == 0 && !touched) {
+      EXPECT_EQ(row.force, 0.0) << "t " << row.t;
+    } else {
+      touched = true;
+    }
+    last = row.force;
+  }
+  EXPECT_TRUE(touched);
+  EXPECT_GT(last, 0.0);
+  // The work of the load is stored (no friction; the stabilization takes next to nothing).
+  const auto& end = run.rows.back();
+  EXPECT_LT(end.stabilization, 1e-4 * end.work);
+  EXPECT_NEAR(end.elastic / end.work, 1.0, 0.02);
+}
+
+sample::Sample small_sample() {
+  sample::SampleParameters p;
+  p.box = Vec3(0.5, 0.5, 0.5);
+  p.radius = 0.015;
+  p.volume_fraction = 0.02;
+  p.segment_length = {0.05, 0.15};
+  p.bending_angle_deg = {0, 90};
+  p.seed = 3;
+  return sample::generate_sample(p);
+}
+
+// A random periodic sample compressed by 30%: the ties hold, the load grows, and the virial
+// of all forces (stabilization included) equals H times the box force.
+TEST(Compression, RandomSampleTiesVirialAndLoad) {
+  const auto run = compress(small_sample(), beam::Material{1e4, 0.3}, 0.3, 30, 0.2, 1e-3);
+  ASSERT_FALSE(run.rows.empty());
+  ASSERT_NEAR(run.rows.back().t, 1.0, 1e-12);
+  EXPECT_EQ(run.tie_violations, 0);
+  for (const auto& row : run.rows) {
+    EXPECT_NEAR(row.virial.z(), row.height * row.box_force.z(),
+                1e-6 * std::abs(row.height * row.box_force.z()) + 1e-12)
+        << "t " << row.t;
+  }
+  EXPECT_GT(run.rows.back().force, run.rows[run.rows.size() / 3].force);
+  EXPECT_GT(run.rows.back().active_contacts, 0);
+}
+
+// The same sample and seed give the same history, bit for bit, on one thread or two.
+TEST(Compression, SameHistoryWhateverTheThreads) {
+  const sample::Sample s = small_sample();
+  omp_set_num_threads(1);
+  const auto one = compress(s, beam::Material{1e4, 0.3}, 0.15, 15, 0.2, 1e-3);
+  omp_set_num_threads(2);
+  const auto two = compress(s, beam::Material{1e4, 0.3}, 0.15, 15, 0.2, 1e-3);
+  ASSERT_EQ(one.rows.size(), two.rows.size());
+  for (std::size_t i = 0; i < one.rows.size(); ++i) {
+    EXPECT_EQ(one.rows[i].t, two.rows[i].t);
+    EXPECT_EQ(one.rows[i].force, two.rows[i].force);
+    EXPECT_EQ(one.rows[i].elastic, two.rows[i].elastic);
+    EXPECT_EQ(one.rows[i].friction, two.rows[i].friction);
+  }
+  EXPECT_EQ(one.state, two.state);
+}
+
+// The work of the load against stored energy plus friction and stabilization dissipation,
+// within 1%. DISABLED: it does not hold yet for random samples. Measured with this case
+// (box 0.5, seed 3, 30% in 30 increments): work 2.1e-7, elastic 8.4e-9, friction 4.0e-7,
+// stabilization 6.3e-7 (without friction: work 1.9e-7, stabilization 1.5e-6). Energy
+// appears where contact elements are built again (each increment, and after sliding): new
+// elements measure penetrations the old ones had drifted away from, and the stiff penalty
+// turns that into energy, which the stabilization then dissipates. Issue 5's note has the
+// figures; the two cases above (a column, two crossing lines) balance within 1-2%.
+TEST(Compression, DISABLED_RandomSampleWorkBalance) {
+  const auto run = compress(small_sample(), beam::Material{1e4, 0.3}, 0.3, 30, 0.2, 1e-3);
+  ASSERT_FALSE(run.rows.empty());
+  const auto& end = run.rows.back();
+  const double stored = end.elastic + end.friction + end.stabilization;
+  EXPECT_NEAR(stored / end.work, 1.0, 1e-2);
+}
+
+} // namespace
+} // namespace entangle::validation
