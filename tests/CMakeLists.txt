@@ -20,10 +20,13 @@ add_subdirectory(cli)
 # Every example case runs to completion (CI runs them); their physics is checked by the
 # validation tests.
 file(GLOB example_cases CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.yaml)
+# The compression example runs to 0.5% here (its whole 90% is a long run).
+set(example_compression_args --set compression.strain=0.005 --set compression.increments=20)
 foreach(example ${example_cases})
   get_filename_component(example_name ${example} NAME_WE)
   add_test(NAME example_${example_name}
-    COMMAND entangle run ${example} -o ${CMAKE_CURRENT_BINARY_DIR}/examples/${example_name} -q)
+    COMMAND entangle run ${example} -o ${CMAKE_CURRENT_BINARY_DIR}/examples/${example_name} -q
+            ${example_${example_name}_args})
   set_tests_properties(example_${example_name} PROPERTIES LABELS validation)
 endforeach()
 

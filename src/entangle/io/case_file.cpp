@@ -292,8 +292,7 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
 }
 
 void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has_increments) {
-  node.expect_keys({"axis", "strain", "lateral", "increments", "stabilization", "checkpoint_every",
-                    "checkpoint_keep"});
+  node.expect_keys({"axis", "strain", "lateral", "increments", "stabilization"});
   if (!spec.sample)
     node.fail("a compression test needs a periodic sample: give a sample: block (generated or "
               "from a file)");
@@ -315,10 +314,6 @@ void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has
     spec.loading.increments = 200;
   }
   c.stabilization = node.get_double("stabilization", c.stabilization, Range::non_negative());
-  c.checkpoint_every =
-      static_cast<int>(node.get_int("checkpoint_every", c.checkpoint_every, Range::closed(0, 1e9)));
-  c.checkpoint_keep =
-      static_cast<int>(node.get_int("checkpoint_keep", c.checkpoint_keep, Range::closed(1, 1000)));
   spec.compression = c;
 }
 
@@ -507,8 +502,6 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["strain"] = number(c.strain);
     n["lateral"] = c.lateral;
     n["stabilization"] = number(c.stabilization);
-    n["checkpoint_every"] = c.checkpoint_every;
-    n["checkpoint_keep"] = c.checkpoint_keep;
     root["compression"] = n;
   }
   if (spec.contact.enabled) {

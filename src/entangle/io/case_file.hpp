@@ -51,8 +51,6 @@ struct CompressionSpec {
   double strain = 0.9;              ///< final nominal strain, 1 - H / H0
   std::string lateral = "confined"; ///< lateral box sides held
   double stabilization = 1e-3;      ///< viscosity in units of E I / H0^4 (0: none)
-  int checkpoint_every = 10;        ///< increments between checkpoints (0: none)
-  int checkpoint_keep = 3;          ///< checkpoints kept
 };
 
 /// A whole case, resolved (every default filled in).
