@@ -348,22 +348,4 @@ void FibreProblem::commit(const VecX& u, double t) {
   load_factor_ = t;
 }
 
-void FibreProblem::restore(const VecX& state, double t, double stabilization_work) {
-  state_ = state;
-  increment_start_ = state;
-  t_start_ = t;
-  load_factor_ = t;
-  stabilization_work_ = stabilization_work;
-  external_force_ = boundary_.external_force(t, model_.n_dofs());
-  if (contact_) build_assembler();
-  Pass pass;
-  pass.contact_out = contact_ ? &contact_outputs_ : nullptr;
-  pass.virial = true;
-  assemble(state_, t, internal_force_, pass);
-  beam_energy_ = pass.beam_energy;
-  energy_ = pass.beam_energy + pass.contact_energy;
-  box_force_ = pass.box_force;
-  virial_ = pass.virial_sum;
-}
-
 } // namespace entangle::model

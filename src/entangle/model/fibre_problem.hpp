@@ -86,10 +86,6 @@ public:
   /// Work of the stabilization forces, accumulated over the committed increments.
   double stabilization_work() const { return stabilization_work_; }
 
-  /// Restores the committed state of a checkpoint (state, load factor, accumulated work);
-  /// the contact set is restored through contact().
-  void restore(const VecX& state, double t, double stabilization_work);
-
   const FibreModel& model() const { return model_; }
   const BoundaryConditions& boundary() const { return boundary_; }
 
