@@ -530,3 +530,63 @@ TEST_F(CliTest, PlotSampleWritesAPicture) {
   EXPECT_EQ(png.substr(1, 3), "PNG");
   EXPECT_EQ(run("plot sample nowhere").exit_code, 2);
 }
+
+namespace {
+
+// A small compression case: a periodic sample compressed a little along z.
+const std::string kCompressionCase = R"(material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
+sample:
+  box: [0.5, 0.5, 0.5]
+  radius: 0.015
+  volume_fraction: 0.02
+  bending_angle_deg: [0, 90]
+  seed: 3
+contact: {friction: 0.2}
+compression: {axis: z, strain: 0.05, increments: 5}
+)";
+
+TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
+  write("case.yaml", kCompressionCase);
+  const Result r = run("run case.yaml -o out --threads 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const fs::path out = path("out");
+  const std::vector<std::string> history = lines_of(read_file(out / "history.csv"));
+  ASSERT_GE(history.size(), 6u) << "a header and at least 5 increments";
+  EXPECT_EQ(history[0],
+            "increment,load_factor,strain,box_height,volume_fraction,volume_fraction_actual,"
+            "force,stress,newton_iterations,residual,active_contacts,contact_zones,"
+            "max_penetration,friction_dissipation,stabilization_energy,elastic_energy,"
+            "external_work,cutbacks,wall_time");
+  // The last row: strain 0.05, box height 0.475, nominal volume fraction phi0 / 0.95.
+  std::vector<double> last;
+  std::stringstream row(history.back());
+  for (std::string cell; std::getline(row, cell, ',');) last.push_back(std::stod(cell));
+  ASSERT_EQ(last.size(), 19u);
+  EXPECT_DOUBLE_EQ(last[1], 1.0);
+  EXPECT_NEAR(last[2], 0.05, 1e-12);
+  EXPECT_NEAR(last[3], 0.475, 1e-12);
+  std::vector<double> first;
+  std::stringstream row1(history[1]);
+  for (std::string cell; std::getline(row1, cell, ',');) first.push_back(std::stod(cell));
+  EXPECT_NEAR(last[4] / first[4], (1.0 - first[2]) / 0.95, 1e-9) << "phi = phi0 H0 / H";
+  EXPECT_NEAR(last[7], last[6] / 0.25, 1e-9 * std::abs(last[6])) << "stress = force / area";
+  // The box, as compressed, for ParaView.
+  ASSERT_TRUE(fs::is_regular_file(out / "box.vtp"));
+  EXPECT_NE(read_file(out / "box.vtp").find("0.475"), std::string::npos);
+  EXPECT_NE(read_file(out / "box.pvd").find("vtk/box_000000.vtp"), std::string::npos);
+  // The resolved case has the compression block and runs again.
+  EXPECT_NE(read_file(out / "case.resolved.yaml").find("compression:"), std::string::npos);
+  EXPECT_EQ(run("check out/case.resolved.yaml").exit_code, 0);
+}
+
+TEST_F(CliTest, CompressionNeedsASample) {
+  write("case.yaml", std::string(kTinyCase) + "compression: {strain: 0.5}\n");
+  const Result r = run("run case.yaml -o out");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("compression: a compression test needs a periodic sample"),
+            std::string::npos)
+      << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+} // namespace
