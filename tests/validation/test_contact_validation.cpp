@@ -228,7 +228,7 @@ TEST(ParallelFibres, PressedAlongTheirLength) {
   double pressure = 0.0;
   int active = 0;
   for (const auto& c : run.contacts) {
-    pressure += c.pressure * c.normal.z() * -1.0; // normals point from B (j) down to A (i)? or up
+    pressure += c.pressure * c.normal.z(); // vertical part; its sign depends on which is fibre i
     if (c.gap < 0) ++active;
   }
   EXPECT_NEAR(std::abs(pressure) / (per_node * (nb - 2)), 1.0, 1e-6);

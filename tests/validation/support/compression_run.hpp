@@ -1,7 +1,9 @@
 #pragma once
 // Harness for the compression validation cases: a periodic sample compressed along z through
 // the library's API, with the measures of every converged increment.
+#include <algorithm>
 #include <cmath>
+#include <limits>
 #include <numbers>
 #include <vector>
 
@@ -42,7 +44,8 @@ inline CompressionRun compress(const sample::Sample& sample, const beam::Materia
   // a random sample by about 20 here: off in these checks of the load's bookkeeping.
   parameters.follow_slip = 0.0;
   model::FibreProblem problem(model, boundary, parameters);
-  double r = model.fibres()[0].radius;
+  double r = std::numeric_limits<double>::infinity(); // the thinnest, as the run does
+  for (const auto& f : model.fibres()) r = std::min(r, f.radius);
   const double h0 = sample.box.lengths.z();
   problem.set_stabilization(stabilization * material.young_modulus * std::numbers::pi *
                             std::pow(r, 4) / (4.0 * std::pow(h0, 4)));
