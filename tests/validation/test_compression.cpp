@@ -129,20 +129,21 @@ TEST(Compression, SameHistoryWhateverTheThreads) {
   EXPECT_EQ(one.state, two.state);
 }
 
-// The work of the load against stored energy plus friction and stabilization dissipation,
-// within 1%. DISABLED: it does not hold yet for random samples. Measured with this case
-// (box 0.5, seed 3, 30% in 30 increments): work 2.1e-7, elastic 8.4e-9, friction 4.0e-7,
-// stabilization 6.3e-7 (without friction: work 1.9e-7, stabilization 1.5e-6). Energy
-// appears where contact elements are built again (each increment, and after sliding): new
-// elements measure penetrations the old ones had drifted away from, and the stiff penalty
-// turns that into energy, which the stabilization then dissipates. Issue 5's note has the
-// figures; the two cases above (a column, two crossing lines) balance within 1-2%.
-TEST(Compression, DISABLED_RandomSampleWorkBalance) {
-  const auto run = compress(small_sample(), beam::Material{1e4, 0.3}, 0.3, 30, 0.2, 1e-3);
+// The work of the load (trapezoid rule on the load against the height) against stored
+// energy plus friction and stabilization dissipation, within 1%, on a random sample
+// compressed by 60% in 60 increments (measured: 1.0068, with the stabilization 0.9% of the
+// work). Before the contacts percolate the load is almost all viscous and the sums are tiny
+// (at 30% the same sample balances within 3%, the trapezoid rule's first step, from a load
+// of 0 to the viscous one, weighing in).
+TEST(Compression, RandomSampleWorkBalance) {
+  const auto run = compress(small_sample(), beam::Material{1e4, 0.3}, 0.6, 60, 0.2, 1e-3);
   ASSERT_FALSE(run.rows.empty());
+  ASSERT_NEAR(run.rows.back().t, 1.0, 1e-12);
   const auto& end = run.rows.back();
   const double stored = end.elastic + end.friction + end.stabilization;
   EXPECT_NEAR(stored / end.work, 1.0, 1e-2);
+  EXPECT_GT(end.elastic, 0.5 * end.work); // the work goes into the fibres, not the viscosity
+  EXPECT_LT(end.stabilization, 0.02 * end.work);
 }
 
 } // namespace

@@ -142,7 +142,7 @@ bool ContactSet::adapt(const std::vector<ContactOutput>& outputs) {
   return changed;
 }
 
-std::optional<std::string>
+std::optional<ContactSet::MissedContact>
 ContactSet::missed_contact(const model::FibreModel& model, const VecX& state,
                            const std::optional<geometry::PeriodicBox>& box, double seen) const {
   const Detection detection = detect_contacts(model, state, box, parameters_.detection);
@@ -150,10 +150,11 @@ ContactSet::missed_contact(const model::FibreModel& model, const VecX& state,
   const double overlap = detection.deepest_overlap;
   const double limit = parameters_.max_penetration;
   if (overlap <= std::max(seen + limit, 2.0 * limit)) return std::nullopt;
-  return "fibres " + std::to_string(detection.overlap_fibre_i) + " and " +
-         std::to_string(detection.overlap_fibre_j) +
-         " overlap at the end of the increment beyond what its contact elements saw (by " +
-         std::to_string(overlap) + " radius)";
+  return MissedContact{overlap, "fibres " + std::to_string(detection.overlap_fibre_i) + " and " +
+                                   std::to_string(detection.overlap_fibre_j) +
+                                   " overlap at the end of the increment beyond what its "
+                                   "contact elements saw (by " +
+                                   std::to_string(overlap) + " radius)"};
 }
 
 bool ContactSet::follow(const model::FibreModel& model, const VecX& state,

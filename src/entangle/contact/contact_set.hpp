@@ -77,9 +77,13 @@ public:
   /// max_penetration, and deeper than twice max_penetration; or nothing. The elements of an
   /// increment are frozen at its start; fibres that came together unseen, or slid or rolled along
   /// one another, can overlap where no element looks.
-  std::optional<std::string> missed_contact(const model::FibreModel& model, const VecX& state,
-                                            const std::optional<geometry::PeriodicBox>& box,
-                                            double seen) const;
+  struct MissedContact {
+    double overlap = 0.0; ///< in radii of the thinner fibre
+    std::string description;
+  };
+  std::optional<MissedContact> missed_contact(const model::FibreModel& model, const VecX& state,
+                                              const std::optional<geometry::PeriodicBox>& box,
+                                              double seen) const;
   /// After convergence: when the particles of an element in contact have slid apart by more
   /// than `follow_slip` radii (tangentially to its normal) since it was built, the elements
   /// are built again from the converged `state` (rebuild: friction histories, penalties and

@@ -392,10 +392,28 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
         normal = (w * cross + (1.0 - w) * n_centroids).normalized();
       }
       if (ambiguous && normal.dot(*previous_normal) < 0.0) normal = -normal;
-      // The particles on the section borders, facing each other.
-      const Vec3 facing = d.dot(normal) > 0.0 ? d : Vec3(normal);
+      // The normal of the crossing regime is the common perpendicular of the two tangent
+      // lines; where their closest approach lies off the fibres (fibres at a small angle, or
+      // curved, away from where they cross) it measures the distance of the extended lines,
+      // a penetration where the fibres are apart. Never less than the two beam elements are
+      // apart: there the normal is the direction of the elements' closest approach.
       const auto [ki, ui] = ci.locate(si);
       const auto [kj, uj] = cj.locate(sj);
+      {
+        const auto closest = geometry::closest_points(ci.node(ki, 0), ci.node(ki + 1, 0),
+                                                      cj.node(kj, 0) + shift,
+                                                      cj.node(kj + 1, 0) + shift);
+        const double tolerance = 0.02 * std::min(r_i, r_j);
+        if (!ambiguous && closest.distance > std::max(r_i, r_j) &&
+            d.dot(normal) < closest.distance - tolerance) {
+          const Vec3 pi = ci.node(ki, 0) + closest.s * (ci.node(ki + 1, 0) - ci.node(ki, 0));
+          const Vec3 pj = cj.node(kj, 0) + shift +
+                          closest.t * (cj.node(kj + 1, 0) - cj.node(kj, 0));
+          normal = (pi - pj) / closest.distance;
+        }
+      }
+      // The particles on the section borders, facing each other.
+      const Vec3 facing = d.dot(normal) > 0.0 ? d : Vec3(normal);
       const auto pi = border_particle(ci.at(si, 3), ci.at(si, 6), -facing, r_i);
       const auto pj = border_particle(cj.at(sj, 3), cj.at(sj, 6), facing, r_j);
       ContactElementGeometry g;

@@ -136,15 +136,21 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
     seen = std::max(seen, -outputs[k].gap / contact_->contacts()[k].radius);
   if (const auto missed = contact_->missed_contact(model_, x, box(t), seen)) {
     // Contact elements built again where the fibres are now, and the increment solved again;
-    // if a few rounds do not settle it, the step is too long.
+    // if a few rounds do not settle it and the overlap grew, the step is too long. An overlap
+    // that the elements built at the converged state hold where it was is no missed contact
+    // (the overlap is measured on the element chords, the elements' gaps at their points, a
+    // radius apart on curved fibres): no shorter step would remove it.
+    if (redetections_ == 0) first_missed_overlap_ = missed->overlap;
     if (redetections_ < kMaxRedetections) {
       ++redetections_;
       contact_->build(model_, x, box(t));
       build_assembler();
       return Verdict::redo;
     }
-    rejection_ = *missed;
-    return Verdict::reject;
+    if (missed->overlap > first_missed_overlap_ + contact_->parameters().max_penetration) {
+      rejection_ = missed->description;
+      return Verdict::reject;
+    }
   }
   return Verdict::accept;
 }

@@ -49,7 +49,10 @@ public:
   /// elements missed: where a new detection at the converged state finds fibres
   /// interpenetrating by more than twice the allowed penetration, the elements are built
   /// again there and the increment solved again (redo), up to kMaxRedetections times; then
-  /// the increment is rejected (the step is cut back).
+  /// the increment is rejected (the step is cut back) if the overlap has grown by more than
+  /// the allowed penetration since the first check, and accepted if not (elements built at
+  /// the converged state that still leave it are measuring it differently: a shorter step
+  /// would not change that).
   Verdict adapt(const VecX& u, double t) override;
   static constexpr int kMaxRedetections = 3;
   std::string rejection() const override { return rejection_; }
@@ -124,6 +127,7 @@ private:
   double viscosity_ = 0.0;
   std::string rejection_;
   int redetections_ = 0; ///< in this increment
+  double first_missed_overlap_ = 0.0; ///< the overlap that started them
 
   VecX weight_; ///< stabilization weight of every global unknown (0 where prescribed)
 

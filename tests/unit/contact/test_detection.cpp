@@ -97,6 +97,30 @@ TEST(Detection, ParallelFibresGiveALongZoneWithCentroidNormals) {
   EXPECT_GE(inside, 20);
 }
 
+// Two fibres at 24 degrees (the blended regime of seed 3.4), apart by half a radius where
+// they are closest, in parallel planes 0.3 r apart: the common perpendicular of their lines
+// (the tangents' cross product) is nearly normal to those planes, and their lines meet that
+// far from each other only beyond the fibres' ends. Along that normal the surfaces would
+// overlap by 1.7 r; no element may see a penetration where the fibres are apart.
+TEST(Detection, FibresAtASmallAngleApartAreNotSeenAsPenetrating) {
+  const double r = 0.01;
+  const double angle = 24.0 * pi / 180.0;
+  const Vec3 start_j(0, 2.5 * r, 0.3 * r);
+  const Vec3 end_j = start_j + 0.3 * Vec3(std::cos(angle), std::sin(angle), 0);
+  const model::FibreModel model(
+      {{{Vec3(0, 0, 0), Vec3(0.3, 0, 0)}, 30, r}, {{start_j, end_j}, 30, r}}, beam::Material{});
+  const Detection d = detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{});
+  ASSERT_EQ(d.zones.size(), 1u);
+  ASSERT_FALSE(d.elements.empty());
+  expect_well_formed(model, d);
+  // The surfaces' distance at the closest approach (fibre j's start over fibre i).
+  const double apart = std::hypot(2.5 * r, 0.3 * r) - 2.0 * r;
+  for (const auto& g : d.elements) EXPECT_GE(gap_of(model, g), apart - 0.02 * r);
+  // And they still see the fibres close: points a radius apart along a gap that opens at
+  // sin(24 deg) per length are within half of that of the closest approach.
+  EXPECT_LT(smallest_gap(model, d), apart + 0.5 * std::sin(angle) * r);
+}
+
 TEST(Detection, FibreWrappedAroundAnother) {
   // B wraps half-way around A's axis (the z axis) at a distance 2r + gap: A's axis lies in
   // the normal plane of the intermediate geometry.
