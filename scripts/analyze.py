@@ -879,8 +879,9 @@ def _ref_line(ax, x0, x1, y0, slope, text, **kw):
     """A line of the given log-log slope through (x0, y0), to x1."""
     xs = np.array([x0, x1])
     ax.plot(xs, y0 * (xs / x0) ** slope, color="k", lw=1.2, **kw)
-    ax.annotate(text, (xs[1], y0 * (xs[1] / x0) ** slope), fontsize=9,
-                textcoords="offset points", xytext=(4, 0))
+    xm = math.sqrt(x0 * x1)
+    ax.annotate(text, (xm, y0 * (xm / x0) ** slope), fontsize=9, ha="left", va="top",
+                textcoords="offset points", xytext=(6, -4))
 
 
 def _finish(fig, axes, title):
@@ -890,7 +891,10 @@ def _finish(fig, axes, title):
         if handles:
             ax.legend(fontsize=8, loc="best")
     fig.suptitle(title, fontsize=12)
-    fig.tight_layout(rect=(0, 0, 1, 0.95))
+    # fixed margins (tight_layout costs half the time of a figure)
+    wide = len(axes) > 1
+    fig.subplots_adjust(left=0.065 if wide else 0.09, right=0.98, bottom=0.1, top=0.88,
+                        wspace=0.22)
 
 
 def plot_loading(runs, order, colours, path):
@@ -1457,8 +1461,11 @@ def _clean(obj):
     return obj
 
 
-def analyze(outdir, reportdir=None, settings=None, configurations=True, log=print):
-    """Run the whole analysis; returns the fits.json content."""
+def analyze(outdir, reportdir=None, settings=None, configurations=True, log=print,
+            draw=True):
+    """Run the whole analysis; returns the fits.json content.  With
+    draw=False no PNG is drawn (fits.json and the report only);
+    configurations=False skips configurations.png only."""
     t0 = time.perf_counter()
     settings = dict(DEFAULT_SETTINGS, **(settings or {}))
     kind, runs, skipped, manifest = discover(outdir)
@@ -1510,6 +1517,8 @@ def analyze(outdir, reportdir=None, settings=None, configurations=True, log=prin
     figures = []
 
     def fig(name, caption, fn, *args):
+        if not draw:
+            return
         path = os.path.join(reportdir, name)
         fn(*args, path)
         plots[name] = dict(zip(("width", "height"), png_size(path)))
@@ -1525,7 +1534,7 @@ def analyze(outdir, reportdir=None, settings=None, configurations=True, log=prin
         "(seed Fig. 9)", plot_baudequin, runs, order, colours, per_run)
     fig("contacts.png", "Contact elements and contact zones against phi, log-log, with the "
         "2/3 line (seed Fig. 10)", plot_contacts, runs, order, colours, per_run)
-    if configurations:
+    if draw and configurations:
         path = os.path.join(reportdir, "configurations.png")
         plot_configurations(runs, path, log)
         plots["configurations.png"] = dict(zip(("width", "height"), png_size(path)))

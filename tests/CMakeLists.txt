@@ -33,3 +33,7 @@ endforeach()
 # The sample picture script (python3-matplotlib from Debian).
 add_test(NAME plot_sample_script COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/test_plot_sample.py)
 set_tests_properties(plot_sample_script PROPERTIES LABELS unit)
+
+# The analysis of compression runs and studies (numpy, scipy, matplotlib from Debian).
+add_test(NAME analyze_script COMMAND /usr/bin/python3 ${PROJECT_SOURCE_DIR}/scripts/test_analyze.py)
+set_tests_properties(analyze_script PROPERTIES LABELS unit)
