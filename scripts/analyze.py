@@ -78,6 +78,8 @@ STUDY_FORMAT = "entangle-study"
 PLOT_SIZE = (1000, 700)
 WIDE_PLOT_SIZE = (1400, 600)
 PANEL_PX = 320
+# configurations.png: at most this many samples (two panels each) per row.
+CONFIG_SAMPLES_PER_ROW = 3
 CONFIG_HEADER_PX = 60
 DPI = 100
 
@@ -376,8 +378,10 @@ def discover(outdir):
     """The runs of OUTDIR: ('run', [Run]) or ('study', [Run], skipped,
     manifest).  Raises AnalysisError if there is none."""
     outdir = os.path.abspath(outdir)
-    if not os.path.isdir(outdir):
+    if not os.path.exists(outdir):
         raise AnalysisError(f"{outdir}: no such folder")
+    if not os.path.isdir(outdir):
+        raise AnalysisError(f"{outdir}: not a folder (expected a run or a study folder)")
     if is_run_folder(outdir):
         return "run", [Run(outdir, os.path.basename(outdir.rstrip("/")) or outdir)], [], None
     skipped = []
@@ -433,6 +437,18 @@ def discover(outdir):
 # Fits
 # --------------------------------------------------------------------------
 
+def _exp(v):
+    """exp(v), or None where it overflows (a prefactor out of range)."""
+    try:
+        return math.exp(v)
+    except OverflowError:
+        return None
+
+
+def _times(a, b):
+    return a * b if a is not None and b is not None else None
+
+
 def _null_fit(key, reason, **extra):
     fit = {"law": LAWS[key], "exponent": None, "exponent_stderr": None, "prefactor": None,
            "range": None, "points": 0, "reason": reason}
@@ -450,6 +466,52 @@ def _agreement(value, stderr, ref, what="exponent"):
     if abs(d) <= 2.0:
         return f"agrees with {ref:.3g} within 2 stderr ({d:+.1f} stderr)"
     return f"differs from {ref:.3g} by {d:+.1f} stderr"
+
+
+def _loglog_core(key, X, Y, groups, ref_exponent):
+    """Least squares of Y = a_g + n X (one intercept per group, one slope):
+    the fit's numbers, or None if X has no spread within the groups."""
+    m = int(groups.max()) + 1
+    count = np.bincount(groups, minlength=m).astype(float)
+    xm = np.bincount(groups, X, minlength=m) / count
+    ym = np.bincount(groups, Y, minlength=m) / count
+    Xc = X - xm[groups]
+    Yc = Y - ym[groups]
+    sxx = float(Xc @ Xc)
+    if sxx <= 1e-300:
+        return None
+    n = len(X)
+    slope = float(Xc @ Yc / sxx)
+    icpt = ym - slope * xm
+    res = Yc - slope * Xc
+    ssr = float(res @ res)
+    sst = float(np.sum((Y - Y.mean()) ** 2))
+    dof = n - m - 1
+    s2 = ssr / dof if dof > 0 else None
+    se_slope = math.sqrt(s2 / sxx) if s2 is not None else None
+    se_icpt = (math.sqrt(s2 * (1.0 / n + xm[0] ** 2 / sxx))
+               if s2 is not None and m == 1 else None)
+    fit = {
+        "law": LAWS[key],
+        "exponent": slope,
+        "exponent_stderr": se_slope,
+        "prefactor": _exp(float(icpt.mean())),
+        "prefactor_stderr": _times(_exp(float(icpt[0])), se_icpt) if m == 1 else None,
+        "points": n,
+        "r2_log": 1.0 - ssr / sst if sst > 0 else None,
+        "rms_log_residual": math.sqrt(ssr / n),
+        "reason": None,
+    }
+    if m > 1:
+        fit["prefactors"] = [_exp(float(a)) for a in icpt]
+    if ref_exponent is not None:
+        la = np.bincount(groups, Y - ref_exponent * X, minlength=m) / count
+        r = Y - ref_exponent * X - la[groups]
+        fit["reference"] = {
+            "exponent": ref_exponent, "prefactor": _exp(float(la.mean())),
+            "rms_log_residual": math.sqrt(float(r @ r) / n)}
+        fit["agreement"] = _agreement(slope, se_slope, ref_exponent)
+    return fit
 
 
 def loglog_fit(key, xv, yv, strain, lo, hi, min_points, x_name, y_name, ref_exponent,
@@ -471,53 +533,33 @@ def loglog_fit(key, xv, yv, strain, lo, hi, min_points, x_name, y_name, ref_expo
                          points=n, **base), None
     X = np.log(xv[use])
     Y = np.log(yv[use])
-    xm = X.mean()
-    sxx = float(np.sum((X - xm) ** 2))
-    if sxx <= 1e-300:
+    fit = _loglog_core(key, X, Y, np.zeros(n, dtype=int), ref_exponent)
+    if fit is None:
         return _null_fit(key, "no spread in the variable over the range", points=n,
                          **base), None
-    slope = float(np.sum((X - xm) * (Y - Y.mean())) / sxx)
-    icpt = float(Y.mean() - slope * xm)
-    res = Y - (icpt + slope * X)
-    ssr = float(np.sum(res ** 2))
-    sst = float(np.sum((Y - Y.mean()) ** 2))
-    s2 = ssr / (n - 2) if n > 2 else float("nan")
-    se_slope = math.sqrt(s2 / sxx) if n > 2 else None
-    se_icpt = math.sqrt(s2 * (1.0 / n + xm * xm / sxx)) if n > 2 else None
-    fit = {
-        "law": LAWS[key],
-        "exponent": slope,
-        "exponent_stderr": se_slope,
-        "prefactor": math.exp(icpt),
-        "prefactor_stderr": math.exp(icpt) * se_icpt if se_icpt is not None else None,
-        "range": {"strain": [float(strain[use].min()), float(strain[use].max())],
-                  "x": [float(xv[use].min()), float(xv[use].max())]},
-        "points": n,
-        "r2_log": 1.0 - ssr / sst if sst > 0 else None,
-        "rms_log_residual": math.sqrt(ssr / n),
-        "reason": None,
-    }
+    fit["range"] = {"strain": [float(strain[use].min()), float(strain[use].max())],
+                    "x": [float(xv[use].min()), float(xv[use].max())]}
     fit.update(base)
-    if ref_exponent is not None:
-        la = float(np.mean(Y - ref_exponent * X))
-        fit["reference"] = {
-            "exponent": ref_exponent, "prefactor": math.exp(la),
-            "rms_log_residual": math.sqrt(float(np.mean((Y - ref_exponent * X - la) ** 2)))}
-        fit["agreement"] = _agreement(slope, se_slope, ref_exponent)
     return fit, (X, Y)
 
 
-def baudequin_fit(key, eps, force, lo, hi, min_points, free_exponent, notes=None):
-    """Nonlinear least squares of log F = b - p log(eps* - eps) over strain in
-    [lo, hi] (F > 0), with p = 3/2 fixed or free; eps* is searched in
-    (last strain fitted, EPS_STAR_MAX].  Standard errors from the covariance
-    s^2 (J^T J)^-1 of the log residuals.  Returns (fit, (eps, log F) used)."""
+def baudequin_fit(key, eps, force, lo, hi, min_points, free_exponent, notes=None,
+                  groups=None):
+    """Nonlinear least squares of log F = b_g - p log(eps* - eps) over strain
+    in [lo, hi] (F > 0), with p = 3/2 fixed or free, one b per group (one
+    group but for pooled fits); eps* is searched in (last strain fitted,
+    EPS_STAR_MAX].  Standard errors from the covariance s^2 (J^T J)^-1 of the
+    log residuals.  Returns (fit, (eps, log F) used)."""
     notes = list(notes or [])
+    if groups is None:
+        groups = np.zeros(len(eps), dtype=int)
     sel = np.isfinite(eps) & np.isfinite(force) & (eps >= lo - 1e-12) & (eps <= hi + 1e-12)
     nonpos = sel & (force <= 0)
     use = sel & ~nonpos
     n = int(use.sum())
-    k = 3 if free_exponent else 2
+    g = groups[use]
+    m = int(g.max()) + 1 if n else 1
+    k = m + (2 if free_exponent else 1)
     need = min_points + (k - 2)
     base = {"x": "eps* - eps", "y": "force", "requested_strain": [float(lo), float(hi)],
             "excluded_nonpositive": int(nonpos.sum()), "notes": notes,
@@ -531,33 +573,38 @@ def baudequin_fit(key, eps, force, lo, hi, min_points, free_exponent, notes=None
     emax = float(e.max())
     span = max(emax - float(e.min()), 1e-6)
     lo_star = emax + 1e-6 * max(1.0, span)
+    onehot = np.zeros((n, m))
+    onehot[np.arange(n), g] = 1.0
+    count = onehot.sum(axis=0)
 
     def linear_given(es):
-        """Best (b, p) or b for a given eps*: linear least squares."""
+        """Best (b_g..., p) for a given eps*: linear least squares."""
         L = np.log(es - e)
         if free_exponent:
-            A = np.column_stack([np.ones_like(L), -L])
+            A = np.column_stack([onehot, -L])
             sol, *_ = np.linalg.lstsq(A, Y, rcond=None)
             r = A @ sol - Y
             return float(r @ r), sol
-        b = float(np.mean(Y + 1.5 * L))
-        r = b - 1.5 * L - Y
-        return float(r @ r), np.array([b, 1.5])
+        b = (onehot.T @ (Y + 1.5 * L)) / count
+        r = b[g] - 1.5 * L - Y
+        return float(r @ r), b
 
     # start: a log-spaced scan of eps* - emax
     gaps = np.geomspace(1e-5 * max(1.0, span), EPS_STAR_MAX - emax, 200)
-    scan = [(linear_given(emax + g), emax + g) for g in gaps]
-    (ssr0, sol0), es0 = min(scan, key=lambda t: t[0][0])
+    scan = [(linear_given(emax + gap), emax + gap) for gap in gaps]
+    (_ssr0, sol0), es0 = min(scan, key=lambda t: t[0][0])
 
     def resid(q):
-        es = q[1]
-        p = q[2] if free_exponent else 1.5
-        return q[0] - p * np.log(es - e) - Y
+        p = q[m + 1] if free_exponent else 1.5
+        return q[:m][g] - p * np.log(q[m] - e) - Y
 
-    q0 = [sol0[0], es0] + ([sol0[1]] if free_exponent else [])
-    lb = [-np.inf, lo_star] + ([-np.inf] if free_exponent else [])
-    ub = [np.inf, EPS_STAR_MAX] + ([np.inf] if free_exponent else [])
-    q0[1] = min(max(q0[1], lo_star * (1 + 1e-12) + 1e-12), EPS_STAR_MAX)
+    q0 = list(sol0[:m]) + [min(max(es0, lo_star * (1 + 1e-12) + 1e-12), EPS_STAR_MAX)]
+    lb = [-np.inf] * m + [lo_star]
+    ub = [np.inf] * m + [EPS_STAR_MAX]
+    if free_exponent:
+        q0.append(sol0[m])
+        lb.append(-np.inf)
+        ub.append(np.inf)
     try:
         sol = optimize.least_squares(resid, q0, bounds=(lb, ub), x_scale="jac",
                                      xtol=1e-14, ftol=1e-14, gtol=1e-14, max_nfev=2000)
@@ -567,8 +614,8 @@ def baudequin_fit(key, eps, force, lo, hi, min_points, free_exponent, notes=None
     r = sol.fun
     ssr = float(r @ r)
     dof = n - k
-    at_bound = bool(np.isclose(q[1], lo_star, rtol=0, atol=1e-9 * max(1, span) + 1e-12)
-                    or np.isclose(q[1], EPS_STAR_MAX))
+    at_bound = bool(np.isclose(q[m], lo_star, rtol=0, atol=1e-9 * max(1, span) + 1e-12)
+                    or np.isclose(q[m], EPS_STAR_MAX))
     cov = None
     if dof > 0:
         J = sol.jac
@@ -582,23 +629,25 @@ def baudequin_fit(key, eps, force, lo, hi, min_points, free_exponent, notes=None
         notes.append("eps* at the bound of its search interval "
                      f"({lo_star:.6g}, {EPS_STAR_MAX:g}]: stderr not meaningful")
         se = [None] * k
-    p = float(q[2]) if free_exponent else 1.5
+    p = float(q[m + 1]) if free_exponent else 1.5
     sst = float(np.sum((Y - Y.mean()) ** 2))
     fit = {
         "law": LAWS[key],
         "exponent": -p,
-        "exponent_stderr": se[2] if free_exponent else None,
-        "prefactor": math.exp(q[0]),
-        "prefactor_stderr": math.exp(q[0]) * se[0] if se[0] is not None else None,
-        "eps_star": float(q[1]),
-        "eps_star_stderr": se[1],
+        "exponent_stderr": se[m + 1] if free_exponent else None,
+        "prefactor": _exp(float(np.mean(q[:m]))),
+        "prefactor_stderr": _times(_exp(float(q[0])), se[0]) if m == 1 else None,
+        "eps_star": float(q[m]),
+        "eps_star_stderr": se[m],
         "range": {"strain": [float(e.min()), emax],
-                  "x": [float(q[1] - emax), float(q[1] - e.min())]},
+                  "x": [float(q[m] - emax), float(q[m] - e.min())]},
         "points": n,
         "r2_log": 1.0 - ssr / sst if sst > 0 else None,
         "rms_log_residual": math.sqrt(ssr / n),
         "reason": None,
     }
+    if m > 1:
+        fit["prefactors"] = [_exp(float(b)) for b in q[:m]]
     base.pop("eps_star")
     base.pop("eps_star_stderr")
     fit.update(base)
@@ -694,25 +743,29 @@ def analyze_run(run, settings):
 
 
 def pooled_fit(key, pieces, settings):
-    """One fit of the points of several samples together."""
+    """One fit of the points of several samples together: a common exponent
+    (and eps*), one prefactor per sample (`prefactors`; `prefactor` is their
+    geometric mean)."""
     pieces = [p for p in pieces if p is not None]
     if not pieces:
         return _null_fit(key, "no sample has points for this fit")
+    groups = np.concatenate([np.full(len(p[0]), i, dtype=int) for i, p in enumerate(pieces)])
     if key.startswith("baudequin"):
         e = np.concatenate([p[0] for p in pieces])
         F = np.exp(np.concatenate([p[1] for p in pieces]))
         fit, _ = baudequin_fit(key, e, F, -np.inf, np.inf, settings["min_points"],
-                               key == "baudequin_free")
+                               key == "baudequin_free", groups=groups)
         fit["requested_strain"] = None
+        if fit.get("range"):
+            fit["range"]["strain"] = None
         return fit
-    X = np.exp(np.concatenate([p[0] for p in pieces]))
-    Y = np.exp(np.concatenate([p[1] for p in pieces]))
-    ref = PAPER[key]["exponent"]
-    dummy = np.zeros_like(X)
-    fit, _ = loglog_fit(key, X, Y, dummy, 0.0, 0.0, settings["min_points"], "", "", ref)
-    fit["requested_strain"] = None
-    if fit.get("range"):
-        fit["range"]["strain"] = None
+    X = np.concatenate([p[0] for p in pieces])
+    Y = np.concatenate([p[1] for p in pieces])
+    fit = _loglog_core(key, X, Y, groups, PAPER[key]["exponent"])
+    if fit is None:
+        return _null_fit(key, "no spread in the variable over the range", points=len(X))
+    fit["range"] = {"strain": None, "x": [float(np.exp(X.min())), float(np.exp(X.max()))]}
+    fit.update({"requested_strain": None, "excluded_nonpositive": 0, "notes": []})
     return fit
 
 
@@ -871,6 +924,9 @@ def _figure(size, ncols=1):
 
 
 def _label(run):
+    """Crimp and seed, or the sample's name where those do not tell runs apart."""
+    if getattr(run, "display", None):
+        return run.display
     seed = "?" if run.seed is None else run.seed
     return f"{run.crimp_label}, seed {seed}"
 
@@ -922,7 +978,7 @@ def plot_power_law(runs, order, colours, fits, settings, path):
         ax.loglog(r.x[pos], r.force[pos], label=_label(r), alpha=0.85, **kw)
         for key in ("power_law_low", "power_law_high"):
             f = fits[r.name][key]
-            if f.get("exponent") is not None:
+            if f.get("exponent") is not None and f.get("prefactor") is not None:
                 xs = np.array(f["range"]["x"])
                 ax.loglog(xs, f["prefactor"] * xs ** f["exponent"], color="k", lw=0.6,
                           ls="--", alpha=0.7)
@@ -952,7 +1008,7 @@ def plot_van_wyk(runs, order, colours, fits, path):
         pos = (u > 0) & (r.force > 0)
         axes[1].loglog(u[pos], r.force[pos], **kw)
         f = fits[r.name]["van_wyk"]
-        if f.get("exponent") is not None:
+        if f.get("exponent") is not None and f["reference"]["prefactor"] is not None:
             us = np.array(f["range"]["x"])
             k = f["reference"]["prefactor"]
             axes[0].plot(us, k * us, color="k", lw=0.6, ls="--", alpha=0.7)
@@ -982,7 +1038,7 @@ def plot_baudequin(runs, order, colours, fits, path):
         d = es - r.strain
         pos = (d > 0) & (r.force > 0)
         ax.loglog(d[pos], r.force[pos], label=f"{_label(r)}, {tag}", **kw)
-        if f.get("exponent") is not None:
+        if f.get("exponent") is not None and f.get("prefactor") is not None:
             ds = np.array(f["range"]["x"])
             ax.loglog(ds, f["prefactor"] * ds ** -1.5, color="k", lw=0.6, ls="--", alpha=0.7)
             if anchor is None:
@@ -1011,7 +1067,7 @@ def plot_contacts(runs, order, colours, fits, path):
             pos = n > 0
             ax.loglog(r.phi[pos], n[pos], label=_label(r), **kw)
             f = fits[r.name][key]
-            if f.get("exponent") is not None:
+            if f.get("exponent") is not None and f.get("prefactor") is not None:
                 ps = np.array(f["range"]["x"])
                 ax.loglog(ps, f["prefactor"] * ps ** f["exponent"], color="k", lw=0.6,
                           ls="--", alpha=0.7)
@@ -1028,14 +1084,19 @@ def plot_contacts(runs, order, colours, fits, path):
 
 
 def configurations_layout(runs):
-    """Rows: crimp groups; columns: initial and final of each sample."""
+    """Rows of samples: each crimp group (by amplitude) takes
+    ceil(k / CONFIG_SAMPLES_PER_ROW) rows; each sample two panels (initial,
+    final).  Returns (rows, number of rows, number of panel columns)."""
     groups = {}
     for r in runs:
         groups.setdefault(r.crimp_key, []).append(r)
-    keys = sorted(groups)
-    ncols = 2 * max(len(v) for v in groups.values())
-    return [sorted(groups[k], key=lambda r: (r.seed is None, r.seed, r.name)) for k in keys], \
-        len(keys), ncols
+    rows = []
+    for key in sorted(groups):
+        members = sorted(groups[key], key=lambda r: (r.seed is None, r.seed, r.name))
+        for i in range(0, len(members), CONFIG_SAMPLES_PER_ROW):
+            rows.append(members[i:i + CONFIG_SAMPLES_PER_ROW])
+    ncols = 2 * max(len(r) for r in rows)
+    return rows, len(rows), ncols
 
 
 def configurations_size(nrows, ncols):
@@ -1157,8 +1218,8 @@ def plot_configurations(runs, path, log):
                 _draw_fibres(ax, box, final, radii,
                              f"{_label(r)}: strain {r.strain_end:.3g}",
                              limits=np.array(box0, dtype=float))
-    fig.suptitle("Initial and final configurations (seed Fig. 6)\nrows: crimp "
-                 "(bending angle)", fontsize=11, y=1.0 - 0.1 * hfrac, va="top")
+    fig.suptitle("Initial and final configurations (seed Fig. 6)\nrows: by crimp "
+                 "(bending angle), then seed", fontsize=11, y=1.0 - 0.1 * hfrac, va="top")
     _save(fig, path)
     for n in notes:
         log(f"warning: {n}")
@@ -1476,6 +1537,10 @@ def analyze(outdir, reportdir=None, settings=None, configurations=True, log=prin
     if len(set(names)) != len(names):
         for r in runs:
             r.name = os.path.relpath(r.path, os.path.abspath(outdir))
+    labels = [_label(r) for r in runs]
+    if len(set(labels)) != len(labels):
+        for r in runs:
+            r.display = r.name
     per_run, used = {}, {}
     for r in runs:
         per_run[r.name], used[r.name] = analyze_run(r, settings)

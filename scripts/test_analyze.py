@@ -313,6 +313,36 @@ class Fits(unittest.TestCase):
         self.assertEqual(v["wall_time_s"], 0.5 * n)
 
 
+class Pooling(unittest.TestCase):
+    """The pooled fit has one prefactor per sample: samples on different parts
+    of the curve with prefactors 100 apart still give the common exponent
+    (one line through all the points would not)."""
+
+    def test_common_exponent_separate_prefactors(self):
+        rng = np.random.default_rng(5)
+        x1 = np.geomspace(0.1, 1.0, 60)
+        x2 = np.geomspace(1.0, 10.0, 60)
+        y1 = 1.0 * x1 ** 1.5 * noise(rng, 60, 0.02)
+        y2 = 0.01 * x2 ** 1.5 * noise(rng, 60, 0.02)
+        pieces = [(np.log(x1), np.log(y1)), (np.log(x2), np.log(y2))]
+        fit = analyze.pooled_fit("power_law_low", pieces, SETTINGS)
+        self.assertLessEqual(abs(fit["exponent"] - 1.5), 3.0 * fit["exponent_stderr"])
+        self.assertLess(fit["exponent_stderr"], 0.01)
+        self.assertLess(abs(math.log(fit["prefactors"][1] / 0.01)), 0.03)
+        naive = np.polyfit(np.log(np.concatenate([x1, x2])),
+                           np.log(np.concatenate([y1, y2])), 1)[0]
+        self.assertGreater(abs(naive - 1.5), 0.5)
+
+    def test_baudequin_common_eps_star(self):
+        rng = np.random.default_rng(6)
+        e = np.linspace(0.5, 0.9, 80)
+        pieces = [(e, np.log(law_baudequin(e, b) * noise(rng, 80, 0.02))) for b in (1e-4, 5e-3)]
+        fit = analyze.pooled_fit("baudequin_fixed", pieces, SETTINGS)
+        self.assertLessEqual(abs(fit["eps_star"] - 0.96), 3.0 * fit["eps_star_stderr"])
+        self.assertLess(fit["eps_star_stderr"], 0.01)
+        self.assertEqual(len(fit["prefactors"]), 2)
+
+
 class ShortRuns(unittest.TestCase):
     """Runs that stop early: what can be fitted is, the rest is null with a reason."""
 
@@ -429,6 +459,16 @@ class Study(unittest.TestCase):
             self.assertLess(abs(summary["exponent_mean"] - 1.5), 0.02)
         for s in res["samples"]:
             self.assert_schema_fits(s["fits"])
+
+    def test_pooled_prefactors(self):
+        # one prefactor per sample, as fitted on each alone (a common exponent)
+        by_name = {s["name"]: s for s in self.res["samples"]}
+        for g in self.res["crimps"]:
+            pooled = g["fits"]["power_law_low"]["pooled"]
+            own = [by_name[n]["fits"]["power_law_low"]["prefactor"] for n in g["samples"]]
+            self.assertEqual(len(pooled["prefactors"]), 2)
+            for a, b in zip(pooled["prefactors"], own):
+                self.assertLess(abs(math.log(a / b)), 0.03)
 
     def assert_schema_fits(self, fits):
         self.assertEqual(set(fits), set(analyze.FIT_KEYS))

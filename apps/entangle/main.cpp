@@ -37,8 +37,36 @@ std::string join_command_line(int argc, char** argv) {
   return s;
 }
 
-/// Renders OUTDIR/sample.json with scripts/plot_sample.py (matplotlib), found next to the
-/// sources this program was built from, or relative to the program.
+/// scripts/NAME next to the sources this program was built from, or relative to the
+/// program; empty if neither exists.
+std::filesystem::path find_script(const char* argv0, const std::string& name) {
+  namespace fs = std::filesystem;
+  std::vector<fs::path> candidates{fs::path(ENTANGLE_SOURCE_DIR) / "scripts" / name};
+  std::error_code ec;
+  const fs::path self = fs::canonical(fs::path(argv0), ec);
+  if (!ec) candidates.push_back(self.parent_path() / "../../../scripts" / name);
+  fs::path script;
+  for (const auto& c : candidates)
+    if (fs::is_regular_file(c)) script = c;
+  return script;
+}
+
+/// `text` quoted for the shell.
+std::string shell_quote(const std::string& text) {
+  std::string q = "'";
+  for (char c : text) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
+  return q + "'";
+}
+
+/// Debian's interpreter has matplotlib (python3-matplotlib); another python3 on PATH may not.
+std::string python_interpreter() {
+  return std::filesystem::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
+}
+
+/// The exit status of a std::system() call.
+int exit_code_of(int status) { return WIFEXITED(status) ? WEXITSTATUS(status) : 1; }
+
+/// Renders OUTDIR/sample.json with scripts/plot_sample.py (matplotlib).
 int plot_sample(const char* argv0, const std::string& folder, std::string png, int size) {
   namespace fs = std::filesystem;
   const fs::path json = fs::path(folder) / "sample.json";
@@ -47,31 +75,42 @@ int plot_sample(const char* argv0, const std::string& folder, std::string png, i
                  json.c_str());
     return kExitInput;
   }
-  std::vector<fs::path> candidates{fs::path(ENTANGLE_SOURCE_DIR) / "scripts" / "plot_sample.py"};
-  std::error_code ec;
-  const fs::path self = fs::canonical(fs::path(argv0), ec);
-  if (!ec) candidates.push_back(self.parent_path() / "../../../scripts/plot_sample.py");
-  fs::path script;
-  for (const auto& c : candidates)
-    if (fs::is_regular_file(c)) script = c;
+  const fs::path script = find_script(argv0, "plot_sample.py");
   if (script.empty()) {
     std::fprintf(stderr, "error: scripts/plot_sample.py not found\n");
     return 1;
   }
-  // Debian's interpreter has matplotlib (python3-matplotlib); another python3 on PATH may not.
-  const std::string python = fs::exists("/usr/bin/python3") ? "/usr/bin/python3" : "python3";
   if (png.empty()) png = (fs::path(folder) / "sample.png").string();
-  auto quote = [](const std::string& text) {
-    std::string q = "'";
-    for (char c : text) q += c == '\'' ? std::string("'\\''") : std::string(1, c);
-    return q + "'";
-  };
-  const std::string command = python + " " + quote(script.string()) + " " + quote(json.string()) +
-                              " -o " + quote(png) + " --size " + std::to_string(size);
+  const std::string command = python_interpreter() + " " + shell_quote(script.string()) + " " +
+                              shell_quote(json.string()) + " -o " + shell_quote(png) +
+                              " --size " + std::to_string(size);
   const int status = std::system(command.c_str());
-  if (status != 0) return WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+  if (status != 0) return exit_code_of(status);
   std::fprintf(stderr, "written: %s\n", png.c_str());
   return 0;
+}
+
+/// Fits the seed's power laws to a run or a study folder with scripts/analyze.py (numpy,
+/// scipy, matplotlib): fits.json, figures and a report in REPORTDIR (default FOLDER/analysis).
+/// A folder that is not a run or a study: the script's one-line error, exit code 2.
+int analyze(const char* argv0, const std::string& folder, const std::string& report_dir,
+            bool quiet) {
+  namespace fs = std::filesystem;
+  if (!fs::is_directory(folder)) {
+    std::fprintf(stderr, "error: %s: no such folder\n", folder.c_str());
+    return kExitInput;
+  }
+  const fs::path script = find_script(argv0, "analyze.py");
+  if (script.empty()) {
+    std::fprintf(stderr, "error: scripts/analyze.py not found\n");
+    return 1;
+  }
+  std::string command = python_interpreter() + " " + shell_quote(script.string()) + " " +
+                        shell_quote(folder);
+  if (!report_dir.empty()) command += " -o " + shell_quote(report_dir);
+  if (quiet) command += " -q";
+  const int status = std::system(command.c_str());
+  return status == 0 ? 0 : exit_code_of(status);
 }
 
 std::string format_eta(double seconds) {
@@ -125,6 +164,12 @@ int main(int argc, char** argv) {
   plot->add_option("folder", plot_dir, "An output folder holding sample.json")->required();
   plot->add_option("-o,--output", plot_png, "PNG file (default: FOLDER/sample.png)");
   plot->add_option("--size", plot_size, "Image size in pixels")->check(CLI::Range(64, 10000));
+  CLI::App* analyze_cmd = app.add_subcommand(
+      "analyze", "Fit the seed's power laws to a run or a study: entangle analyze OUTDIR");
+  std::string analyze_dir;
+  std::string analyze_out;
+  analyze_cmd->add_option("folder", analyze_dir, "A run folder or a study folder")->required();
+  analyze_cmd->add_option("-o,--output", analyze_out, "Report folder (default: FOLDER/analysis)");
 
   try {
     app.parse(argc, argv);
@@ -141,6 +186,7 @@ int main(int argc, char** argv) {
                           : (verbose ? spdlog::level::debug : spdlog::level::info));
 
   if (plot->parsed()) return plot_sample(argv[0], plot_dir, plot_png, plot_size);
+  if (analyze_cmd->parsed()) return analyze(argv[0], analyze_dir, analyze_out, quiet);
 
   entangle::io::CaseSpec spec;
   try {

@@ -589,4 +589,38 @@ TEST_F(CliTest, CompressionNeedsASample) {
   EXPECT_FALSE(fs::exists(path("out")));
 }
 
+// `entangle analyze` on a short compression run: fits.json, the report and the figures; the
+// fits beyond what the run reached are null with their reason. A folder that is not a run or
+// a study: one line, exit code 2.
+TEST_F(CliTest, AnalyzeACompressionRun) {
+  if (std::system("/usr/bin/python3 -c 'import matplotlib, scipy' >/dev/null 2>&1") != 0)
+    GTEST_SKIP() << "Debian's python3-matplotlib or python3-scipy is not installed";
+  write("case.yaml", kCompressionCase);
+  ASSERT_EQ(run("run case.yaml -o out --threads 1 -q").exit_code, 0);
+  const Result r = run("analyze out -o report -q");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto fits = nlohmann::json::parse(read_file(path("report") / "fits.json"));
+  EXPECT_EQ(fits["format"], "entangle-analysis");
+  EXPECT_EQ(fits["kind"], "run");
+  ASSERT_EQ(fits["samples"].size(), 1u);
+  const auto& sample = fits["samples"][0];
+  EXPECT_EQ(sample["seed"], 3);
+  EXPECT_EQ(sample["crimp"]["amplitude_deg"], 90.0);
+  EXPECT_TRUE(sample["fits"]["power_law_high"]["exponent"].is_null());
+  EXPECT_NE(sample["fits"]["power_law_high"]["reason"].get<std::string>().find("not beyond"),
+            std::string::npos);
+  for (const char* name : {"report.md", "report.html", "loading_curves.png", "power_law.png",
+                           "van_wyk.png", "baudequin.png", "contacts.png", "configurations.png"})
+    EXPECT_TRUE(fs::is_regular_file(path("report") / name)) << name;
+
+  fs::create_directories(path("empty"));
+  const Result e = run("analyze empty");
+  EXPECT_EQ(e.exit_code, 2);
+  expect_one_line(e.err);
+  EXPECT_NE(e.err.find("not a run folder"), std::string::npos) << e.err;
+  const Result n = run("analyze nowhere");
+  EXPECT_EQ(n.exit_code, 2);
+  expect_one_line(n.err);
+}
+
 } // namespace
