@@ -314,7 +314,8 @@ class Run:
                               "sample.json: crimp unknown")
         seed = sample_case.get("seed", (self.sample or {}).get("seed", self.metadata.get("seed")))
         self.seed = seed if isinstance(seed, int) else None
-        comp = self.case.get("compression") if isinstance(self.case.get("compression"), dict) else {}
+        comp = self.case.get("compression")
+        comp = comp if isinstance(comp, dict) else {}
         self.strain_target = comp.get("strain") if isinstance(comp.get("strain"), (int, float)) \
             else None
         self.axis = comp.get("axis", "z") if comp.get("axis") in ("x", "y", "z") else "z"
@@ -850,7 +851,11 @@ def solver_stats(run):
 def run_parameters(run):
     """The case parameters that matter to the comparison."""
     c = run.case
-    get = lambda sec, key: (c.get(sec) or {}).get(key) if isinstance(c.get(sec), dict) else None  # noqa: E731
+
+    def get(section, key):
+        block = c.get(section)
+        return block.get(key) if isinstance(block, dict) else None
+
     st = run.stats or {}
     crimp = st.get("crimp") if isinstance(st.get("crimp"), dict) else {}
     return {

@@ -589,6 +589,12 @@ class Errors(unittest.TestCase):
         self.assert_input_error(self.run_script(os.path.join(self.tmp, "nope")),
                                 "no such folder")
 
+    def test_a_file(self):
+        path = os.path.join(self.tmp, "history.csv")
+        with open(path, "w") as f:
+            f.write("strain\n")
+        self.assert_input_error(self.run_script(path), "not a folder")
+
     def test_not_a_compression_run(self):
         folder = os.path.join(self.tmp, "cantilever")
         os.makedirs(folder)
