@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace entangle::contact {
 
@@ -200,6 +201,27 @@ void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
   }
   committed_zones_ = zones_;
   committed_contacts_ = contacts_;
+}
+
+ContactSetState ContactSet::committed_state() const {
+  return {committed_contacts_, committed_zones_, active_contacts_, active_zones_, max_penetration_,
+          dissipation_};
+}
+
+void ContactSet::restore(const ContactSetState& state) {
+  for (const auto& c : state.contacts)
+    if (c.geometry.zone < 0 || c.geometry.zone >= static_cast<int>(state.zones.size()))
+      throw std::invalid_argument("contact set: an element names zone " +
+                                  std::to_string(c.geometry.zone) + " of " +
+                                  std::to_string(state.zones.size()));
+  committed_contacts_ = state.contacts;
+  committed_zones_ = state.zones;
+  contacts_ = state.contacts;
+  zones_ = state.zones;
+  active_contacts_ = state.active_contacts;
+  active_zones_ = state.active_zones;
+  max_penetration_ = state.max_penetration;
+  dissipation_ = state.dissipation;
 }
 
 } // namespace entangle::contact

@@ -46,6 +46,17 @@ struct ZoneState {
   bool active = false;
 };
 
+/// What a contact set carries from one increment to the next (its committed elements, zones
+/// and statistics): a checkpoint of it restores the set exactly (ContactSet::restore).
+struct ContactSetState {
+  std::vector<ActiveContact> contacts;
+  std::vector<ZoneState> zones;
+  int active_contacts = 0;
+  int active_zones = 0;
+  double max_penetration = 0.0;
+  double dissipation = 0.0;
+};
+
 /// The set of contact elements, rebuilt at each increment.
 class ContactSet {
 public:
@@ -105,6 +116,13 @@ public:
   int active_zones() const { return active_zones_; }
   double max_penetration() const { return max_penetration_; } ///< fraction of the radius
   double dissipation() const { return dissipation_; }         ///< accumulated
+
+  /// The state of the last committed increment (for a checkpoint).
+  ContactSetState committed_state() const;
+  /// Back to a committed state (from a checkpoint): the current elements and zones become
+  /// the committed ones. Throws std::invalid_argument when an element names a zone that is
+  /// not there.
+  void restore(const ContactSetState& state);
 
 private:
   /// The zones and normals of the set, to orient a new detection like them.

@@ -4,6 +4,8 @@
 #include <array>
 #include <cmath>
 #include <limits>
+#include <stdexcept>
+#include <string>
 
 #include "entangle/beam/beam_element.hpp"
 
@@ -346,6 +348,55 @@ void FibreProblem::commit(const VecX& u, double t) {
   stabilization_work_ += pass.stabilization_work;
   if (contact_) contact_->commit(contact_outputs_);
   load_factor_ = t;
+}
+
+FibreProblemState FibreProblem::committed_state() const {
+  FibreProblemState s;
+  s.state = state_;
+  s.internal_force = internal_force_;
+  s.external_force = external_force_;
+  s.energy = energy_;
+  s.beam_energy = beam_energy_;
+  s.load_factor = load_factor_;
+  s.box_force = box_force_;
+  s.virial = virial_;
+  s.stabilization_work = stabilization_work_;
+  if (contact_) s.contact = contact_->committed_state();
+  return s;
+}
+
+void FibreProblem::restore(const FibreProblemState& s, double load_factor) {
+  const auto n = static_cast<Eigen::Index>(model_.n_dofs());
+  if (s.state.size() != n || s.internal_force.size() != n || s.external_force.size() != n)
+    throw std::invalid_argument("fibre problem: a state of " + std::to_string(s.state.size()) +
+                                " unknowns for a model of " + std::to_string(n));
+  if (s.contact.has_value() != contact_.has_value())
+    throw std::invalid_argument(contact_ ? "fibre problem: no contact state for a problem with "
+                                           "contact"
+                                         : "fibre problem: a contact state for a problem "
+                                           "without contact");
+  if (contact_) {
+    const int n_elements = static_cast<int>(model_.elements().size());
+    for (const auto& c : s.contact->contacts)
+      for (int e : {c.geometry.element_i, c.geometry.element_j})
+        if (e < 0 || e >= n_elements)
+          throw std::invalid_argument("fibre problem: a contact on beam element " +
+                                      std::to_string(e) + " of " + std::to_string(n_elements));
+    contact_->restore(*s.contact);
+    contact_outputs_.assign(s.contact->contacts.size(), contact::ContactOutput{});
+    build_assembler();
+  }
+  state_ = s.state;
+  internal_force_ = s.internal_force;
+  external_force_ = s.external_force;
+  energy_ = s.energy;
+  beam_energy_ = s.beam_energy;
+  load_factor_ = load_factor;
+  box_force_ = s.box_force;
+  virial_ = s.virial;
+  stabilization_work_ = s.stabilization_work;
+  increment_start_ = state_;
+  t_start_ = load_factor;
 }
 
 } // namespace entangle::model

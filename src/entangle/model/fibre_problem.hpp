@@ -16,6 +16,21 @@
 
 namespace entangle::model {
 
+/// The committed state of a FibreProblem: what it carries from one increment to the next (a
+/// checkpoint of it, restored, continues bit for bit).
+struct FibreProblemState {
+  VecX state;          ///< full unknowns
+  VecX internal_force; ///< on all unknowns
+  VecX external_force;
+  double energy = 0.0;
+  double beam_energy = 0.0;
+  double load_factor = 0.0;
+  Vec3 box_force = Vec3::Zero();
+  Vec3 virial = Vec3::Zero();
+  double stabilization_work = 0.0;
+  std::optional<contact::ContactSetState> contact; ///< with contact
+};
+
 /// Residual r(u, t) = f_int(x) - f_ext(t) on the free unknowns u, where the full state x holds
 /// u and the values prescribed at load factor t. Elements are evaluated in parallel in fixed
 /// blocks and summed in element order, so results are bitwise the same for any thread count.
@@ -88,6 +103,16 @@ public:
 
   const FibreModel& model() const { return model_; }
   const BoundaryConditions& boundary() const { return boundary_; }
+
+  /// The committed state (for a checkpoint).
+  FibreProblemState committed_state() const;
+  /// Back to a committed state (from a checkpoint of the same model and conditions), with its
+  /// load factor taken as `load_factor` (the committed one unless the load factor's scale
+  /// changed, e.g. a raised compression strain). The kernel outputs of the contacts are not
+  /// in a checkpoint: contact_outputs() is zero until the next commit. Throws
+  /// std::invalid_argument when the sizes do not fit this problem (its unknowns, contact on or
+  /// off, elements that do not exist).
+  void restore(const FibreProblemState& state, double load_factor);
 
 private:
   /// What one pass over the elements computes besides forces.

@@ -113,20 +113,44 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
 
 } // namespace
 
+SolverState SolverState::start(const VecX& u, double t) {
+  SolverState s;
+  s.origin = t;
+  s.load_factor = t;
+  s.unknowns = u;
+  return s;
+}
+
 void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSettings& settings,
                          LinearSolver& linear_solver,
                          const std::function<void(const IncrementReport&)>& on_increment,
                          double start) {
+  SolverState state = SolverState::start(u, start);
+  try {
+    solve_incrementally(problem, state, settings, linear_solver, on_increment);
+  } catch (...) {
+    u = state.unknowns;
+    throw;
+  }
+  u = state.unknowns;
+}
+
+bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
+                         const SolverSettings& settings, LinearSolver& linear_solver,
+                         const std::function<void(const IncrementReport&)>& on_increment,
+                         const std::function<bool()>& stop) {
   const double max_step = 1.0 / settings.increments;
-  double t = start;
-  double step = max_step;
-  int easy_in_a_row = 0;
-  int increment = 0;
+  const double start = state.origin;
+  double t = state.load_factor;
+  double step = state.step > 0.0 ? std::min(state.step, max_step) : max_step;
+  int easy_in_a_row = state.easy_in_a_row;
+  int increment = state.increment;
   int cutbacks_here = 0;
-  int total_cutbacks = 0;
+  int total_cutbacks = state.total_cutbacks;
+  VecX u = state.unknowns;
   VecX u_committed = u;
-  VecX u_previous;          // the converged state before u_committed
-  double t_previous = -1.0; // its load factor; < 0 while there is none
+  VecX u_previous = state.previous_unknowns;  // the converged state before u_committed
+  double t_previous = state.previous_load_factor; // its load factor; < 0 while there is none
   std::string method;
   while (t < 1.0 - 1e-12) {
     step = std::min(step, 1.0 - t);
@@ -177,15 +201,26 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
     problem.commit(u, t);
     u_previous = u_committed;
     u_committed = u;
-    on_increment({increment, t, outcome.iterations, outcome.residual, cutbacks_here, total_cutbacks,
-                  method});
+    const int cutbacks = cutbacks_here;
     cutbacks_here = 0;
     if (outcome.iterations <= settings.easy_iterations) {
       if (++easy_in_a_row >= 2) step = std::min(step * settings.growth, max_step);
     } else {
       easy_in_a_row = 0;
     }
+    state.load_factor = t;
+    state.step = step;
+    state.increment = increment;
+    state.easy_in_a_row = easy_in_a_row;
+    state.total_cutbacks = total_cutbacks;
+    state.unknowns = u_committed;
+    state.previous_unknowns = u_previous;
+    state.previous_load_factor = t_previous;
+    on_increment(
+        {increment, t, outcome.iterations, outcome.residual, cutbacks, total_cutbacks, method});
+    if (t < 1.0 - 1e-12 && stop && stop()) return false;
   }
+  return true;
 }
 
 } // namespace entangle::solver

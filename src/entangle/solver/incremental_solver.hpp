@@ -79,6 +79,23 @@ struct IncrementReport {
   std::string linear_method;
 };
 
+/// Where the driver stands between two increments: all it needs to go on exactly as it would
+/// have (a restart from a checkpoint continues bit for bit from it).
+struct SolverState {
+  double origin = 0.0;       ///< load factor the path started from (no secant from that state)
+  double load_factor = 0.0;  ///< t of the last converged increment
+  double step = 0.0;         ///< the next step to try; <= 0: 1 / increments
+  int increment = 0;         ///< converged increments so far
+  int easy_in_a_row = 0;     ///< easy increments in a row just before (step growth)
+  int total_cutbacks = 0;    ///< cut-backs so far
+  VecX unknowns;             ///< free unknowns of the last converged increment
+  VecX previous_unknowns;    ///< ... of the one before (secant predictor); empty when none
+  double previous_load_factor = -1.0; ///< its load factor; < 0 while there is none
+
+  /// The start of a path at load factor `t` from the free unknowns `u`.
+  static SolverState start(const VecX& u, double t = 0.0);
+};
+
 /// Steps the load factor from `start` to 1. Calls `on_increment` after each converged
 /// increment (after `problem.commit`). Throws SolverError when the step falls below
 /// `min_step`; the last committed state is then the last converged one.
@@ -86,5 +103,15 @@ void solve_incrementally(IncrementalProblem& problem, VecX& u, const SolverSetti
                          LinearSolver& linear_solver,
                          const std::function<void(const IncrementReport&)>& on_increment,
                          double start = 0.0);
+
+/// The same from `state` (its unknowns, not `u`, are where it starts), which is kept up to date:
+/// after each converged increment, before `on_increment` is called, it holds what a later call
+/// needs to go on as this one would (the step for the next increment included). After each
+/// converged increment `stop` (if given) is asked whether to stop there; the function then
+/// returns with `state` at that increment. Returns whether load factor 1 was reached.
+bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
+                         const SolverSettings& settings, LinearSolver& linear_solver,
+                         const std::function<void(const IncrementReport&)>& on_increment,
+                         const std::function<bool()>& stop = nullptr);
 
 } // namespace entangle::solver
