@@ -11,6 +11,7 @@
 #include <sys/wait.h>
 
 #include <cmath>
+#include <csignal>
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
@@ -27,6 +28,28 @@
 namespace {
 
 constexpr int kExitInput = 2;
+
+/// The signal that asked the run to stop (0: none); set by on_stop_signal.
+volatile std::sig_atomic_t g_stop_signal = 0;
+
+extern "C" void on_stop_signal(int signal) {
+  g_stop_signal = signal;
+}
+
+/// SIGINT and SIGTERM ask the run to stop after the increment in progress (with a checkpoint);
+/// the handler is reset by the first one, so that a second one stops the program at once. A
+/// signal ignored when the program started (SIGINT in a shell's background job) stays ignored.
+void install_stop_handlers() {
+  struct sigaction action {};
+  action.sa_handler = on_stop_signal;
+  sigemptyset(&action.sa_mask);
+  action.sa_flags = SA_RESTART | SA_RESETHAND;
+  for (const int signal : {SIGINT, SIGTERM}) {
+    struct sigaction previous {};
+    if (sigaction(signal, nullptr, &previous) == 0 && previous.sa_handler == SIG_IGN) continue;
+    sigaction(signal, &action, nullptr);
+  }
+}
 
 std::string join_command_line(int argc, char** argv) {
   std::string s;
@@ -106,6 +129,13 @@ int main(int argc, char** argv) {
   run->add_option("--set", overrides, "Override a case key: --set key.path=value (repeatable)");
   run->add_option("--threads", threads, "Threads for assembly (default: all cores)")
       ->check(CLI::Range(1, 1024));
+  std::string restart_dir;
+  int stop_after = 0;
+  run->add_option("--restart", restart_dir,
+                  "Continue the run in this output folder from its latest checkpoint");
+  run->add_option("--stop-after", stop_after,
+                  "Stop (with a checkpoint) once this increment has converged")
+      ->check(CLI::Range(1, 2147483647));
   CLI::App* check = app.add_subcommand("check", "Validate a case file without running it");
   check->add_option("case", case_file, "Case file (YAML)")->required();
   check->add_option("--set", overrides, "Override a case key: --set key.path=value (repeatable)");
@@ -187,12 +217,21 @@ int main(int argc, char** argv) {
     return 0;
   }
 
+  if (!restart_dir.empty() && !output_dir.empty()) {
+    spdlog::error("error: --restart {} continues the run in that folder: give no -o",
+                  restart_dir);
+    return kExitInput;
+  }
   if (threads > 0) omp_set_num_threads(threads);
   const int used_threads = omp_get_max_threads();
   entangle::simulation::RunOptions options;
-  options.output_directory = output_dir.empty() ? spec.output.directory : output_dir;
+  options.output_directory =
+      !restart_dir.empty() ? restart_dir : (output_dir.empty() ? spec.output.directory : output_dir);
   options.threads = used_threads;
   options.command_line = join_command_line(argc, argv);
+  options.restart = !restart_dir.empty();
+  options.stop_after = stop_after;
+  options.interrupt = &g_stop_signal;
 
   const bool tty = isatty(fileno(stderr)) != 0 && !quiet;
   const auto progress = [&](const entangle::solver::IncrementReport& r, double elapsed) {
@@ -210,19 +249,30 @@ int main(int argc, char** argv) {
     spdlog::debug("  linear solver: {}", r.linear_method);
   };
 
-  spdlog::info("entangle {}: {} -> {} ({} thread{})", entangle::version(), case_file,
-               options.output_directory, used_threads, used_threads == 1 ? "" : "s");
+  spdlog::info("entangle {}: {} -> {} ({} thread{}){}", entangle::version(), case_file,
+               options.output_directory, used_threads, used_threads == 1 ? "" : "s",
+               options.restart ? ", restarting from its latest checkpoint" : "");
+  install_stop_handlers();
   try {
     const auto summary = entangle::simulation::run_case(spec, options, progress);
-    if (summary.exit_status != 0) {
+    if (summary.exit_status != 0 || !summary.completed) {
       if (tty) std::fprintf(stderr, "\n");
-      spdlog::error("error: {}", summary.message);
-      spdlog::error("the last converged state (load factor {:.6g}) is in {}", summary.load_factor,
-                    options.output_directory);
+      if (summary.exit_status == entangle::simulation::kExitSolver) {
+        spdlog::error("error: {}", summary.message);
+      } else {
+        spdlog::warn("{}", summary.message);
+      }
+      spdlog::log(summary.exit_status == 0 ? spdlog::level::info : spdlog::level::err,
+                  "the last converged state (load factor {:.6g}) is in {}{}", summary.load_factor,
+                  options.output_directory,
+                  summary.checkpoint.empty() ? "" : ", its checkpoint " + summary.checkpoint);
       return summary.exit_status;
     }
     spdlog::info("done: {} increments in {:.2f} s; results in {}", summary.increments,
                  summary.wall_time, options.output_directory);
+  } catch (const entangle::InputError& e) {
+    spdlog::error("error: {}", e.what());
+    return kExitInput;
   } catch (const std::exception& e) {
     spdlog::error("error: {}", e.what());
     return 1;

@@ -323,7 +323,8 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
   const CheckedNode root(root_node, source, "");
   if (root.is_null()) root.fail("the case file is empty");
   root.expect_keys(
-      {"material", "fibres", "sample", "boundary", "contact", "compression", "loading", "output"});
+      {"material", "fibres", "sample", "boundary", "contact", "compression", "loading", "output",
+       "checkpoint"});
   CaseSpec spec;
   spec.file = source->file;
   if (auto m = root.find("material")) {
@@ -387,6 +388,13 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
     if (spec.output.directory.empty()) o->at("directory").fail("must not be empty");
     spec.output.every =
         static_cast<int>(o->get_int("every", spec.output.every, Range::closed(1, 1e9)));
+  }
+  if (auto c = root.find("checkpoint")) {
+    c->expect_keys({"every", "keep"});
+    spec.checkpoint.every =
+        static_cast<int>(c->get_int("every", spec.checkpoint.every, Range::closed(0, 1e9)));
+    spec.checkpoint.keep =
+        static_cast<int>(c->get_int("keep", spec.checkpoint.keep, Range::closed(1, 1000)));
   }
   return spec;
 }
@@ -495,6 +503,8 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["growth"] = number(s.growth);
   root["output"]["directory"] = spec.output.directory;
   root["output"]["every"] = spec.output.every;
+  root["checkpoint"]["every"] = spec.checkpoint.every;
+  root["checkpoint"]["keep"] = spec.checkpoint.keep;
   if (spec.compression) {
     const auto& c = *spec.compression;
     YAML::Node n;

@@ -37,6 +37,12 @@ struct OutputSpec {
   int every = 1; ///< write the ParaView files every this many increments (and the last one)
 };
 
+/// `checkpoint:` block: the checkpoints a run writes for a restart (docs/outputs.md).
+struct CheckpointSpec {
+  int every = 50; ///< a checkpoint every this many increments (0: only at the end and when stopped)
+  int keep = 2;   ///< the last this many are kept
+};
+
 /// `sample:` block: a generated sample (seed section 5) or one read from a file.
 struct SampleSpec {
   std::string file;                    ///< as written in the case; empty for a generated sample
@@ -65,6 +71,7 @@ struct CaseSpec {
   std::optional<CompressionSpec> compression;
   solver::SolverSettings loading;
   OutputSpec output;
+  CheckpointSpec checkpoint;
 };
 
 /// Reads and checks a case document. Throws InputError (`file:line: key.path: message`).

@@ -48,6 +48,8 @@ public:
   /// Rewrites the .pvd (atomically).
   void write() const;
   const std::string& path() const { return path_; }
+  /// The steps added so far: (time, file), in order.
+  const std::vector<std::pair<double, std::string>>& entries() const { return entries_; }
 
 private:
   std::string path_;

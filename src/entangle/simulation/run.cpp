@@ -2,8 +2,11 @@
 
 #include <fmt/format.h>
 #include <nlohmann/json.hpp>
+#include <spdlog/spdlog.h>
 
+#include <array>
 #include <chrono>
+#include <csignal>
 #include <cmath>
 #include <ctime>
 #include <filesystem>
@@ -13,17 +16,51 @@
 
 #include "entangle/core/error.hpp"
 #include "entangle/core/version.hpp"
+#include "entangle/io/checkpoint.hpp"
 #include "entangle/io/fibre_output.hpp"
 #include "entangle/io/sample_file.hpp"
 #include "entangle/io/vtk_writer.hpp"
 #include "entangle/model/fibre_problem.hpp"
 #include "entangle/sample/sample.hpp"
+#include "entangle/simulation/restart.hpp"
 
 namespace entangle::simulation {
 
 namespace fs = std::filesystem;
 
 namespace {
+
+std::string signal_name(int signal) {
+  switch (signal) {
+  case SIGINT:
+    return "SIGINT";
+  case SIGTERM:
+    return "SIGTERM";
+  default:
+    return "signal " + std::to_string(signal);
+  }
+}
+
+/// Removes the ParaView files vtk/{fibres,contacts,box}_NNNNNN.vtp numbered above `increment`
+/// (written by the run after the checkpoint it restarts from).
+void remove_vtk_after(const fs::path& vtk, int increment) {
+  std::error_code ec;
+  if (!fs::is_directory(vtk, ec)) return;
+  std::vector<fs::path> stale;
+  for (const auto& entry : fs::directory_iterator(vtk, ec)) {
+    const std::string name = entry.path().filename().string();
+    for (const std::string prefix : {"fibres_", "contacts_", "box_"}) {
+      if (name.rfind(prefix, 0) != 0 || name.size() <= prefix.size() + 4 ||
+          name.substr(name.size() - 4) != ".vtp")
+        continue;
+      const std::string digits = name.substr(prefix.size(), name.size() - prefix.size() - 4);
+      if (digits.find_first_not_of("0123456789") != std::string::npos || digits.size() > 9)
+        continue;
+      if (std::stoll(digits) > increment) stale.push_back(entry.path());
+    }
+  }
+  for (const auto& path : stale) fs::remove(path, ec);
+}
 
 std::string now_utc() {
   const std::time_t t = std::time(nullptr);
@@ -61,6 +98,13 @@ public:
     return row;
   }
   double external_work() const { return work_; }
+  /// The accumulators (previous height, previous force, external work), for a checkpoint.
+  std::array<double, 3> accumulators() const { return {previous_height_, previous_force_, work_}; }
+  void restore(const std::array<double, 3>& a) {
+    previous_height_ = a[0];
+    previous_force_ = a[1];
+    work_ = a[2];
+  }
 
 private:
   /// Volume of the fibres as cylinders on the element chords of state x.
@@ -90,9 +134,78 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                     const ProgressCallback& progress) {
   const auto clock_start = std::chrono::steady_clock::now();
   const std::string started = now_utc();
+  double wall_time_before = 0.0; // of the runs before a restart
   auto elapsed = [&] {
-    return std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_start).count();
+    return wall_time_before +
+           std::chrono::duration<double>(std::chrono::steady_clock::now() - clock_start).count();
   };
+  const fs::path out_dir(options.output_directory);
+  const io::CheckpointSeries checkpoints((out_dir / "checkpoints").string(), spec.checkpoint.keep);
+  std::string resolved_yaml;
+  {
+    YAML::Emitter emitter;
+    emitter << io::to_yaml(spec);
+    resolved_yaml = emitter.c_str();
+  }
+
+  // A restart: the checkpoint read and checked against the case before anything is written.
+  std::optional<RunCheckpoint> restart;
+  std::string restart_file;
+  double scale = 1.0; // old load factor -> new one (a raised compression strain)
+  double strain_before = 0.0;
+  if (options.restart) {
+    if (!fs::is_directory(out_dir))
+      throw InputError(fmt::format("--restart {}: no such folder", out_dir.string()));
+    restart_file = checkpoints.latest();
+    if (restart_file.empty())
+      throw InputError(fmt::format(
+          "--restart {}: no checkpoint in {} to restart from (a run writes one every "
+          "checkpoint.every increments, at the end and when stopped)",
+          out_dir.string(), checkpoints.directory()));
+    restart = from_checkpoint(io::read_checkpoint(restart_file));
+    YAML::Node before;
+    try {
+      before = YAML::Load(restart->case_yaml);
+    } catch (const YAML::Exception& e) {
+      throw InputError(restart_file + ": texts/case_yaml: not a YAML case (" + e.what() + ")");
+    }
+    if (const auto d = case_difference(before, YAML::Load(resolved_yaml)))
+      throw InputError(fmt::format(
+          "{}: cannot restart from {}: the model differs, {} (a restart may change loading, "
+          "output, checkpoint and compression.strain only)",
+          spec.file, restart_file, *d));
+    const double t = restart->solver.load_factor;
+    if (spec.compression) {
+      try {
+        strain_before = before["compression"]["strain"].as<double>();
+      } catch (const YAML::Exception&) {
+        throw InputError(restart_file + ": texts/case_yaml: no compression.strain");
+      }
+      const double reached = strain_before * t;
+      if (strain_before != spec.compression->strain) {
+        for (const auto& b : spec.boundary)
+          if (b.has_displacement || b.has_rotation || b.has_force)
+            throw InputError(fmt::format(
+                "{}: compression.strain: a restart that changes the strain rescales the load "
+                "factor, which the boundary entries' loads follow too: not with loaded "
+                "boundary entries (keep compression.strain = {})",
+                spec.file, strain_before));
+        scale = strain_before / spec.compression->strain;
+      }
+      if (!(spec.compression->strain > reached) || t * scale >= 1.0 - 1e-12)
+        throw InputError(fmt::format(
+            "{}: compression.strain: the checkpoint {} has reached strain {}; a restart may "
+            "raise compression.strain (here {}) above it to go further",
+            spec.file, restart_file, reached, spec.compression->strain));
+    } else if (t >= 1.0 - 1e-12) {
+      throw InputError(fmt::format("{}: the checkpoint {} is at load factor 1: nothing left to do",
+                                   spec.file, restart_file));
+    }
+    if (restart->version != version())
+      spdlog::warn("warning: {} was written by entangle {}, this is {}: the continuation may "
+                   "differ in round-off from a run that did not stop",
+                   restart_file, restart->version, version());
+  }
 
   // A sample's fibres continue one another across the box faces: tied there.
   const sample::Sample* sample = spec.sample ? &spec.sample->sample : nullptr;
@@ -118,36 +231,67 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                               std::numbers::pi * std::pow(r_min, 4) / (4.0 * std::pow(h0, 4)));
   }
 
-  const fs::path out_dir(options.output_directory);
-  fs::create_directories(out_dir / "vtk");
-  {
-    YAML::Emitter emitter;
-    emitter << io::to_yaml(spec);
-    io::write_text_atomically((out_dir / "case.resolved.yaml").string(),
-                              std::string("# entangle ") + version() +
-                                  ": the case as run, every default filled in\n" + emitter.c_str() +
-                                  "\n");
+  solver::SolverState solver_state = solver::SolverState::start(problem.initial_unknowns());
+  if (restart) {
+    solver_state = restart->solver;
+    if (scale != 1.0) {
+      // The same box heights at the new target strain: t' = t s_old / s_new.
+      solver_state.origin *= scale;
+      solver_state.load_factor *= scale;
+      if (solver_state.previous_load_factor >= 0.0) solver_state.previous_load_factor *= scale;
+      solver_state.step *= scale;
+      for (auto* entries : {&restart->fibres_pvd, &restart->contacts_pvd, &restart->box_pvd})
+        for (auto& entry : *entries) entry.first *= scale;
+    }
+    try {
+      if (solver_state.unknowns.size() != boundary.n_free())
+        throw std::invalid_argument(fmt::format("{} free unknowns for a case of {}",
+                                                solver_state.unknowns.size(), boundary.n_free()));
+      problem.restore(restart->problem, solver_state.load_factor);
+    } catch (const std::invalid_argument& e) {
+      throw InputError(
+          fmt::format("{}: {} does not fit the case: {}", spec.file, restart_file, e.what()));
+    }
+    if (compression.has_value() != restart->compression.has_value())
+      throw InputError(fmt::format("{}: {} does not fit the case: compression accumulators {}",
+                                   spec.file, restart_file,
+                                   compression ? "missing" : "for a case without compression"));
+    if (compression) compression->restore(*restart->compression);
+    wall_time_before = restart->wall_time;
   }
 
-  // history.csv: written and flushed row by row, so a run stopped at any time keeps its rows.
+  fs::create_directories(out_dir / "vtk");
+  io::write_text_atomically((out_dir / "case.resolved.yaml").string(),
+                            std::string("# entangle ") + version() +
+                                ": the case as run, every default filled in\n" + resolved_yaml +
+                                "\n");
+
+  // history.csv: written and flushed row by row, so a run stopped at any time keeps its rows;
+  // also kept in memory for the checkpoints. A restart takes it from its checkpoint.
   std::vector<int> reaction_entries;
   for (std::size_t i = 0; i < spec.boundary.size(); ++i)
     if (spec.boundary[i].condition.constrains()) reaction_entries.push_back(static_cast<int>(i));
-  std::ofstream history(out_dir / "history.csv", std::ios::trunc);
+  std::string history_text;
+  if (restart) {
+    history_text = restart->history_csv;
+  } else {
+    history_text = "increment,load_factor";
+    if (compression)
+      history_text += ",strain,box_height,volume_fraction,volume_fraction_actual,force,stress";
+    history_text += ",newton_iterations,residual";
+    for (int i : reaction_entries)
+      for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
+        history_text += fmt::format(",reaction_{}_{}", i, c);
+    if (spec.contact.enabled)
+      history_text += ",active_contacts,contact_zones,max_penetration,friction_dissipation";
+    if (compression) history_text += ",stabilization_energy";
+    history_text += ",elastic_energy";
+    if (compression) history_text += ",external_work";
+    history_text += ",cutbacks,wall_time\n";
+  }
+  io::write_text_atomically((out_dir / "history.csv").string(), history_text);
+  std::ofstream history(out_dir / "history.csv", std::ios::app);
   if (!history) throw std::runtime_error("cannot write " + (out_dir / "history.csv").string());
-  history << "increment,load_factor";
-  if (compression)
-    history << ",strain,box_height,volume_fraction,volume_fraction_actual,force,stress";
-  history << ",newton_iterations,residual";
-  for (int i : reaction_entries)
-    for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
-      history << ",reaction_" << i << "_" << c;
-  if (spec.contact.enabled)
-    history << ",active_contacts,contact_zones,max_penetration,friction_dissipation";
-  if (compression) history << ",stabilization_energy";
-  history << ",elastic_energy";
-  if (compression) history << ",external_work";
-  history << ",cutbacks,wall_time\n";
 
   if (spec.sample)
     io::write_sample_outputs(out_dir.string(), spec.sample->sample,
@@ -179,63 +323,129 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
       box_pvd.write();
     }
   };
-  write_vtk(0, 0.0);
-
   RunSummary summary;
   int last_written = 0;
+  int last_checkpoint = 0;
+  if (restart) {
+    // The collections as they were at the checkpoint; files written after it go.
+    remove_vtk_after(out_dir / "vtk", solver_state.increment);
+    for (auto [entries, collection] :
+         {std::pair{&restart->fibres_pvd, &pvd}, std::pair{&restart->contacts_pvd, &contacts_pvd},
+          std::pair{&restart->box_pvd, &box_pvd}}) {
+      for (const auto& [time, file] : *entries) collection->add(time, file);
+      if (!entries->empty()) collection->write();
+    }
+    summary.increments = last_written = last_checkpoint = solver_state.increment;
+    summary.load_factor = solver_state.load_factor;
+  } else {
+    write_vtk(0, 0.0);
+  }
+
+  const int restarts = restart ? restart->restarts + 1 : 0;
+  auto save_checkpoint = [&] {
+    RunCheckpoint c;
+    c.case_yaml = resolved_yaml;
+    c.version = version();
+    c.git_commit = git_commit();
+    c.solver = solver_state;
+    c.problem = problem.committed_state();
+    if (compression) c.compression = compression->accumulators();
+    c.history_csv = history_text;
+    c.wall_time = elapsed();
+    c.restarts = restarts;
+    c.fibres_pvd = pvd.entries();
+    c.contacts_pvd = contacts_pvd.entries();
+    c.box_pvd = box_pvd.entries();
+    last_checkpoint = solver_state.increment;
+    try {
+      summary.checkpoint = checkpoints.save(solver_state.increment, to_checkpoint(c));
+    } catch (const std::runtime_error& e) {
+      // The run goes on without it (a full disk): the previous checkpoints are still there.
+      spdlog::warn("warning: no checkpoint at increment {}: {}", solver_state.increment, e.what());
+    }
+  };
+
   const auto on_increment = [&](const solver::IncrementReport& r) {
     summary.increments = r.increment;
     summary.load_factor = r.load_factor;
-    history << fmt::format("{},{:.17g}", r.increment, r.load_factor);
+    std::string row = fmt::format("{},{:.17g}", r.increment, r.load_factor);
     if (compression) {
-      const Compression::Row row = compression->update(problem);
-      history << fmt::format(",{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}", row.strain,
-                             row.height, row.volume_fraction, row.volume_fraction_actual, row.force,
-                             row.stress);
+      const Compression::Row c = compression->update(problem);
+      row += fmt::format(",{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}", c.strain, c.height,
+                         c.volume_fraction, c.volume_fraction_actual, c.force, c.stress);
     }
-    history << fmt::format(",{},{:.6e}", r.iterations, r.residual);
+    row += fmt::format(",{},{:.6e}", r.iterations, r.residual);
     for (int i : reaction_entries) {
       const auto reaction =
           boundary.reaction(i, problem.internal_force(), problem.external_force(), problem.state());
-      for (double v : reaction) history << fmt::format(",{:.17g}", v);
+      for (double v : reaction) row += fmt::format(",{:.17g}", v);
     }
     if (const auto* c = problem.contact())
-      history << fmt::format(",{},{},{:.6g},{:.17g}", c->active_contacts(), c->active_zones(),
-                             c->max_penetration(), c->dissipation());
-    if (compression) history << fmt::format(",{:.17g}", problem.stabilization_work());
-    history << fmt::format(",{:.17g}", problem.elastic_energy());
-    if (compression) history << fmt::format(",{:.17g}", compression->external_work());
-    history << fmt::format(",{},{:.3f}\n", r.cutbacks, elapsed());
+      row += fmt::format(",{},{},{:.6g},{:.17g}", c->active_contacts(), c->active_zones(),
+                         c->max_penetration(), c->dissipation());
+    if (compression) row += fmt::format(",{:.17g}", problem.stabilization_work());
+    row += fmt::format(",{:.17g}", problem.elastic_energy());
+    if (compression) row += fmt::format(",{:.17g}", compression->external_work());
+    row += fmt::format(",{},{:.3f}\n", r.cutbacks, elapsed());
+    history << row;
     history.flush();
+    history_text += row;
     if (r.increment % spec.output.every == 0 || r.load_factor >= 1.0) {
       write_vtk(r.increment, r.load_factor);
       last_written = r.increment;
     }
+    if (spec.checkpoint.every > 0 && r.increment % spec.checkpoint.every == 0) save_checkpoint();
     if (progress) progress(r, elapsed());
+  };
+  int stopped_by = 0; // the signal that stopped the run
+  const auto stop = [&] {
+    if (options.interrupt && *options.interrupt != 0) stopped_by = *options.interrupt;
+    return stopped_by != 0 || (options.stop_after > 0 && summary.increments >= options.stop_after);
   };
 
   auto linear = solver::make_direct_solver();
-  VecX u = problem.initial_unknowns();
   bool loaded = compression.has_value();
   for (const auto& c : boundary.conditions())
     loaded =
         loaded || c.displacement.norm() > 0.0 || c.rotation.norm() > 0.0 || c.force.norm() > 0.0;
+  const std::string to_go_on =
+      fmt::format("to go on: entangle run {} --restart {}", spec.file, out_dir.string());
   try {
     if (loaded) {
-      solver::solve_incrementally(problem, u, spec.loading, *linear, on_increment);
-      summary.exit_status = 0;
-      summary.message =
-          compression ? fmt::format("reached the compression strain {}", spec.compression->strain)
-                      : "reached load factor 1";
+      summary.completed =
+          solver::solve_incrementally(problem, solver_state, spec.loading, *linear, on_increment,
+                                      stop);
+      if (summary.completed) {
+        summary.exit_status = 0;
+        summary.message =
+            compression ? fmt::format("reached the compression strain {}", spec.compression->strain)
+                        : "reached load factor 1";
+      } else if (stopped_by != 0) {
+        summary.exit_status = kExitSignal + stopped_by;
+        summary.message = fmt::format("interrupted by {} after increment {} (load factor {:.6g}); {}",
+                                      signal_name(stopped_by), summary.increments,
+                                      summary.load_factor, to_go_on);
+      } else {
+        summary.exit_status = 0;
+        summary.message = fmt::format("stopped after increment {} (load factor {:.6g}) as asked "
+                                      "(--stop-after); {}",
+                                      summary.increments, summary.load_factor, to_go_on);
+      }
     } else {
       // The reference is stress-free: with no load and no prescribed motion it is the solution.
+      summary.completed = true;
       summary.message = "nothing to solve: no load and no prescribed motion (the reference state "
                         "is the solution)";
     }
   } catch (const SolverError& e) {
-    summary.exit_status = 3;
+    summary.exit_status = kExitSolver;
     summary.message = e.what();
+  }
+  if (loaded) {
     if (last_written != summary.increments) write_vtk(summary.increments, summary.load_factor);
+    // The last converged increment, for a restart (after its ParaView files: in the
+    // collections it restores).
+    if (summary.increments > last_checkpoint) save_checkpoint();
   }
   io::write_nodes_csv((out_dir / "nodes.csv").string(), model, problem.state());
   summary.wall_time = elapsed();
@@ -250,9 +460,28 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   meta["started_utc"] = started;
   meta["wall_time_s"] = summary.wall_time;
   meta["exit_status"] = summary.exit_status;
+  meta["completed"] = summary.completed;
   meta["message"] = summary.message;
+  if (stopped_by != 0) meta["signal"] = signal_name(stopped_by);
   meta["increments"] = summary.increments;
   meta["load_factor"] = summary.load_factor;
+  meta["checkpoint"] = summary.checkpoint.empty()
+                           ? nlohmann::json()
+                           : nlohmann::json(fs::relative(summary.checkpoint, out_dir).string());
+  meta["restarts"] = restarts;
+  if (restart) {
+    nlohmann::json from;
+    from["checkpoint"] = fs::relative(restart_file, out_dir).string();
+    from["increment"] = restart->solver.increment;
+    from["load_factor"] = restart->solver.load_factor;
+    if (compression) {
+      from["strain"] = strain_before * restart->solver.load_factor;
+      from["target_strain"] = strain_before;
+    }
+    from["version"] = restart->version;
+    from["git_commit"] = restart->git_commit;
+    meta["restarted_from"] = from;
+  }
   meta["fibres"] = model.fibres().size();
   meta["nodes"] = model.n_nodes();
   meta["elements"] = model.elements().size();

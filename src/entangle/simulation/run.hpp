@@ -3,6 +3,7 @@
 /// One run of a case: builds the fibre problem, steps the load, writes the outputs
 /// (docs/outputs.md). No command-line concerns here.
 
+#include <csignal>
 #include <functional>
 #include <string>
 
@@ -11,20 +12,39 @@
 
 namespace entangle::simulation {
 
+/// Exit status of a run the solver could not take further.
+constexpr int kExitSolver = 3;
+/// Exit status of a run stopped by a signal: this plus the signal number (130 for SIGINT,
+/// 143 for SIGTERM), as a shell reports a process killed by it.
+constexpr int kExitSignal = 128;
+
 /// How the run is started (recorded in metadata.json).
 struct RunOptions {
   std::string output_directory; ///< where the outputs go (created if needed)
   int threads = 1;
   std::string command_line;
+  /// Continue from the latest checkpoint in output_directory/checkpoints (docs/outputs.md).
+  bool restart = false;
+  /// Stop once this increment (counted from the start, restarts included) has converged, with
+  /// a checkpoint, as a signal would stop the run but with exit status 0; 0: never.
+  int stop_after = 0;
+  /// Set (by a signal handler) to the number of a signal that asks the run to stop: it stops
+  /// once the increment in progress has converged (or failed), writes a checkpoint and the end
+  /// outputs, and returns exit status kExitSignal + the number. Null: no such flag.
+  const volatile std::sig_atomic_t* interrupt = nullptr;
 };
 
 /// How the run ended.
 struct RunSummary {
-  int exit_status = 0; ///< 0: reached load factor 1; 3: the solver could not go on
+  /// 0: reached load factor 1, or stopped by stop_after; 3 (kExitSolver): the solver could not
+  /// go on; 128 + N (kExitSignal): stopped by signal N.
+  int exit_status = 0;
+  bool completed = false; ///< whether load factor 1 was reached
   std::string message;
   int increments = 0;
   double load_factor = 0.0;
-  double wall_time = 0.0;
+  double wall_time = 0.0;  ///< seconds, restarts included
+  std::string checkpoint; ///< the last checkpoint written (empty: none)
 };
 
 /// Progress after every converged increment: the solver's report and the seconds elapsed.
@@ -32,8 +52,15 @@ using ProgressCallback = std::function<void(const solver::IncrementReport&, doub
 
 /// Runs `spec`. The case must have been validated (load_case). Writes case.resolved.yaml
 /// first, history.csv row by row, the ParaView series every `output.every` increments and at
-/// the end, nodes.csv and metadata.json at the end, also when the solver stops early (then
-/// they hold the last converged state and exit_status is 3).
+/// the end, a checkpoint every `checkpoint.every` increments and at the end, nodes.csv and
+/// metadata.json at the end, also when the solver stops early (then they hold the last
+/// converged state and exit_status is 3) or the run is stopped.
+///
+/// With `options.restart`, continues the run in `options.output_directory` from its latest
+/// checkpoint: the history up to it is kept and the rest written as the run would have; the
+/// case must have the same model (only `loading`, `output`, `checkpoint` and a raised
+/// `compression.strain` may differ). Throws InputError, having written nothing, when there is
+/// no checkpoint, it cannot be read, or the case does not fit it.
 RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                     const ProgressCallback& progress);
 

@@ -135,6 +135,9 @@ TEST(CaseFile, ValidCaseResolvesDefaults) {
   // output: absent.
   EXPECT_EQ(spec.output.directory, "out");
   EXPECT_EQ(spec.output.every, 1);
+  // checkpoint: absent.
+  EXPECT_EQ(spec.checkpoint.every, 50);
+  EXPECT_EQ(spec.checkpoint.keep, 2);
 }
 
 TEST(CaseFile, PerFibreRadiusOverridesTheDefault) {
@@ -163,6 +166,7 @@ loading:
   easy_iterations: 3
   growth: 2
 output: {directory: results/here, every: 5}
+checkpoint: {every: 7, keep: 3}
 )");
   EXPECT_DOUBLE_EQ(spec.material.young_modulus, 2.5e5);
   EXPECT_DOUBLE_EQ(spec.material.poisson_ratio, 0.0);
@@ -176,6 +180,8 @@ output: {directory: results/here, every: 5}
   EXPECT_DOUBLE_EQ(spec.loading.growth, 2.0);
   EXPECT_EQ(spec.output.directory, "results/here");
   EXPECT_EQ(spec.output.every, 5);
+  EXPECT_EQ(spec.checkpoint.every, 7);
+  EXPECT_EQ(spec.checkpoint.keep, 3);
 }
 
 TEST(CaseFile, BoundaryEntriesResolveToGlobalNodes) {
@@ -318,7 +324,7 @@ TEST(CaseFileErrors, UnknownKeyAtEachLevel) {
   EXPECT_EQ(error_of(kSmallCase + "solver: {increments: 2}\n"),
             "case.yaml:11: solver: unknown key 'solver'; allowed: material, fibres, sample, "
             "boundary, contact, "
-            "compression, loading, output");
+            "compression, loading, output, checkpoint");
   std::string text = kSmallCase;
   text.replace(text.find("      elements: 4"), 17, "      element: 4");
   EXPECT_EQ(
@@ -366,6 +372,13 @@ TEST(CaseFileErrors, OutOfRange) {
             "case.yaml:11: output.every: must be in [1, 1e+09], got 0");
   EXPECT_EQ(error_of(kSmallCase + "output: {directory: ''}\n"),
             "case.yaml:11: output.directory: must not be empty");
+  EXPECT_EQ(error_of(kSmallCase + "checkpoint: {every: -1}\n"),
+            "case.yaml:11: checkpoint.every: must be in [0, 1e+09], got -1");
+  EXPECT_EQ(error_of(kSmallCase + "checkpoint: {keep: 0}\n"),
+            "case.yaml:11: checkpoint.keep: must be in [1, 1000], got 0");
+  EXPECT_NE(error_of(kSmallCase + "checkpoint: {each: 3}\n")
+                .find("case.yaml:11: checkpoint.each: unknown key 'each'"),
+            std::string::npos);
 }
 
 TEST(CaseFileErrors, NoRadius) {
@@ -717,6 +730,8 @@ void expect_same_spec(const CaseSpec& a, const CaseSpec& b) {
   EXPECT_EQ(a.loading.growth, b.loading.growth);
   EXPECT_EQ(a.output.directory, b.output.directory);
   EXPECT_EQ(a.output.every, b.output.every);
+  EXPECT_EQ(a.checkpoint.every, b.checkpoint.every);
+  EXPECT_EQ(a.checkpoint.keep, b.checkpoint.keep);
 }
 
 /// to_yaml(spec) written out as text (as in case.resolved.yaml) and read back.

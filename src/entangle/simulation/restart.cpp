@@ -1,0 +1,313 @@
+#include "entangle/simulation/restart.hpp"
+
+#include <fmt/format.h>
+
+#include <cstdint>
+#include <set>
+
+#include "entangle/core/error.hpp"
+
+namespace entangle::simulation {
+
+namespace {
+
+constexpr std::size_t kContactIntegers = 4; // zone, element_i, element_j, sliding
+constexpr std::size_t kContactReals = 21;   // particles, normal, offset, abscissas, radius, ...
+constexpr std::size_t kZoneIntegers = 6;    // fibre_i, fibre_j, image (3), active
+constexpr std::size_t kZoneReals = 7;       // a_i, b_i, a_j, b_j, min_distance, penalty, max pen.
+
+std::vector<double> to_vector(const VecX& v) {
+  return {v.data(), v.data() + v.size()};
+}
+
+VecX to_vecx(const std::vector<double>& v) {
+  VecX out(static_cast<Eigen::Index>(v.size()));
+  for (std::size_t k = 0; k < v.size(); ++k) out(static_cast<Eigen::Index>(k)) = v[k];
+  return out;
+}
+
+[[noreturn]] void bad(const io::Checkpoint& c, const std::string& what) {
+  throw InputError(c.source + ": " + what);
+}
+
+/// The array `name`, checked to hold `size` values (or a multiple of `multiple`).
+const std::vector<double>& reals(const io::Checkpoint& c, const std::string& name,
+                                 std::size_t size, std::size_t multiple = 0) {
+  const std::vector<double>& v = c.real_array(name);
+  if (multiple ? v.size() % multiple != 0 : v.size() != size)
+    bad(c, fmt::format("reals/{}: {} values, expected {}", name, v.size(),
+                       multiple ? fmt::format("a multiple of {}", multiple) : std::to_string(size)));
+  return v;
+}
+
+const std::vector<std::int64_t>& integers(const io::Checkpoint& c, const std::string& name,
+                                          std::size_t size, std::size_t multiple = 0) {
+  const std::vector<std::int64_t>& v = c.integer_array(name);
+  if (multiple ? v.size() % multiple != 0 : v.size() != size)
+    bad(c, fmt::format("integers/{}: {} values, expected {}", name, v.size(),
+                       multiple ? fmt::format("a multiple of {}", multiple) : std::to_string(size)));
+  return v;
+}
+
+int to_int(const io::Checkpoint& c, std::int64_t v, const std::string& what) {
+  if (v < -2147483647 || v > 2147483647) bad(c, what + ": out of range");
+  return static_cast<int>(v);
+}
+
+void put_pvd(io::Checkpoint& c, const std::string& name, const PvdEntries& entries) {
+  std::vector<double>& times = c.reals["pvd_" + name + "_times"];
+  std::string& files = c.texts["pvd_" + name + "_files"];
+  for (const auto& [time, file] : entries) {
+    times.push_back(time);
+    files += file + "\n";
+  }
+}
+
+PvdEntries get_pvd(const io::Checkpoint& c, const std::string& name) {
+  const std::vector<double>& times = c.real_array("pvd_" + name + "_times");
+  const std::string& files = c.text("pvd_" + name + "_files");
+  PvdEntries entries;
+  std::size_t at = 0;
+  for (double time : times) {
+    const std::size_t end = files.find('\n', at);
+    if (end == std::string::npos)
+      bad(c, "texts/pvd_" + name + "_files: fewer files than times");
+    entries.emplace_back(time, files.substr(at, end - at));
+    at = end + 1;
+  }
+  if (at != files.size()) bad(c, "texts/pvd_" + name + "_files: more files than times");
+  return entries;
+}
+
+/// Keys a restart may change, as paths (a key.path, or a whole top-level block).
+const std::set<std::string>& changeable() {
+  static const std::set<std::string> keys{"loading", "output", "checkpoint", "compression.strain"};
+  return keys;
+}
+
+std::string describe(const YAML::Node& n) {
+  if (!n.IsDefined() || n.IsNull()) return "absent";
+  if (n.IsScalar()) return n.Scalar();
+  YAML::Emitter e;
+  e << YAML::Flow << n;
+  std::string text = e.c_str();
+  if (text.size() > 60) text = text.substr(0, 57) + "...";
+  return text;
+}
+
+std::optional<std::string> difference(const YAML::Node& a, const YAML::Node& b,
+                                      const std::string& path) {
+  if (changeable().count(path)) return std::nullopt;
+  const auto at = [&](const std::string& key) { return path.empty() ? key : path + "." + key; };
+  const auto differs = [&] {
+    return fmt::format("{}: {} in the checkpoint, {} here", path.empty() ? "(case)" : path,
+                       describe(a), describe(b));
+  };
+  const bool a_there = a.IsDefined() && !a.IsNull();
+  const bool b_there = b.IsDefined() && !b.IsNull();
+  if (!a_there || !b_there) {
+    if (a_there == b_there) return std::nullopt;
+    return differs();
+  }
+  if (a.Type() != b.Type()) return differs();
+  if (a.IsScalar()) {
+    if (a.Scalar() != b.Scalar()) return differs();
+    return std::nullopt;
+  }
+  if (a.IsSequence()) {
+    if (a.size() != b.size())
+      return fmt::format("{}: {} entries in the checkpoint, {} here", path, a.size(), b.size());
+    for (std::size_t k = 0; k < a.size(); ++k)
+      if (auto d = difference(a[k], b[k], at(std::to_string(k)))) return d;
+    return std::nullopt;
+  }
+  // Maps: every key of either.
+  std::vector<std::string> keys;
+  for (const auto& kv : a) keys.push_back(kv.first.Scalar());
+  for (const auto& kv : b)
+    if (!a[kv.first.Scalar()]) keys.push_back(kv.first.Scalar());
+  for (const auto& key : keys)
+    if (auto d = difference(a[key], b[key], at(key))) return d;
+  return std::nullopt;
+}
+
+} // namespace
+
+io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
+  io::Checkpoint c;
+  c.texts["case_yaml"] = run.case_yaml;
+  c.texts["version"] = run.version;
+  c.texts["git_commit"] = run.git_commit;
+  c.texts["history_csv"] = run.history_csv;
+  c.scalars["wall_time"] = run.wall_time;
+  c.integers["restarts"] = {run.restarts};
+
+  // The solver.
+  const solver::SolverState& s = run.solver;
+  c.scalars["solver_origin"] = s.origin;
+  c.scalars["solver_load_factor"] = s.load_factor;
+  c.scalars["solver_step"] = s.step;
+  c.scalars["solver_previous_load_factor"] = s.previous_load_factor;
+  c.integers["solver_counters"] = {s.increment, s.easy_in_a_row, s.total_cutbacks};
+  c.reals["solver_unknowns"] = to_vector(s.unknowns);
+  c.reals["solver_previous_unknowns"] = to_vector(s.previous_unknowns);
+
+  // The fibre problem's committed state.
+  const model::FibreProblemState& p = run.problem;
+  c.reals["state"] = to_vector(p.state);
+  c.reals["internal_force"] = to_vector(p.internal_force);
+  c.reals["external_force"] = to_vector(p.external_force);
+  c.scalars["elastic_energy"] = p.energy;
+  c.scalars["beam_energy"] = p.beam_energy;
+  c.scalars["load_factor"] = p.load_factor;
+  c.reals["box_force"] = {p.box_force(0), p.box_force(1), p.box_force(2)};
+  c.reals["virial"] = {p.virial(0), p.virial(1), p.virial(2)};
+  c.scalars["stabilization_work"] = p.stabilization_work;
+
+  // The contact set: elements and zones, flattened, and its statistics.
+  c.integers["contact_enabled"] = {p.contact ? 1 : 0};
+  std::vector<std::int64_t>& ci = c.integers["contact_integers"];
+  std::vector<double>& cr = c.reals["contact_reals"];
+  std::vector<std::int64_t>& zi = c.integers["zone_integers"];
+  std::vector<double>& zr = c.reals["zone_reals"];
+  if (p.contact) {
+    for (const auto& a : p.contact->contacts) {
+      const auto& g = a.geometry;
+      ci.insert(ci.end(), {g.zone, g.element_i, g.element_j, a.history.sliding ? 1 : 0});
+      cr.insert(cr.end(), {g.particle_i.s, g.particle_i.xi1, g.particle_i.xi2, g.particle_j.s,
+                           g.particle_j.xi1, g.particle_j.xi2});
+      for (const Vec3* v : {&g.normal, &g.offset_j})
+        cr.insert(cr.end(), {(*v)(0), (*v)(1), (*v)(2)});
+      cr.insert(cr.end(), {g.abscissa_i, g.abscissa_j, a.radius});
+      for (const Vec3* v : {&a.history.elastic_slip, &a.detected_separation})
+        cr.insert(cr.end(), {(*v)(0), (*v)(1), (*v)(2)});
+    }
+    for (const auto& z : p.contact->zones) {
+      zi.insert(zi.end(), {z.zone.fibre_i, z.zone.fibre_j, z.zone.image(0), z.zone.image(1),
+                           z.zone.image(2), z.active ? 1 : 0});
+      zr.insert(zr.end(), {z.zone.a_i, z.zone.b_i, z.zone.a_j, z.zone.b_j, z.zone.min_distance,
+                           z.penalty, z.max_penetration});
+    }
+    c.integers["contact_statistics"] = {p.contact->active_contacts, p.contact->active_zones};
+    c.scalars["contact_max_penetration"] = p.contact->max_penetration;
+    c.scalars["contact_dissipation"] = p.contact->dissipation;
+  }
+
+  // The run's own accumulators and outputs.
+  if (run.compression)
+    c.reals["compression"] = {(*run.compression)[0], (*run.compression)[1], (*run.compression)[2]};
+  put_pvd(c, "fibres", run.fibres_pvd);
+  put_pvd(c, "contacts", run.contacts_pvd);
+  put_pvd(c, "box", run.box_pvd);
+  return c;
+}
+
+RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
+  RunCheckpoint run;
+  run.case_yaml = c.text("case_yaml");
+  run.version = c.text("version");
+  run.git_commit = c.text("git_commit");
+  run.history_csv = c.text("history_csv");
+  run.wall_time = c.scalar("wall_time");
+  run.restarts = to_int(c, integers(c, "restarts", 1)[0], "integers/restarts");
+
+  solver::SolverState& s = run.solver;
+  s.origin = c.scalar("solver_origin");
+  s.load_factor = c.scalar("solver_load_factor");
+  s.step = c.scalar("solver_step");
+  s.previous_load_factor = c.scalar("solver_previous_load_factor");
+  const auto& counters = integers(c, "solver_counters", 3);
+  s.increment = to_int(c, counters[0], "integers/solver_counters");
+  s.easy_in_a_row = to_int(c, counters[1], "integers/solver_counters");
+  s.total_cutbacks = to_int(c, counters[2], "integers/solver_counters");
+  s.unknowns = to_vecx(c.real_array("solver_unknowns"));
+  s.previous_unknowns = to_vecx(c.real_array("solver_previous_unknowns"));
+  if (s.previous_unknowns.size() != 0 && s.previous_unknowns.size() != s.unknowns.size())
+    bad(c, "reals/solver_previous_unknowns: not the size of reals/solver_unknowns");
+
+  model::FibreProblemState& p = run.problem;
+  p.state = to_vecx(c.real_array("state"));
+  p.internal_force = to_vecx(reals(c, "internal_force", c.real_array("state").size()));
+  p.external_force = to_vecx(reals(c, "external_force", c.real_array("state").size()));
+  p.energy = c.scalar("elastic_energy");
+  p.beam_energy = c.scalar("beam_energy");
+  p.load_factor = c.scalar("load_factor");
+  const auto& box_force = reals(c, "box_force", 3);
+  p.box_force = Vec3(box_force[0], box_force[1], box_force[2]);
+  const auto& virial = reals(c, "virial", 3);
+  p.virial = Vec3(virial[0], virial[1], virial[2]);
+  p.stabilization_work = c.scalar("stabilization_work");
+
+  if (integers(c, "contact_enabled", 1)[0] != 0) {
+    contact::ContactSetState set;
+    const auto& ci = integers(c, "contact_integers", 0, kContactIntegers);
+    const auto& cr = reals(c, "contact_reals", 0, kContactReals);
+    if (ci.size() / kContactIntegers != cr.size() / kContactReals)
+      bad(c, "integers/contact_integers and reals/contact_reals: not the same number of contacts");
+    for (std::size_t k = 0; k < ci.size() / kContactIntegers; ++k) {
+      const std::int64_t* i = ci.data() + k * kContactIntegers;
+      const double* r = cr.data() + k * kContactReals;
+      contact::ActiveContact a;
+      auto& g = a.geometry;
+      g.zone = to_int(c, i[0], "integers/contact_integers");
+      g.element_i = to_int(c, i[1], "integers/contact_integers");
+      g.element_j = to_int(c, i[2], "integers/contact_integers");
+      a.history.sliding = i[3] != 0;
+      g.particle_i = {r[0], r[1], r[2]};
+      g.particle_j = {r[3], r[4], r[5]};
+      g.normal = Vec3(r[6], r[7], r[8]);
+      g.offset_j = Vec3(r[9], r[10], r[11]);
+      g.abscissa_i = r[12];
+      g.abscissa_j = r[13];
+      a.radius = r[14];
+      a.history.elastic_slip = Vec3(r[15], r[16], r[17]);
+      a.detected_separation = Vec3(r[18], r[19], r[20]);
+      set.contacts.push_back(a);
+    }
+    const auto& zi = integers(c, "zone_integers", 0, kZoneIntegers);
+    const auto& zr = reals(c, "zone_reals", 0, kZoneReals);
+    if (zi.size() / kZoneIntegers != zr.size() / kZoneReals)
+      bad(c, "integers/zone_integers and reals/zone_reals: not the same number of zones");
+    for (std::size_t k = 0; k < zi.size() / kZoneIntegers; ++k) {
+      const std::int64_t* i = zi.data() + k * kZoneIntegers;
+      const double* r = zr.data() + k * kZoneReals;
+      contact::ZoneState z;
+      z.zone.fibre_i = to_int(c, i[0], "integers/zone_integers");
+      z.zone.fibre_j = to_int(c, i[1], "integers/zone_integers");
+      z.zone.image = Eigen::Vector3i(to_int(c, i[2], "integers/zone_integers"),
+                                     to_int(c, i[3], "integers/zone_integers"),
+                                     to_int(c, i[4], "integers/zone_integers"));
+      z.active = i[5] != 0;
+      z.zone.a_i = r[0];
+      z.zone.b_i = r[1];
+      z.zone.a_j = r[2];
+      z.zone.b_j = r[3];
+      z.zone.min_distance = r[4];
+      z.penalty = r[5];
+      z.max_penetration = r[6];
+      set.zones.push_back(z);
+    }
+    const auto& statistics = integers(c, "contact_statistics", 2);
+    set.active_contacts = to_int(c, statistics[0], "integers/contact_statistics");
+    set.active_zones = to_int(c, statistics[1], "integers/contact_statistics");
+    set.max_penetration = c.scalar("contact_max_penetration");
+    set.dissipation = c.scalar("contact_dissipation");
+    p.contact = std::move(set);
+  }
+
+  if (c.reals.count("compression")) {
+    const auto& v = reals(c, "compression", 3);
+    run.compression = std::array<double, 3>{v[0], v[1], v[2]};
+  }
+  run.fibres_pvd = get_pvd(c, "fibres");
+  run.contacts_pvd = get_pvd(c, "contacts");
+  run.box_pvd = get_pvd(c, "box");
+  return run;
+}
+
+std::optional<std::string> case_difference(const YAML::Node& checkpoint_case,
+                                           const YAML::Node& case_now) {
+  return difference(checkpoint_case, case_now, "");
+}
+
+} // namespace entangle::simulation
