@@ -249,6 +249,14 @@ int main(int argc, char** argv) {
     spdlog::debug("  linear solver: {}", r.linear_method);
   };
 
+  if (options.restart) {
+    try {
+      entangle::simulation::check_restart(spec, options);
+    } catch (const entangle::InputError& e) {
+      spdlog::error("error: {}", e.what());
+      return kExitInput;
+    }
+  }
   spdlog::info("entangle {}: {} -> {} ({} thread{}){}", entangle::version(), case_file,
                options.output_directory, used_threads, used_threads == 1 ? "" : "s",
                options.restart ? ", restarting from its latest checkpoint" : "");

@@ -12,6 +12,8 @@
 #include <unistd.h>
 
 #include <algorithm>
+#include <cstdio>
+#include <functional>
 #include <cstddef>
 #include <cstdlib>
 #include <filesystem>
@@ -587,6 +589,247 @@ TEST_F(CliTest, CompressionNeedsASample) {
             std::string::npos)
       << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
+}
+
+} // namespace
+
+// ---- checkpoints and restart --------------------------------------------------------------
+
+namespace {
+
+// A periodic sample compressed by 10% in 41 increments (cut-backs, step growth after easy
+// increments, contacts with friction): about 3 s. Checkpoints every 3 increments, 2 kept.
+const std::string kRestartCase = R"(material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
+sample:
+  box: [0.5, 0.5, 0.5]
+  radius: 0.015
+  volume_fraction: 0.02
+  bending_angle_deg: [0, 90]
+  seed: 3
+contact: {friction: 0.2}
+compression: {axis: z, strain: 0.1, increments: 10}
+checkpoint: {every: 3, keep: 2}
+)";
+
+/// `NAME_NNNNNN.vtp` (or `.h5` for checkpoints) of increment `n`.
+std::string fmt_increment(const std::string& name, int n) {
+  char digits[16];
+  std::snprintf(digits, sizeof digits, "%06d", n);
+  return name + "_" + digits + (name.find("checkpoint") != std::string::npos ? ".h5" : ".vtp");
+}
+
+/// The cells of a history.csv line.
+std::vector<std::string> cells_of(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream stream(line);
+  for (std::string cell; std::getline(stream, cell, ',');) cells.push_back(cell);
+  return cells;
+}
+
+/// Every file under `dir` with its size and contents' hash: what a command that must write
+/// nothing may not change.
+std::string listing(const fs::path& dir) {
+  std::vector<std::string> entries;
+  for (const auto& e : fs::recursive_directory_iterator(dir)) {
+    std::string line = fs::relative(e.path(), dir).string();
+    if (e.is_regular_file())
+      line += " " + std::to_string(std::hash<std::string>{}(read_file(e.path())));
+    entries.push_back(line);
+  }
+  std::sort(entries.begin(), entries.end());
+  std::string out;
+  for (const auto& e : entries) out += e + "\n";
+  return out;
+}
+
+TEST_F(CliTest, RestartContinuesBitForBit) {
+  write("case.yaml", kRestartCase);
+  const Result straight = run("run case.yaml -o straight --threads 1");
+  ASSERT_EQ(straight.exit_code, 0) << straight.err;
+  const std::string expected = read_file(path("straight") / "history.csv");
+  ASSERT_GE(lines_of(expected).size(), 31u) << "the case must go past the stop below";
+
+  // Stopped after increment 25 (in the middle of the recovery from a cut-back).
+  const Result stopped = run("run case.yaml -o part --threads 1 --stop-after 25");
+  ASSERT_EQ(stopped.exit_code, 0) << stopped.err;
+  EXPECT_NE(stopped.err.find("--restart part"), std::string::npos) << stopped.err;
+  nlohmann::json meta = nlohmann::json::parse(read_file(path("part") / "metadata.json"));
+  EXPECT_FALSE(meta.value("completed", true));
+  EXPECT_EQ(meta.value("increments", -1), 25);
+  EXPECT_EQ(meta.value("checkpoint", ""), "checkpoints/checkpoint_000025.h5");
+  EXPECT_EQ(lines_of(read_file(path("part") / "history.csv")).size(), 26u);
+  // Every 3 increments and at the stop; the last 2 kept.
+  EXPECT_FALSE(fs::exists(path("part") / "checkpoints" / "checkpoint_000021.h5"));
+  EXPECT_TRUE(fs::is_regular_file(path("part") / "checkpoints" / "checkpoint_000024.h5"));
+  EXPECT_TRUE(fs::is_regular_file(path("part") / "checkpoints" / "checkpoint_000025.h5"));
+
+  const Result restarted = run("run case.yaml --restart part --threads 1");
+  ASSERT_EQ(restarted.exit_code, 0) << restarted.err;
+  const std::string history = read_file(path("part") / "history.csv");
+  EXPECT_EQ(without_last_column(history), without_last_column(expected))
+      << "the same rows, bit for bit (all but wall_time)";
+  EXPECT_EQ(read_file(path("part") / "nodes.csv"), read_file(path("straight") / "nodes.csv"));
+  EXPECT_EQ(read_file(path("part") / "fibres.pvd"), read_file(path("straight") / "fibres.pvd"));
+  EXPECT_EQ(read_file(path("part") / "contacts.pvd"),
+            read_file(path("straight") / "contacts.pvd"));
+  const int last = static_cast<int>(lines_of(expected).size()) - 1;
+  EXPECT_EQ(read_file(path("part") / "vtk" / fmt_increment("fibres", last)),
+            read_file(path("straight") / "vtk" / fmt_increment("fibres", last)));
+  meta = nlohmann::json::parse(read_file(path("part") / "metadata.json"));
+  EXPECT_TRUE(meta.value("completed", false));
+  EXPECT_EQ(meta.value("exit_status", -1), 0);
+  EXPECT_EQ(meta.value("restarts", -1), 1);
+  ASSERT_TRUE(meta.contains("restarted_from"));
+  EXPECT_EQ(meta["restarted_from"].value("increment", -1), 25);
+  EXPECT_EQ(meta["restarted_from"].value("checkpoint", ""), "checkpoints/checkpoint_000025.h5");
+  // The end is a checkpoint too (a later restart may raise the strain).
+  EXPECT_TRUE(fs::is_regular_file(path("part") / "checkpoints" / fmt_increment("checkpoint", last)));
+  // wall_time goes on from the checkpoint's.
+  const auto rows = lines_of(history);
+  EXPECT_GE(std::stod(cells_of(rows.back()).back()), std::stod(cells_of(rows[25]).back()));
+}
+
+TEST_F(CliTest, RestartRaisesTheStrain) {
+  write("case.yaml", kRestartCase);
+  const Result first = run("run case.yaml -o out --threads 1 --set compression.strain=0.05");
+  ASSERT_EQ(first.exit_code, 0) << first.err;
+  const std::vector<std::string> before = lines_of(read_file(path("out") / "history.csv"));
+  ASSERT_GE(before.size(), 2u);
+  EXPECT_NEAR(std::stod(cells_of(before.back())[2]), 0.05, 1e-12);
+
+  const Result second = run("run case.yaml --restart out --threads 1");
+  ASSERT_EQ(second.exit_code, 0) << second.err;
+  const std::vector<std::string> after = lines_of(read_file(path("out") / "history.csv"));
+  ASSERT_GT(after.size(), before.size());
+  for (std::size_t k = 0; k < before.size(); ++k) EXPECT_EQ(after[k], before[k]) << "row " << k;
+  // On to the new strain; the load factor maps to it (t' = t 0.05 / 0.1 at the restart).
+  const auto next = cells_of(after[before.size()]);
+  EXPECT_GT(std::stod(next[1]), 0.5);
+  EXPECT_LT(std::stod(next[1]), 0.6);
+  EXPECT_GT(std::stod(next[2]), 0.05);
+  const auto last = cells_of(after.back());
+  EXPECT_EQ(std::stod(last[1]), 1.0);
+  EXPECT_NEAR(std::stod(last[2]), 0.1, 1e-12);
+  EXPECT_NEAR(std::stod(last[3]), 0.45, 1e-12);
+  for (std::size_t k = 2; k < after.size(); ++k)
+    EXPECT_GT(std::stod(cells_of(after[k])[2]), std::stod(cells_of(after[k - 1])[2])) << k;
+  const nlohmann::json meta = nlohmann::json::parse(read_file(path("out") / "metadata.json"));
+  EXPECT_EQ(meta["restarted_from"].value("target_strain", -1.0), 0.05);
+  EXPECT_NEAR(meta["restarted_from"].value("strain", -1.0), 0.05, 1e-12);
+  EXPECT_NE(read_file(path("out") / "case.resolved.yaml").find("strain: 0.1\n"), std::string::npos);
+  // The ParaView times keep growing across the restart (the old ones rescaled too).
+  double previous = -1.0;
+  for (const std::string& line : lines_of(read_file(path("out") / "fibres.pvd"))) {
+    const std::size_t at = line.find("timestep=\"");
+    if (at == std::string::npos) continue;
+    const double time = std::stod(line.substr(at + 10));
+    EXPECT_GT(time, previous) << line;
+    previous = time;
+  }
+  EXPECT_EQ(previous, 1.0);
+}
+
+TEST_F(CliTest, BadRestartExitsWithTwoAndWritesNothing) {
+  write("case.yaml", kTinyCase);
+  // No such folder: not created.
+  Result r = run("run case.yaml --restart nowhere");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("--restart nowhere: no such folder"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("nowhere")));
+  // A folder without checkpoints.
+  fs::create_directories(path("empty"));
+  r = run("run case.yaml --restart empty");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("no checkpoint in empty/checkpoints"), std::string::npos) << r.err;
+  EXPECT_TRUE(fs::is_empty(path("empty")));
+  // -o and --restart together.
+  r = run("run case.yaml --restart empty -o other");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_FALSE(fs::exists(path("other")));
+
+  ASSERT_EQ(run("run case.yaml -o out --stop-after 1").exit_code, 0);
+  const std::string files = listing(path("out"));
+  ASSERT_NE(files.find("checkpoints/checkpoint_000001.h5"), std::string::npos) << files;
+  // Another model: the first key that differs is named.
+  r = run("run case.yaml --restart out --set material.young_modulus=2e4");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("material.young_modulus: 10000 in the checkpoint, 20000 here"),
+            std::string::npos)
+      << r.err;
+  r = run("run case.yaml --restart out --set boundary.1.force=[0,-2e-6,0]");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("boundary.1.force"), std::string::npos) << r.err;
+  EXPECT_EQ(listing(path("out")), files) << "nothing written";
+  // A damaged checkpoint.
+  {
+    std::ofstream damaged(path("out") / "checkpoints" / "checkpoint_000002.h5", std::ios::binary);
+    damaged << "not an HDF5 file";
+  }
+  r = run("run case.yaml --restart out");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("checkpoint_000002.h5"), std::string::npos) << r.err;
+  fs::remove(path("out") / "checkpoints" / "checkpoint_000002.h5");
+  EXPECT_EQ(listing(path("out")), files) << "nothing written";
+  // Loading, output and checkpoint keys may change; the run then ends, with a checkpoint.
+  r = run("run case.yaml --restart out --set loading.max_iterations=30 --set output.every=2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_EQ(lines_of(read_file(path("out") / "history.csv")).size(), 3u);
+  // Nothing left to do.
+  const std::string done = listing(path("out"));
+  r = run("run case.yaml --restart out");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("nothing left to do"), std::string::npos) << r.err;
+  EXPECT_EQ(listing(path("out")), done) << "nothing written";
+}
+
+TEST_F(CliTest, RestartMayNotLowerTheStrain) {
+  write("case.yaml", kRestartCase);
+  ASSERT_EQ(run("run case.yaml -o out --threads 1 --set compression.strain=0.05").exit_code, 0);
+  const std::string files = listing(path("out"));
+  const Result r = run("run case.yaml --restart out --set compression.strain=0.04");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("compression.strain: the checkpoint"), std::string::npos) << r.err;
+  EXPECT_EQ(listing(path("out")), files) << "nothing written";
+}
+
+// SIGTERM while running: the run stops after the increment in progress, writes a checkpoint
+// and its end files, exits with 143; a restart gives the history of a run not stopped.
+TEST_F(CliTest, SigtermStopsWithACheckpointAndRestartContinues) {
+  write("case.yaml", kRestartCase);
+  const Result straight = run("run case.yaml -o straight --threads 1 -q");
+  ASSERT_EQ(straight.exit_code, 0) << straight.err;
+  // In the background; SIGTERM once 3 rows are in history.csv (a few tens of ms of the ~3 s).
+  const std::string command =
+      "cd " + shell_quote(dir_.string()) + " && (" + shell_quote(ENTANGLE_BINARY) +
+      " run case.yaml -o part --threads 1 -q 2>err.txt & pid=$!; i=0; while [ $i -lt 2000 ]; do "
+      "if [ -f part/history.csv ] && [ $(wc -l < part/history.csv) -ge 4 ]; then break; fi; "
+      "sleep 0.01; i=$((i+1)); done; kill -TERM $pid; wait $pid; echo $? > rc.txt)";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  const int rc = std::stoi(read_file(path("rc.txt")));
+  const nlohmann::json meta = nlohmann::json::parse(read_file(path("part") / "metadata.json"));
+  if (rc == 0 && meta.value("completed", false))
+    GTEST_SKIP() << "the run ended before the signal came";
+  ASSERT_EQ(rc, 143) << read_file(path("err.txt"));
+  EXPECT_EQ(meta.value("exit_status", -1), 143);
+  EXPECT_EQ(meta.value("signal", ""), "SIGTERM");
+  EXPECT_FALSE(meta.value("completed", true));
+  EXPECT_NE(meta.value("message", "").find("interrupted by SIGTERM"), std::string::npos);
+  EXPECT_NE(meta.value("message", "").find("--restart part"), std::string::npos);
+  const int stopped_at = meta.value("increments", -1);
+  EXPECT_GE(stopped_at, 3);
+  EXPECT_EQ(meta.value("checkpoint", ""), fmt_increment("checkpoints/checkpoint", stopped_at));
+  EXPECT_EQ(lines_of(read_file(path("part") / "nodes.csv")).size(),
+            lines_of(read_file(path("straight") / "nodes.csv")).size());
+  const Result restarted = run("run case.yaml --restart part --threads 1");
+  ASSERT_EQ(restarted.exit_code, 0) << restarted.err;
+  EXPECT_EQ(without_last_column(read_file(path("part") / "history.csv")),
+            without_last_column(read_file(path("straight") / "history.csv")));
 }
 
 } // namespace

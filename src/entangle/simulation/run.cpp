@@ -130,6 +130,66 @@ private:
 
 } // namespace
 
+RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options) {
+  const fs::path out_dir(options.output_directory);
+  const io::CheckpointSeries checkpoints((out_dir / "checkpoints").string(), spec.checkpoint.keep);
+  std::string resolved_yaml;
+  {
+    YAML::Emitter emitter;
+    emitter << io::to_yaml(spec);
+    resolved_yaml = emitter.c_str();
+  }
+  RestartPlan plan;
+  if (!fs::is_directory(out_dir))
+    throw InputError(fmt::format("--restart {}: no such folder", out_dir.string()));
+  plan.file = checkpoints.latest();
+  if (plan.file.empty())
+    throw InputError(fmt::format(
+        "--restart {}: no checkpoint in {} to restart from (a run writes one every "
+        "checkpoint.every increments, at the end and when stopped)",
+        out_dir.string(), checkpoints.directory()));
+  plan.checkpoint = from_checkpoint(io::read_checkpoint(plan.file));
+  YAML::Node before;
+  try {
+    before = YAML::Load(plan.checkpoint.case_yaml);
+  } catch (const YAML::Exception& e) {
+    throw InputError(plan.file + ": texts/case_yaml: not a YAML case (" + e.what() + ")");
+  }
+  if (const auto d = case_difference(before, YAML::Load(resolved_yaml)))
+    throw InputError(fmt::format(
+        "{}: cannot restart from {}: the model differs, {} (a restart may change loading, "
+        "output, checkpoint and compression.strain only)",
+        spec.file, plan.file, *d));
+  const double t = plan.checkpoint.solver.load_factor;
+  if (spec.compression) {
+    try {
+      plan.strain_before = before["compression"]["strain"].as<double>();
+    } catch (const YAML::Exception&) {
+      throw InputError(plan.file + ": texts/case_yaml: no compression.strain");
+    }
+    const double reached = plan.strain_before * t;
+    if (plan.strain_before != spec.compression->strain) {
+      for (const auto& b : spec.boundary)
+        if (b.has_displacement || b.has_rotation || b.has_force)
+          throw InputError(fmt::format(
+              "{}: compression.strain: a restart that changes the strain rescales the load "
+              "factor, which the boundary entries' loads follow too: not with loaded "
+              "boundary entries (keep compression.strain = {})",
+              spec.file, plan.strain_before));
+      plan.scale = plan.strain_before / spec.compression->strain;
+    }
+    if (!(spec.compression->strain > reached) || t * plan.scale >= 1.0 - 1e-12)
+      throw InputError(fmt::format(
+          "{}: compression.strain: the checkpoint {} has reached strain {}; a restart may "
+          "raise compression.strain (here {}) above it to go further",
+          spec.file, plan.file, reached, spec.compression->strain));
+  } else if (t >= 1.0 - 1e-12) {
+    throw InputError(fmt::format("{}: the checkpoint {} is at load factor 1: nothing left to do",
+                                 spec.file, plan.file));
+  }
+  return plan;
+}
+
 RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                     const ProgressCallback& progress) {
   const auto clock_start = std::chrono::steady_clock::now();
@@ -154,53 +214,11 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   double scale = 1.0; // old load factor -> new one (a raised compression strain)
   double strain_before = 0.0;
   if (options.restart) {
-    if (!fs::is_directory(out_dir))
-      throw InputError(fmt::format("--restart {}: no such folder", out_dir.string()));
-    restart_file = checkpoints.latest();
-    if (restart_file.empty())
-      throw InputError(fmt::format(
-          "--restart {}: no checkpoint in {} to restart from (a run writes one every "
-          "checkpoint.every increments, at the end and when stopped)",
-          out_dir.string(), checkpoints.directory()));
-    restart = from_checkpoint(io::read_checkpoint(restart_file));
-    YAML::Node before;
-    try {
-      before = YAML::Load(restart->case_yaml);
-    } catch (const YAML::Exception& e) {
-      throw InputError(restart_file + ": texts/case_yaml: not a YAML case (" + e.what() + ")");
-    }
-    if (const auto d = case_difference(before, YAML::Load(resolved_yaml)))
-      throw InputError(fmt::format(
-          "{}: cannot restart from {}: the model differs, {} (a restart may change loading, "
-          "output, checkpoint and compression.strain only)",
-          spec.file, restart_file, *d));
-    const double t = restart->solver.load_factor;
-    if (spec.compression) {
-      try {
-        strain_before = before["compression"]["strain"].as<double>();
-      } catch (const YAML::Exception&) {
-        throw InputError(restart_file + ": texts/case_yaml: no compression.strain");
-      }
-      const double reached = strain_before * t;
-      if (strain_before != spec.compression->strain) {
-        for (const auto& b : spec.boundary)
-          if (b.has_displacement || b.has_rotation || b.has_force)
-            throw InputError(fmt::format(
-                "{}: compression.strain: a restart that changes the strain rescales the load "
-                "factor, which the boundary entries' loads follow too: not with loaded "
-                "boundary entries (keep compression.strain = {})",
-                spec.file, strain_before));
-        scale = strain_before / spec.compression->strain;
-      }
-      if (!(spec.compression->strain > reached) || t * scale >= 1.0 - 1e-12)
-        throw InputError(fmt::format(
-            "{}: compression.strain: the checkpoint {} has reached strain {}; a restart may "
-            "raise compression.strain (here {}) above it to go further",
-            spec.file, restart_file, reached, spec.compression->strain));
-    } else if (t >= 1.0 - 1e-12) {
-      throw InputError(fmt::format("{}: the checkpoint {} is at load factor 1: nothing left to do",
-                                   spec.file, restart_file));
-    }
+    RestartPlan plan = check_restart(spec, options);
+    restart = std::move(plan.checkpoint);
+    restart_file = plan.file;
+    scale = plan.scale;
+    strain_before = plan.strain_before;
     if (restart->version != version())
       spdlog::warn("warning: {} was written by entangle {}, this is {}: the continuation may "
                    "differ in round-off from a run that did not stop",

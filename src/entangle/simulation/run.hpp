@@ -8,6 +8,7 @@
 #include <string>
 
 #include "entangle/io/case_file.hpp"
+#include "entangle/simulation/restart.hpp"
 #include "entangle/solver/incremental_solver.hpp"
 
 namespace entangle::simulation {
@@ -46,6 +47,21 @@ struct RunSummary {
   double wall_time = 0.0;  ///< seconds, restarts included
   std::string checkpoint; ///< the last checkpoint written (empty: none)
 };
+
+/// The checkpoint a restart continues from, read and checked against the case.
+struct RestartPlan {
+  RunCheckpoint checkpoint;
+  std::string file;          ///< its path
+  double scale = 1.0;        ///< load factor of the checkpoint -> of the case (a new strain)
+  double strain_before = 0.0; ///< the checkpoint's target compression strain
+};
+
+/// The checks of a restart (`options.restart`) that need no model: the output folder, its
+/// latest checkpoint (read), the case against the checkpoint's (same model; a changed
+/// compression strain above the strain reached and without loaded boundary entries; something
+/// left to do). Throws InputError naming what is wrong; writes nothing. run_case makes them
+/// too; a caller may make them first to report a bad restart before anything else.
+RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options);
 
 /// Progress after every converged increment: the solver's report and the seconds elapsed.
 using ProgressCallback = std::function<void(const solver::IncrementReport&, double elapsed)>;
