@@ -218,15 +218,15 @@ int main(int argc, char** argv) {
   }
 
   if (!restart_dir.empty() && !output_dir.empty()) {
-    spdlog::error("error: --restart {} continues the run in that folder: give no -o",
-                  restart_dir);
+    spdlog::error("error: --restart {} continues the run in that folder: give no -o", restart_dir);
     return kExitInput;
   }
   if (threads > 0) omp_set_num_threads(threads);
   const int used_threads = omp_get_max_threads();
   entangle::simulation::RunOptions options;
-  options.output_directory =
-      !restart_dir.empty() ? restart_dir : (output_dir.empty() ? spec.output.directory : output_dir);
+  options.output_directory = !restart_dir.empty()
+                                 ? restart_dir
+                                 : (output_dir.empty() ? spec.output.directory : output_dir);
   options.threads = used_threads;
   options.command_line = join_command_line(argc, argv);
   options.restart = !restart_dir.empty();

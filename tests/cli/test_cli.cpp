@@ -12,12 +12,12 @@
 #include <unistd.h>
 
 #include <algorithm>
-#include <cstdio>
-#include <functional>
 #include <cstddef>
+#include <cstdio>
 #include <cstdlib>
 #include <filesystem>
 #include <fstream>
+#include <functional>
 #include <nlohmann/json.hpp>
 #include <sstream>
 #include <string>
@@ -670,8 +670,7 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
       << "the same rows, bit for bit (all but wall_time)";
   EXPECT_EQ(read_file(path("part") / "nodes.csv"), read_file(path("straight") / "nodes.csv"));
   EXPECT_EQ(read_file(path("part") / "fibres.pvd"), read_file(path("straight") / "fibres.pvd"));
-  EXPECT_EQ(read_file(path("part") / "contacts.pvd"),
-            read_file(path("straight") / "contacts.pvd"));
+  EXPECT_EQ(read_file(path("part") / "contacts.pvd"), read_file(path("straight") / "contacts.pvd"));
   const int last = static_cast<int>(lines_of(expected).size()) - 1;
   EXPECT_EQ(read_file(path("part") / "vtk" / fmt_increment("fibres", last)),
             read_file(path("straight") / "vtk" / fmt_increment("fibres", last)));
@@ -683,7 +682,8 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
   EXPECT_EQ(meta["restarted_from"].value("increment", -1), 25);
   EXPECT_EQ(meta["restarted_from"].value("checkpoint", ""), "checkpoints/checkpoint_000025.h5");
   // The end is a checkpoint too (a later restart may raise the strain).
-  EXPECT_TRUE(fs::is_regular_file(path("part") / "checkpoints" / fmt_increment("checkpoint", last)));
+  EXPECT_TRUE(
+      fs::is_regular_file(path("part") / "checkpoints" / fmt_increment("checkpoint", last)));
   // wall_time goes on from the checkpoint's.
   const auto rows = lines_of(history);
   EXPECT_GE(std::stod(cells_of(rows.back()).back()), std::stod(cells_of(rows[25]).back()));

@@ -204,8 +204,14 @@ void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
 }
 
 ContactSetState ContactSet::committed_state() const {
-  return {committed_contacts_, committed_zones_, active_contacts_, active_zones_, max_penetration_,
-          dissipation_};
+  ContactSetState s;
+  s.contacts = committed_contacts_;
+  s.zones = committed_zones_;
+  s.active_contacts = active_contacts_;
+  s.active_zones = active_zones_;
+  s.max_penetration = max_penetration_;
+  s.dissipation = dissipation_;
+  return s;
 }
 
 void ContactSet::restore(const ContactSetState& state) {

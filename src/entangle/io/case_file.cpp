@@ -322,9 +322,8 @@ void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has
 CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSource> source) {
   const CheckedNode root(root_node, source, "");
   if (root.is_null()) root.fail("the case file is empty");
-  root.expect_keys(
-      {"material", "fibres", "sample", "boundary", "contact", "compression", "loading", "output",
-       "checkpoint"});
+  root.expect_keys({"material", "fibres", "sample", "boundary", "contact", "compression", "loading",
+                    "output", "checkpoint"});
   CaseSpec spec;
   spec.file = source->file;
   if (auto m = root.find("material")) {

@@ -31,12 +31,13 @@ VecX to_vecx(const std::vector<double>& v) {
 }
 
 /// The array `name`, checked to hold `size` values (or a multiple of `multiple`).
-const std::vector<double>& reals(const io::Checkpoint& c, const std::string& name,
-                                 std::size_t size, std::size_t multiple = 0) {
+const std::vector<double>& reals(const io::Checkpoint& c, const std::string& name, std::size_t size,
+                                 std::size_t multiple = 0) {
   const std::vector<double>& v = c.real_array(name);
   if (multiple ? v.size() % multiple != 0 : v.size() != size)
-    bad(c, fmt::format("reals/{}: {} values, expected {}", name, v.size(),
-                       multiple ? fmt::format("a multiple of {}", multiple) : std::to_string(size)));
+    bad(c,
+        fmt::format("reals/{}: {} values, expected {}", name, v.size(),
+                    multiple ? fmt::format("a multiple of {}", multiple) : std::to_string(size)));
   return v;
 }
 
@@ -44,8 +45,9 @@ const std::vector<std::int64_t>& integers(const io::Checkpoint& c, const std::st
                                           std::size_t size, std::size_t multiple = 0) {
   const std::vector<std::int64_t>& v = c.integer_array(name);
   if (multiple ? v.size() % multiple != 0 : v.size() != size)
-    bad(c, fmt::format("integers/{}: {} values, expected {}", name, v.size(),
-                       multiple ? fmt::format("a multiple of {}", multiple) : std::to_string(size)));
+    bad(c,
+        fmt::format("integers/{}: {} values, expected {}", name, v.size(),
+                    multiple ? fmt::format("a multiple of {}", multiple) : std::to_string(size)));
   return v;
 }
 
@@ -70,8 +72,7 @@ PvdEntries get_pvd(const io::Checkpoint& c, const std::string& name) {
   std::size_t at = 0;
   for (double time : times) {
     const std::size_t end = files.find('\n', at);
-    if (end == std::string::npos)
-      bad(c, "texts/pvd_" + name + "_files: fewer files than times");
+    if (end == std::string::npos) bad(c, "texts/pvd_" + name + "_files: fewer files than times");
     entries.emplace_back(time, files.substr(at, end - at));
     at = end + 1;
   }

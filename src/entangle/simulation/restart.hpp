@@ -24,8 +24,8 @@ using PvdEntries = std::vector<std::pair<double, std::string>>;
 
 /// Everything a run needs to continue from a converged increment as if it had not stopped.
 struct RunCheckpoint {
-  std::string case_yaml;  ///< the resolved case of the run that wrote it
-  std::string version;    ///< entangle's version and commit that wrote it
+  std::string case_yaml; ///< the resolved case of the run that wrote it
+  std::string version;   ///< entangle's version and commit that wrote it
   std::string git_commit;
   solver::SolverState solver;
   model::FibreProblemState problem;

@@ -6,8 +6,8 @@
 
 #include <array>
 #include <chrono>
-#include <csignal>
 #include <cmath>
+#include <csignal>
 #include <ctime>
 #include <filesystem>
 #include <fstream>
@@ -144,10 +144,10 @@ RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options) {
     throw InputError(fmt::format("--restart {}: no such folder", out_dir.string()));
   plan.file = checkpoints.latest();
   if (plan.file.empty())
-    throw InputError(fmt::format(
-        "--restart {}: no checkpoint in {} to restart from (a run writes one every "
-        "checkpoint.every increments, at the end and when stopped)",
-        out_dir.string(), checkpoints.directory()));
+    throw InputError(
+        fmt::format("--restart {}: no checkpoint in {} to restart from (a run writes one every "
+                    "checkpoint.every increments, at the end and when stopped)",
+                    out_dir.string(), checkpoints.directory()));
   plan.checkpoint = from_checkpoint(io::read_checkpoint(plan.file));
   YAML::Node before;
   try {
@@ -430,9 +430,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
       fmt::format("to go on: entangle run {} --restart {}", spec.file, out_dir.string());
   try {
     if (loaded) {
-      summary.completed =
-          solver::solve_incrementally(problem, solver_state, spec.loading, *linear, on_increment,
-                                      stop);
+      summary.completed = solver::solve_incrementally(problem, solver_state, spec.loading, *linear,
+                                                      on_increment, stop);
       if (summary.completed) {
         summary.exit_status = 0;
         summary.message =
@@ -440,9 +439,9 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                         : "reached load factor 1";
       } else if (stopped_by != 0) {
         summary.exit_status = kExitSignal + stopped_by;
-        summary.message = fmt::format("interrupted by {} after increment {} (load factor {:.6g}); {}",
-                                      signal_name(stopped_by), summary.increments,
-                                      summary.load_factor, to_go_on);
+        summary.message =
+            fmt::format("interrupted by {} after increment {} (load factor {:.6g}); {}",
+                        signal_name(stopped_by), summary.increments, summary.load_factor, to_go_on);
       } else {
         summary.exit_status = 0;
         summary.message = fmt::format("stopped after increment {} (load factor {:.6g}) as asked "

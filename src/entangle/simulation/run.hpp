@@ -44,15 +44,15 @@ struct RunSummary {
   std::string message;
   int increments = 0;
   double load_factor = 0.0;
-  double wall_time = 0.0;  ///< seconds, restarts included
+  double wall_time = 0.0; ///< seconds, restarts included
   std::string checkpoint; ///< the last checkpoint written (empty: none)
 };
 
 /// The checkpoint a restart continues from, read and checked against the case.
 struct RestartPlan {
   RunCheckpoint checkpoint;
-  std::string file;          ///< its path
-  double scale = 1.0;        ///< load factor of the checkpoint -> of the case (a new strain)
+  std::string file;           ///< its path
+  double scale = 1.0;         ///< load factor of the checkpoint -> of the case (a new strain)
   double strain_before = 0.0; ///< the checkpoint's target compression strain
 };
 

@@ -149,7 +149,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   int total_cutbacks = state.total_cutbacks;
   VecX u = state.unknowns;
   VecX u_committed = u;
-  VecX u_previous = state.previous_unknowns;  // the converged state before u_committed
+  VecX u_previous = state.previous_unknowns;      // the converged state before u_committed
   double t_previous = state.previous_load_factor; // its load factor; < 0 while there is none
   std::string method;
   while (t < 1.0 - 1e-12) {

@@ -82,14 +82,14 @@ struct IncrementReport {
 /// Where the driver stands between two increments: all it needs to go on exactly as it would
 /// have (a restart from a checkpoint continues bit for bit from it).
 struct SolverState {
-  double origin = 0.0;       ///< load factor the path started from (no secant from that state)
-  double load_factor = 0.0;  ///< t of the last converged increment
-  double step = 0.0;         ///< the next step to try; <= 0: 1 / increments
-  int increment = 0;         ///< converged increments so far
-  int easy_in_a_row = 0;     ///< easy increments in a row just before (step growth)
-  int total_cutbacks = 0;    ///< cut-backs so far
-  VecX unknowns;             ///< free unknowns of the last converged increment
-  VecX previous_unknowns;    ///< ... of the one before (secant predictor); empty when none
+  double origin = 0.0;      ///< load factor the path started from (no secant from that state)
+  double load_factor = 0.0; ///< t of the last converged increment
+  double step = 0.0;        ///< the next step to try; <= 0: 1 / increments
+  int increment = 0;        ///< converged increments so far
+  int easy_in_a_row = 0;    ///< easy increments in a row just before (step growth)
+  int total_cutbacks = 0;   ///< cut-backs so far
+  VecX unknowns;            ///< free unknowns of the last converged increment
+  VecX previous_unknowns;   ///< ... of the one before (secant predictor); empty when none
   double previous_load_factor = -1.0; ///< its load factor; < 0 while there is none
 
   /// The start of a path at load factor `t` from the free unknowns `u`.

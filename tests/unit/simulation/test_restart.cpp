@@ -265,8 +265,7 @@ contact: {enabled: true, friction: 0.2}
       << case_difference(a, b).value_or("");
   b = YAML::Clone(a);
   b["boundary"].push_back(YAML::Load("{fibre: 0, node: 3, fix: all}"));
-  EXPECT_EQ(case_difference(a, b).value_or(""),
-            "boundary: 0 entries in the checkpoint, 1 here");
+  EXPECT_EQ(case_difference(a, b).value_or(""), "boundary: 0 entries in the checkpoint, 1 here");
 }
 
 } // namespace
