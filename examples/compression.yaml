@@ -5,6 +5,8 @@
 # Run:   entangle run examples/compression.yaml -o out/compression
 # Look:  fibres.pvd, contacts.pvd and box.pvd in ParaView (Tube filter on fibres, radius
 #        by the `radius` array); history.csv for the load and contacts per increment.
+# Stop:  Ctrl-C or SIGTERM (a checkpoint of the last converged increment is written);
+#        go on with  entangle run examples/compression.yaml --restart out/compression
 # The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run is long
 # (measured: 10% strain in about 10 minutes on 2 cores), and its work balance is off (see
 # docs/theory.md section 6, "What does not hold yet").

@@ -663,6 +663,22 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
   EXPECT_TRUE(fs::is_regular_file(path("part") / "checkpoints" / "checkpoint_000024.h5"));
   EXPECT_TRUE(fs::is_regular_file(path("part") / "checkpoints" / "checkpoint_000025.h5"));
 
+  // A run killed at once after increment 25 has only its periodic checkpoint of increment 24:
+  // the restart goes back there (the history row of increment 25 dropped, then written again),
+  // here on 2 threads.
+  fs::copy(path("part"), path("killed"), fs::copy_options::recursive);
+  fs::remove(path("killed") / "checkpoints" / "checkpoint_000025.h5");
+  const Result from_24 = run("run case.yaml --restart killed --threads 2 -q --stop-after 26");
+  ASSERT_EQ(from_24.exit_code, 0) << from_24.err;
+  EXPECT_EQ(nlohmann::json::parse(read_file(path("killed") / "metadata.json"))["restarted_from"]
+                .value("increment", -1),
+            24);
+  const std::vector<std::string> killed = lines_of(read_file(path("killed") / "history.csv"));
+  const std::vector<std::string> all = lines_of(expected);
+  ASSERT_EQ(killed.size(), 27u);
+  for (std::size_t k = 0; k < killed.size(); ++k)
+    EXPECT_EQ(without_last_column(killed[k]), without_last_column(all[k])) << "row " << k;
+
   const Result restarted = run("run case.yaml --restart part --threads 1");
   ASSERT_EQ(restarted.exit_code, 0) << restarted.err;
   const std::string history = read_file(path("part") / "history.csv");
