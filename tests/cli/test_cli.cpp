@@ -670,9 +670,10 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
   fs::remove(path("killed") / "checkpoints" / "checkpoint_000025.h5");
   const Result from_24 = run("run case.yaml --restart killed --threads 2 -q --stop-after 26");
   ASSERT_EQ(from_24.exit_code, 0) << from_24.err;
-  EXPECT_EQ(nlohmann::json::parse(read_file(path("killed") / "metadata.json"))["restarted_from"]
-                .value("increment", -1),
-            24);
+  EXPECT_EQ(
+      nlohmann::json::parse(read_file(path("killed") / "metadata.json"))["restarted_from"].value(
+          "increment", -1),
+      24);
   const std::vector<std::string> killed = lines_of(read_file(path("killed") / "history.csv"));
   const std::vector<std::string> all = lines_of(expected);
   ASSERT_EQ(killed.size(), 27u);
