@@ -804,6 +804,17 @@ TEST_F(CliTest, BadRestartExitsWithTwoAndWritesNothing) {
   EXPECT_EQ(listing(path("out")), done) << "nothing written";
 }
 
+TEST_F(CliTest, AFreshRunInAnOldFolderDropsItsCheckpoints) {
+  write("case.yaml", kTinyCase);
+  ASSERT_EQ(run("run case.yaml -o out").exit_code, 0);
+  EXPECT_TRUE(fs::is_regular_file(path("out") / "checkpoints" / "checkpoint_000002.h5"));
+  ASSERT_EQ(run("run case.yaml -o out --stop-after 1").exit_code, 0);
+  std::vector<std::string> names;
+  for (const auto& e : fs::directory_iterator(path("out") / "checkpoints"))
+    names.push_back(e.path().filename().string());
+  EXPECT_EQ(names, std::vector<std::string>{"checkpoint_000001.h5"});
+}
+
 TEST_F(CliTest, RestartMayNotLowerTheStrain) {
   write("case.yaml", kRestartCase);
   ASSERT_EQ(run("run case.yaml -o out --threads 1 --set compression.strain=0.05").exit_code, 0);

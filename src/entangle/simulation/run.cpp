@@ -279,6 +279,10 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   }
 
   fs::create_directories(out_dir / "vtk");
+  // A run that starts afresh in a folder of an earlier run: its checkpoints go (a restart
+  // would take the highest-numbered one).
+  if (!restart)
+    for (const std::string& old : checkpoints.list()) fs::remove(old);
   io::write_text_atomically((out_dir / "case.resolved.yaml").string(),
                             std::string("# entangle ") + version() +
                                 ": the case as run, every default filled in\n" + resolved_yaml +
