@@ -152,7 +152,9 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   VecX u_previous = state.previous_unknowns;      // the converged state before u_committed
   double t_previous = state.previous_load_factor; // its load factor; < 0 while there is none
   std::string method;
+  double step_unclamped = step; // before the step was shortened to end at 1
   while (t < 1.0 - 1e-12) {
+    step_unclamped = step;
     step = std::min(step, 1.0 - t);
     const double t_new = (1.0 - t - step < 1e-12) ? 1.0 : t + step;
     VecX secant;
@@ -209,7 +211,8 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       easy_in_a_row = 0;
     }
     state.load_factor = t;
-    state.step = step;
+    // At the end, the step the path was going at (for a restart that takes it further).
+    state.step = t < 1.0 - 1e-12 ? step : step_unclamped;
     state.increment = increment;
     state.easy_in_a_row = easy_in_a_row;
     state.total_cutbacks = total_cutbacks;

@@ -84,7 +84,8 @@ struct IncrementReport {
 struct SolverState {
   double origin = 0.0;      ///< load factor the path started from (no secant from that state)
   double load_factor = 0.0; ///< t of the last converged increment
-  double step = 0.0;        ///< the next step to try; <= 0: 1 / increments
+  double step = 0.0;        ///< the next step to try (at t = 1: the last one before it was
+                            ///< shortened to end there); <= 0: 1 / increments
   int increment = 0;        ///< converged increments so far
   int easy_in_a_row = 0;    ///< easy increments in a row just before (step growth)
   int total_cutbacks = 0;   ///< cut-backs so far
