@@ -2,6 +2,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 
 namespace entangle::contact {
 
@@ -201,6 +202,33 @@ void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
   }
   committed_zones_ = zones_;
   committed_contacts_ = contacts_;
+}
+
+ContactSetState ContactSet::committed_state() const {
+  ContactSetState s;
+  s.contacts = committed_contacts_;
+  s.zones = committed_zones_;
+  s.active_contacts = active_contacts_;
+  s.active_zones = active_zones_;
+  s.max_penetration = max_penetration_;
+  s.dissipation = dissipation_;
+  return s;
+}
+
+void ContactSet::restore(const ContactSetState& state) {
+  for (const auto& c : state.contacts)
+    if (c.geometry.zone < 0 || c.geometry.zone >= static_cast<int>(state.zones.size()))
+      throw std::invalid_argument("contact set: an element names zone " +
+                                  std::to_string(c.geometry.zone) + " of " +
+                                  std::to_string(state.zones.size()));
+  committed_contacts_ = state.contacts;
+  committed_zones_ = state.zones;
+  contacts_ = state.contacts;
+  zones_ = state.zones;
+  active_contacts_ = state.active_contacts;
+  active_zones_ = state.active_zones;
+  max_penetration_ = state.max_penetration;
+  dissipation_ = state.dissipation;
 }
 
 } // namespace entangle::contact
