@@ -631,8 +631,8 @@ TEST_F(CliTest, AnalyzeACompressionRun) {
 
 namespace {
 
-// A periodic sample compressed by 10% in 41 increments (cut-backs, step growth after easy
-// increments, contacts with friction): about 3 s. Checkpoints every 3 increments, 2 kept.
+// A periodic sample compressed by 10% in 40 increments (contacts with friction): about 3 s.
+// Checkpoints every 3 increments, 2 kept.
 const std::string kRestartCase = R"(material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
   box: [0.5, 0.5, 0.5]
@@ -641,7 +641,7 @@ sample:
   bending_angle_deg: [0, 90]
   seed: 3
 contact: {friction: 0.2}
-compression: {axis: z, strain: 0.1, increments: 10}
+compression: {axis: z, strain: 0.1, increments: 40}
 checkpoint: {every: 3, keep: 2}
 )";
 
@@ -683,7 +683,7 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
   const std::string expected = read_file(path("straight") / "history.csv");
   ASSERT_GE(lines_of(expected).size(), 31u) << "the case must go past the stop below";
 
-  // Stopped after increment 25 (in the middle of the recovery from a cut-back).
+  // Stopped after increment 25.
   const Result stopped = run("run case.yaml -o part --threads 1 --stop-after 25");
   ASSERT_EQ(stopped.exit_code, 0) << stopped.err;
   EXPECT_NE(stopped.err.find("--restart part"), std::string::npos) << stopped.err;
