@@ -20,7 +20,10 @@ sample:
   bending_angle_deg: [0, 90]
   seed: 1
   element_length: 3
-contact: {friction: 0.2}
+# A softer starting penalty than the default (E r = 150 here), adapted per zone up to what
+# keeps penetrations under 5% of the radius, and a longer smooth branch of the penalty law:
+# Newton converges in far fewer iterations on this loose sample (docs/theory.md, section 6).
+contact: {friction: 0.2, penalty: 1.5, regularization: 0.04}
 compression:
   axis: z
   strain: 0.9

@@ -142,14 +142,18 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
     // that the elements built at the converged state hold where it was is no missed contact
     // (the overlap is measured on the element chords, the elements' gaps at their points, a
     // radius apart on curved fibres): no shorter step would remove it.
+    const double limit = contact_->parameters().max_penetration;
     if (redetections_ == 0) first_missed_overlap_ = missed->overlap;
-    if (redetections_ < kMaxRedetections) {
+    // A rebuild that did not reduce the overlap will not do so a second time.
+    const bool helped = redetections_ == 0 || missed->overlap < last_missed_overlap_ - 0.1 * limit;
+    last_missed_overlap_ = missed->overlap;
+    if (helped && redetections_ < kMaxRedetections) {
       ++redetections_;
       contact_->build(model_, x, box(t));
       build_assembler();
       return Verdict::redo;
     }
-    if (missed->overlap > first_missed_overlap_ + contact_->parameters().max_penetration) {
+    if (missed->overlap > first_missed_overlap_ + limit) {
       rejection_ = missed->description;
       return Verdict::reject;
     }

@@ -63,7 +63,8 @@ public:
   /// Adaptive penalty (redo), and a check against contacts that the increment's frozen
   /// elements missed: where a new detection at the converged state finds fibres
   /// interpenetrating by more than twice the allowed penetration, the elements are built
-  /// again there and the increment solved again (redo), up to kMaxRedetections times; then
+  /// again there and the increment solved again (redo), up to kMaxRedetections times while
+  /// each rebuild reduces the overlap (by a tenth of the allowed penetration at least); then
   /// the increment is rejected (the step is cut back) if the overlap has grown by more than
   /// the allowed penetration since the first check, and accepted if not (elements built at
   /// the converged state that still leave it are measuring it differently: a shorter step
@@ -151,8 +152,9 @@ private:
   double residual_floor_ = 0.0;
   double viscosity_ = 0.0;
   std::string rejection_;
-  int redetections_ = 0; ///< in this increment
+  int redetections_ = 0;              ///< in this increment
   double first_missed_overlap_ = 0.0; ///< the overlap that started them
+  double last_missed_overlap_ = 0.0;  ///< the overlap at the last check
 
   VecX weight_; ///< stabilization weight of every global unknown (0 where prescribed)
 

@@ -165,6 +165,9 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     problem.begin_increment(u_committed, t);
     NewtonOutcome outcome = newton_increment(problem, u, t, t_new, use_secant ? &secant : nullptr,
                                              settings, linear_solver, method);
+    // How hard the step was: the first solve's iterations (the repeats re-balance the same
+    // load factor after the problem changed its parameters, whatever the step).
+    const int step_iterations = outcome.iterations;
     // The problem may adapt its parameters to the converged state and ask for the same
     // load factor again (a few times at most).
     // After kMaxRedo rounds the last solution (with the problem's last parameters) is kept
@@ -205,7 +208,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     u_committed = u;
     const int cutbacks = cutbacks_here;
     cutbacks_here = 0;
-    if (outcome.iterations <= settings.easy_iterations) {
+    if (step_iterations <= settings.easy_iterations) {
       if (++easy_in_a_row >= 2) step = std::min(step * settings.growth, max_step);
     } else {
       easy_in_a_row = 0;

@@ -64,8 +64,9 @@ struct SolverSettings {
   double residual_tolerance = 1e-8; ///< ||r|| <= tol * force scale
   double energy_tolerance = 1e-16;  ///< |du . r| <= tol * the increment's first |du . r|
   bool line_search = false;         ///< energy line search (off: see docs/theory.md)
-  int easy_iterations = 4;          ///< increments converging within this many iterations are easy
-  double growth = 1.5;              ///< step growth after two easy increments in a row
+  int easy_iterations =
+      4; ///< increments whose first solve converges within this many iterations are easy
+  double growth = 1.5; ///< step growth after two easy increments in a row
 };
 
 /// What the driver reports after each converged increment.
