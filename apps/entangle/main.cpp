@@ -15,7 +15,9 @@
 #include <cstdio>
 #include <cstdlib>
 #include <filesystem>
+#include <fstream>
 #include <string>
+#include <thread>
 #include <vector>
 
 #include "entangle/core/error.hpp"
@@ -23,7 +25,9 @@
 #include "entangle/io/case_file.hpp"
 #include "entangle/io/fibre_output.hpp"
 #include "entangle/io/sample_file.hpp"
+#include "entangle/io/study_file.hpp"
 #include "entangle/simulation/run.hpp"
+#include "entangle/simulation/study.hpp"
 
 namespace {
 
@@ -144,6 +148,92 @@ std::string format_eta(double seconds) {
   return fmt::format("{:.0f}h{:02.0f}m", std::floor(seconds / 3600), std::fmod(seconds / 60, 60));
 }
 
+/// Options of `entangle study`.
+struct StudyArgs {
+  std::string file;
+  std::string output_dir;
+  std::vector<std::string> overrides;
+  int jobs = 0;
+  int threads = 1;
+  bool retry_failed = false;
+  bool print_default = false;
+  bool check_only = false;
+  bool no_analysis = false;
+};
+
+/// `entangle study`: runs the samples (simulation::run_study), then the analysis of each group
+/// (the study, or each sweep value) and prints its table of exponents.
+int study(const char* argv0, const StudyArgs& a, bool quiet, const std::string& command_line) {
+  namespace fs = std::filesystem;
+  if (a.print_default) {
+    std::fputs(entangle::io::default_study_text().c_str(), stdout);
+    return 0;
+  }
+  entangle::io::StudySpec spec;
+  entangle::simulation::StudyOptions options;
+  try {
+    spec = entangle::io::load_study(a.file, a.overrides);
+    options.output_directory =
+        a.output_dir.empty() ? "out/" + entangle::io::safe_name(spec.name) : a.output_dir;
+    entangle::simulation::check_study_folder(spec, options);
+  } catch (const entangle::InputError& e) {
+    spdlog::error("error: {}", e.what());
+    return kExitInput;
+  }
+  if (a.check_only) {
+    spdlog::info("{}: ok ({} sample{})", a.file.empty() ? "the default study" : a.file,
+                 spec.samples.size(), spec.samples.size() == 1 ? "" : "s");
+    return 0;
+  }
+  std::error_code ec;
+  const fs::path self = fs::read_symlink("/proc/self/exe", ec);
+  options.executable = ec ? fs::absolute(argv0).string() : self.string();
+  const unsigned cores = std::thread::hardware_concurrency();
+  options.jobs = a.jobs > 0 ? a.jobs : static_cast<int>(cores > 0 ? cores : 1);
+  options.threads = a.threads;
+  options.retry_failed = a.retry_failed;
+  options.status_line = isatty(fileno(stderr)) != 0 && !quiet;
+  options.command_line = command_line;
+  options.interrupt = &g_stop_signal;
+  install_stop_handlers();
+  entangle::simulation::StudySummary summary;
+  try {
+    summary = entangle::simulation::run_study(spec, options);
+  } catch (const entangle::InputError& e) {
+    spdlog::error("error: {}", e.what());
+    return kExitInput;
+  } catch (const std::exception& e) {
+    spdlog::error("error: {}", e.what());
+    return 1;
+  }
+  if (summary.exit_status > entangle::simulation::kExitSignal || a.no_analysis)
+    return summary.exit_status;
+  int status = summary.exit_status;
+  for (const auto& group : summary.groups) {
+    const fs::path report = fs::path(group.folder) / "analysis";
+    const int code = analyze(argv0, group.folder, report.string(), true);
+    if (code != 0) {
+      spdlog::error("error: the analysis of {} failed (exit status {})", group.folder, code);
+      if (status == 0) status = 1;
+      continue;
+    }
+    try {
+      std::ifstream stream(report / "fits.json");
+      const auto fits = nlohmann::json::parse(stream);
+      std::printf("study %s%s: fitted exponents\n%s", spec.name.c_str(),
+                  group.label.empty() ? "" : (", " + group.label).c_str(),
+                  entangle::simulation::exponent_table(fits).c_str());
+      std::fflush(stdout);
+    } catch (const std::exception& e) {
+      spdlog::error("error: {}: {}", (report / "fits.json").string(), e.what());
+      if (status == 0) status = 1;
+      continue;
+    }
+    spdlog::info("analysis: {}", (report / "report.html").string());
+  }
+  return status;
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -201,6 +291,26 @@ int main(int argc, char** argv) {
   analyze_cmd->add_option("folder", analyze_dir, "A run folder or a study folder")->required();
   analyze_cmd->add_option("-o,--output", analyze_out, "Report folder (default: FOLDER/analysis)");
 
+  CLI::App* study_cmd = app.add_subcommand(
+      "study", "Run a study (the seed's experiment by default): entangle study [STUDY.yaml]");
+  StudyArgs study_args;
+  study_cmd->add_option("study", study_args.file, "Study file (YAML; default: the seed's study)");
+  study_cmd->add_option("-o,--output", study_args.output_dir,
+                        "Study folder (default: out/NAME, NAME the study's name)");
+  study_cmd->add_option("--jobs", study_args.jobs, "Samples at once (default: the cores)")
+      ->check(CLI::Range(1, 4096));
+  study_cmd->add_option("--threads", study_args.threads, "Threads of each sample (default 1)")
+      ->check(CLI::Range(1, 1024));
+  study_cmd->add_option("--set", study_args.overrides,
+                        "Override a key of every sample's case: --set key.path=value");
+  study_cmd->add_flag("--retry-failed", study_args.retry_failed,
+                      "Run again the samples whose earlier run failed");
+  study_cmd->add_flag("--print-default", study_args.print_default,
+                      "Print the default study file and exit");
+  study_cmd->add_flag("--check", study_args.check_only,
+                      "Check the study and its samples' cases, run nothing");
+  study_cmd->add_flag("--no-analysis", study_args.no_analysis, "Run the samples only");
+
   try {
     app.parse(argc, argv);
   } catch (const CLI::ParseError& e) {
@@ -217,6 +327,7 @@ int main(int argc, char** argv) {
 
   if (plot->parsed()) return plot_sample(argv[0], plot_dir, plot_png, plot_size);
   if (analyze_cmd->parsed()) return analyze(argv[0], analyze_dir, analyze_out, quiet);
+  if (study_cmd->parsed()) return study(argv[0], study_args, quiet, join_command_line(argc, argv));
 
   entangle::io::CaseSpec spec;
   try {

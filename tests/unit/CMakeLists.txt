@@ -1,7 +1,8 @@
 entangle_add_test(test_io unit io/test_checked_yaml.cpp io/test_vtk_writer.cpp)
 entangle_add_test(test_checkpoint unit io/test_checkpoint.cpp)
 target_link_libraries(test_checkpoint PRIVATE HDF5::HDF5) # the tests edit files with HDF5
-entangle_add_test(test_case_file unit io/test_case_file.cpp io/test_sample_file.cpp)
+entangle_add_test(test_case_file unit io/test_case_file.cpp io/test_sample_file.cpp
+  io/test_study_file.cpp)
 entangle_add_test(test_beam unit beam/test_beam_element.cpp)
 entangle_add_test(test_geometry unit geometry/test_rotation.cpp)
 entangle_add_test(test_model unit model/test_fibre_problem.cpp)
