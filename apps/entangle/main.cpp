@@ -209,7 +209,17 @@ int study(const char* argv0, const StudyArgs& a, bool quiet, const std::string& 
   if (summary.exit_status > entangle::simulation::kExitSignal || a.no_analysis)
     return summary.exit_status;
   int status = summary.exit_status;
+  using State = entangle::simulation::SampleOutcome::State;
   for (const auto& group : summary.groups) {
+    bool any = false;
+    for (const int i : group.samples) {
+      const State state = summary.samples[static_cast<std::size_t>(i)].state;
+      any = any || state == State::completed || state == State::done_before;
+    }
+    if (!any) {
+      spdlog::warn("{}: no sample complete, no analysis", group.folder);
+      continue;
+    }
     const fs::path report = fs::path(group.folder) / "analysis";
     const int code = analyze(argv0, group.folder, report.string(), true);
     if (code != 0) {

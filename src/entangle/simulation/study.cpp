@@ -270,10 +270,10 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
       fs::create_directories(folder);
       io::write_text_atomically((folder / "study.json").string(),
                                 study_manifest(study, members, "../../", label).dump(2) + "\n");
-      summary.groups.push_back({label, folder.string()});
+      summary.groups.push_back({label, folder.string(), members});
     }
   } else {
-    summary.groups.push_back({"", out.string()});
+    summary.groups.push_back({"", out.string(), all});
   }
 
   // What each sample needs.

@@ -50,6 +50,7 @@ struct SampleOutcome {
 struct AnalysisGroup {
   std::string label;  ///< empty for the whole study, else the sweep value's label
   std::string folder; ///< holds its study.json; the analysis goes to FOLDER/analysis
+  std::vector<int> samples; ///< its samples (indices into the study's)
 };
 
 struct StudySummary {

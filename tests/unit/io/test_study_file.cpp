@@ -178,19 +178,19 @@ TEST(StudyFile, MalformedStudies) {
     return input_error_of([&] { parse(text, o); });
   };
   EXPECT_EQ(error("seed: [1]\n"),
-            "study.yaml:1: unknown key 'seed' (did you mean 'seeds'?); allowed: name, base, "
+            "study.yaml:1: seed: unknown key 'seed' (did you mean 'seeds'?); allowed: name, base, "
             "base_case, set, crimps_deg, seeds, sweep");
   EXPECT_EQ(error("seeds: [1, 2, 1]\n"), "study.yaml:1: seeds[2]: seed 1 is listed twice");
   EXPECT_EQ(error("seeds: []\n"), "study.yaml:1: seeds: expected a non-empty list");
-  EXPECT_EQ(error("seeds: [1.5]\n").substr(0, 23), "study.yaml:1: seeds[0]: ");
+  EXPECT_EQ(error("seeds: [1.5]\n").substr(0, 24), "study.yaml:1: seeds[0]: ");
   EXPECT_EQ(error("crimps_deg: [60,\n  200]\n"),
             "study.yaml:2: crimps_deg[1]: must be in [0, 180], got 200");
   EXPECT_EQ(error("seeds: [1]\nsweep: {key: sample.seed, values: [1, 2]}\n").substr(0, 29),
             "study.yaml:2: sweep.key: 'sam");
   EXPECT_EQ(error("sweep: {key: contact.friction, values: [0.1, 0.1]}\n").substr(0, 35),
             "study.yaml:1: sweep.values[1]: valu");
-  EXPECT_EQ(error("sweep: {key: contact.friction, valus: [0.1]}\n").substr(0, 40),
-            "study.yaml:1: sweep: unknown key 'valus'");
+  EXPECT_EQ(error("sweep: {key: contact.friction, valus: [0.1]}\n").substr(0, 46),
+            "study.yaml:1: sweep.valus: unknown key 'valus'");
   EXPECT_EQ(error("base: {material: {young_modulus: 1}}\nbase_case: x.yaml\n").substr(0, 25),
             "study.yaml:2: base_case: ");
   EXPECT_NE(error("base_case: no_such_file.yaml\n").find("no_such_file.yaml: cannot open file"),
@@ -207,7 +207,7 @@ TEST(StudyFile, MalformedStudies) {
   const std::string k = error("crimps_deg: [60]\nseeds: [1]\nbase:\n"
                               "  sample: {box: [0.5, 0.5, 0.5]}\n  compression: {}\n"
                               "  contakt: {}\n");
-  EXPECT_NE(k.find("study.yaml:6: unknown key 'contakt' (did you mean 'contact'?)"),
+  EXPECT_NE(k.find("study.yaml:6: contakt: unknown key 'contakt' (did you mean 'contact'?)"),
             std::string::npos)
       << k;
   EXPECT_NE(error("seeds: [1]\n", {"contact.frixion=0.3"}).find("unknown key 'frixion'"),
