@@ -894,4 +894,212 @@ TEST_F(CliTest, SigtermStopsWithACheckpointAndRestartContinues) {
             without_last_column(read_file(path("straight") / "history.csv")));
 }
 
+// ---- entangle study --------------------------------------------------------------------
+
+// A reduced study: two small samples (crimps 60 and 90, seed 3) to 5%.
+const std::string kStudy = R"(name: reduced
+base:
+  material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
+  sample: {box: [0.5, 0.5, 0.5], radius: 0.015, volume_fraction: 0.02}
+  contact: {friction: 0.2}
+  compression: {axis: z, strain: 0.05, increments: 5}
+crimps_deg: [60, 90]
+seeds: [3]
+)";
+
+/// The `increment` column of a history.csv.
+std::vector<int> increments_of(const fs::path& history) {
+  std::vector<int> out;
+  const auto lines = lines_of(read_file(history));
+  for (std::size_t i = 1; i < lines.size(); ++i) out.push_back(std::stoi(lines[i]));
+  return out;
+}
+
+TEST_F(CliTest, StudyRunsItsSamplesAndTheAnalysisAndResumes) {
+  write("study.yaml", kStudy);
+  const Result r = run("study study.yaml -o out --jobs 2");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const fs::path out = path("out");
+  const auto manifest = nlohmann::json::parse(read_file(out / "study.json"));
+  EXPECT_EQ(manifest["format"], "entangle-study");
+  EXPECT_EQ(manifest["format_version"], 1);
+  EXPECT_EQ(manifest["name"], "reduced");
+  ASSERT_EQ(manifest["samples"].size(), 2u);
+  const std::vector<std::string> names{"crimp60_seed3", "crimp90_seed3"};
+  for (std::size_t i = 0; i < 2; ++i) {
+    const auto& s = manifest["samples"][i];
+    EXPECT_EQ(s["name"], names[i]);
+    EXPECT_EQ(s["path"], "samples/" + names[i]);
+    EXPECT_EQ(s["crimp_deg"], i == 0 ? 60.0 : 90.0);
+    EXPECT_EQ(s["seed"], 3);
+    const fs::path folder = out / "samples" / names[i];
+    const auto meta = nlohmann::json::parse(read_file(folder / "metadata.json"));
+    EXPECT_TRUE(meta.value("completed", false)) << names[i];
+    EXPECT_EQ(meta.value("threads", 0), 1);
+    const auto rows = increments_of(folder / "history.csv");
+    ASSERT_GE(rows.size(), 5u);
+    for (std::size_t k = 0; k < rows.size(); ++k) EXPECT_EQ(rows[k], static_cast<int>(k) + 1);
+    EXPECT_NE(read_file(folder / "case.resolved.yaml")
+                  .find(i == 0 ? "bending_angle_deg: [0, 60]" : "bending_angle_deg: [0, 90]"),
+              std::string::npos);
+    EXPECT_TRUE(fs::is_regular_file(folder / "nodes.csv"));
+    EXPECT_TRUE(fs::is_regular_file(folder / "run.log"));
+  }
+  EXPECT_TRUE(fs::is_regular_file(out / "study.resolved.yaml"));
+  const auto fits = nlohmann::json::parse(read_file(out / "analysis" / "fits.json"));
+  EXPECT_EQ(fits["kind"], "study");
+  EXPECT_EQ(fits["samples"].size(), 2u);
+  EXPECT_EQ(fits["crimps"].size(), 2u);
+  EXPECT_TRUE(fits["skipped"].empty());
+  for (const char* name : {"report.md", "report.html", "loading_curves.png", "power_law.png",
+                           "van_wyk.png", "baudequin.png", "contacts.png", "configurations.png"})
+    EXPECT_TRUE(fs::is_regular_file(out / "analysis" / name)) << name;
+  // The table of exponents on stdout, the mean of the two samples' low-strain exponents.
+  EXPECT_NE(r.out.find("study reduced: fitted exponents"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("crimp 60 deg"), std::string::npos) << r.out;
+  const double n_mean = fits["ensemble"]["fits"]["power_law_low"]["exponent_mean"].get<double>();
+  char mean_text[32];
+  std::snprintf(mean_text, sizeof mean_text, "%.3g +- ", n_mean);
+  EXPECT_NE(r.out.find(mean_text), std::string::npos) << mean_text << "\n" << r.out;
+  EXPECT_NE(r.err.find("start crimp60_seed3"), std::string::npos) << r.err;
+
+  // Again: nothing is run.
+  const std::string meta60 = read_file(out / "samples" / names[0] / "metadata.json");
+  const std::string meta90 = read_file(out / "samples" / names[1] / "metadata.json");
+  const Result again = run("study study.yaml -o out --jobs 2 --no-analysis");
+  ASSERT_EQ(again.exit_code, 0) << again.err;
+  EXPECT_EQ(again.err.find("start "), std::string::npos) << again.err;
+  EXPECT_NE(again.err.find("2 complete before"), std::string::npos) << again.err;
+  EXPECT_EQ(read_file(out / "samples" / names[0] / "metadata.json"), meta60);
+  EXPECT_EQ(read_file(out / "samples" / names[1] / "metadata.json"), meta90);
+
+  // One sample's folder deleted: only it runs again, to the same history.
+  const std::string history90 = read_file(out / "samples" / names[1] / "history.csv");
+  fs::remove_all(out / "samples" / names[1]);
+  const Result third = run("study study.yaml -o out --jobs 2 -q");
+  ASSERT_EQ(third.exit_code, 0) << third.err;
+  EXPECT_EQ(read_file(out / "samples" / names[0] / "metadata.json"), meta60);
+  EXPECT_EQ(without_last_column(read_file(out / "samples" / names[1] / "history.csv")),
+            without_last_column(history90));
+  EXPECT_TRUE(third.err.empty()) << third.err;
+}
+
+TEST_F(CliTest, StudyReportsAFailedSampleAndGoesOn) {
+  // The second sweep value allows one Newton iteration and no cut-back: its solver stops.
+  write("study.yaml", kStudy + "set: {loading.min_step: 0.1}\n"
+                               "sweep: {key: loading.max_iterations, values: [25, 1]}\n");
+  const Result r = run("study study.yaml -o out --jobs 2");
+  ASSERT_EQ(r.exit_code, 3) << r.err;
+  const fs::path samples = path("out") / "samples";
+  for (const char* crimp : {"crimp60_seed3", "crimp90_seed3"}) {
+    const auto good = nlohmann::json::parse(
+        read_file(samples / (std::string("max_iterations25_") + crimp) / "metadata.json"));
+    EXPECT_TRUE(good.value("completed", false));
+    const auto bad = nlohmann::json::parse(
+        read_file(samples / (std::string("max_iterations1_") + crimp) / "metadata.json"));
+    EXPECT_EQ(bad.value("exit_status", -1), 3);
+    EXPECT_NE(r.err.find(std::string("max_iterations1_") + crimp + ": failed (exit status 3)"),
+              std::string::npos)
+        << r.err;
+  }
+  // Each sweep value is analysed on its own; the one without a complete sample is not.
+  const auto fits = nlohmann::json::parse(
+      read_file(path("out") / "sweep" / "max_iterations25" / "analysis" / "fits.json"));
+  EXPECT_EQ(fits["samples"].size(), 2u);
+  EXPECT_FALSE(fs::exists(path("out") / "sweep" / "max_iterations1" / "analysis"));
+  EXPECT_NE(r.out.find("study reduced, max_iterations25: fitted exponents"), std::string::npos);
+
+  // Again: the failed samples are reported, not run again; --retry-failed runs them.
+  const Result again = run("study study.yaml -o out --no-analysis");
+  EXPECT_EQ(again.exit_code, 3) << again.err;
+  EXPECT_EQ(again.err.find("start "), std::string::npos) << again.err;
+  EXPECT_NE(again.err.find("max_iterations1_crimp60_seed3: failed before"), std::string::npos)
+      << again.err;
+  const Result retry = run("study study.yaml -o out --no-analysis --retry-failed");
+  EXPECT_EQ(retry.exit_code, 3) << retry.err;
+  EXPECT_NE(retry.err.find("start max_iterations1_crimp60_seed3"), std::string::npos);
+  EXPECT_EQ(retry.err.find("start max_iterations25"), std::string::npos) << retry.err;
+}
+
+TEST_F(CliTest, BadStudyExitsWithTwoAndWritesNothing) {
+  write("typo.yaml", kStudy + "seed: [1]\n");
+  const Result typo = run("study typo.yaml -o out");
+  EXPECT_EQ(typo.exit_code, 2);
+  expect_one_line(typo.err);
+  EXPECT_NE(typo.err.find("typo.yaml:9: seed: unknown key 'seed' (did you mean 'seeds'?)"),
+            std::string::npos)
+      << typo.err;
+  write("bad.yaml", kStudy + "sweep: {key: contact.friction, values: [0.2, -1]}\n");
+  const Result bad = run("study bad.yaml -o out");
+  EXPECT_EQ(bad.exit_code, 2);
+  expect_one_line(bad.err);
+  EXPECT_NE(bad.err.find("bad.yaml: sample friction-1_crimp60_seed3 (contact.friction=-1): "),
+            std::string::npos)
+      << bad.err;
+  EXPECT_EQ(run("study --set contact.frixion=1 -o out").exit_code, 2);
+  EXPECT_EQ(run("study no_such.yaml -o out").exit_code, 2);
+  EXPECT_FALSE(fs::exists(path("out")));
+
+  // A study folder made by another study: its samples' cases differ.
+  write("study.yaml", kStudy);
+  ASSERT_EQ(run("study study.yaml -o out -q --no-analysis").exit_code, 0);
+  const std::string manifest = read_file(path("out") / "study.json");
+  const Result other = run("study study.yaml -o out --set compression.strain=0.06");
+  EXPECT_EQ(other.exit_code, 2);
+  expect_one_line(other.err);
+  EXPECT_NE(other.err.find("samples/crimp60_seed3/case.yaml:"), std::string::npos) << other.err;
+  EXPECT_EQ(read_file(path("out") / "study.json"), manifest);
+}
+
+TEST_F(CliTest, StudyPrintsAndChecksItsDefault) {
+  const Result r = run("study --print-default");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.out.find("crimps_deg: [60, 90, 120]"), std::string::npos) << r.out;
+  EXPECT_NE(r.out.find("seeds: [1, 2, 3]"), std::string::npos);
+  write("default.yaml", r.out);
+  const Result check = run("study default.yaml --check");
+  EXPECT_EQ(check.exit_code, 0) << check.err;
+  EXPECT_NE(check.err.find("ok (9 samples)"), std::string::npos) << check.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+TEST_F(CliTest, SigtermStopsAStudyAndItResumesFromTheCheckpoints) {
+  write("study.yaml",
+        replaced(kStudy, "strain: 0.05, increments: 5", "strain: 0.1, increments: 20"));
+  // In the background; SIGTERM once both samples have 2 rows in history.csv.
+  const std::string h1 = "out/samples/crimp60_seed3/history.csv";
+  const std::string h2 = "out/samples/crimp90_seed3/history.csv";
+  const std::string command =
+      "cd " + shell_quote(dir_.string()) + " && (" + shell_quote(ENTANGLE_BINARY) +
+      " study study.yaml -o out --jobs 2 --no-analysis 2>err.txt & pid=$!; i=0; "
+      "while [ $i -lt 3000 ]; do if [ -f " +
+      h1 + " ] && [ -f " + h2 + " ] && [ $(wc -l < " + h1 + ") -ge 3 ] && [ $(wc -l < " + h2 +
+      ") -ge 3 ]; then break; fi; sleep 0.01; i=$((i+1)); "
+      "done; kill -TERM $pid; wait $pid; echo $? > rc.txt)";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  const int rc = std::stoi(read_file(path("rc.txt")));
+  if (rc == 0) GTEST_SKIP() << "the study ended before the signal came";
+  ASSERT_EQ(rc, 143) << read_file(path("err.txt"));
+  int stopped = 0;
+  for (const char* name : {"crimp60_seed3", "crimp90_seed3"}) {
+    const auto meta =
+        nlohmann::json::parse(read_file(path("out") / "samples" / name / "metadata.json"));
+    if (meta.value("completed", false)) continue; // it ended before the signal
+    EXPECT_EQ(meta.value("exit_status", -1), 143) << name;
+    EXPECT_FALSE(meta["checkpoint"].is_null()) << name;
+    ++stopped;
+  }
+  EXPECT_GE(stopped, 1);
+  const Result resumed = run("study study.yaml -o out --jobs 2 --no-analysis");
+  ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
+  EXPECT_NE(resumed.err.find("(from its checkpoint)"), std::string::npos) << resumed.err;
+  for (const char* name : {"crimp60_seed3", "crimp90_seed3"}) {
+    const fs::path folder = path("out") / "samples" / name;
+    const auto meta = nlohmann::json::parse(read_file(folder / "metadata.json"));
+    EXPECT_TRUE(meta.value("completed", false)) << name;
+    const auto rows = increments_of(folder / "history.csv");
+    for (std::size_t k = 0; k < rows.size(); ++k) EXPECT_EQ(rows[k], static_cast<int>(k) + 1);
+  }
+}
+
 } // namespace

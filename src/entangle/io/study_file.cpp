@@ -12,7 +12,8 @@ namespace entangle::io {
 
 namespace {
 
-const std::string kDefaultStudy = R"(# The seed's experiment (section 6): random periodic samples of about 50 fibres (box 1 x 1 x 1,
+const std::string kDefaultStudy =
+    R"(# The seed's experiment (section 6): random periodic samples of about 50 fibres (box 1 x 1 x 1,
 # radius 0.015, volume fraction 2%), friction 0.2, bending amplitudes 60, 90 and 120 degrees,
 # three seeds each, compressed along z by 90% with the lateral sides confined.
 # Print it with `entangle study --print-default`; a study file changes any of it
@@ -49,7 +50,9 @@ std::string flow_text(const YAML::Node& node) {
 }
 
 /// A number as the shortest text that reads back to it (60, 62.5).
-std::string number_text(double v) { return fmt::format("{}", v); }
+std::string number_text(double v) {
+  return fmt::format("{}", v);
+}
 
 /// The last segment of a key path (`contact.friction` -> `friction`).
 std::string last_segment(const std::string& key) {
@@ -59,7 +62,9 @@ std::string last_segment(const std::string& key) {
 
 } // namespace
 
-const std::string& default_study_text() { return kDefaultStudy; }
+const std::string& default_study_text() {
+  return kDefaultStudy;
+}
 
 std::string safe_name(const std::string& text) {
   std::string out;
@@ -164,8 +169,8 @@ StudySpec parse_study(const YAML::Node& root_node, std::shared_ptr<const YamlSou
     StudySweep sweep;
     sweep.key = w->at("key").as_string();
     if (sweep.key.empty()) w->at("key").fail("must not be empty");
-    for (const char* reserved : {"sample.seed", "sample.bending_angle_deg", "output.directory",
-                                 "output", "sample"})
+    for (const char* reserved :
+         {"sample.seed", "sample.bending_angle_deg", "output.directory", "output", "sample"})
       if (sweep.key == reserved)
         w->at("key").fail(fmt::format("'{}' is set by the study (use `seeds` and `crimps_deg`; "
                                       "the samples' folders are the study's)",
@@ -178,8 +183,8 @@ StudySpec parse_study(const YAML::Node& root_node, std::shared_ptr<const YamlSou
       const std::string text = flow_text(values[i].raw());
       const std::string label = safe_name(last_segment(sweep.key) + text);
       if (!labels.insert(label).second)
-        values[i].fail(fmt::format("value {} repeats an earlier one (sample name '{}')", text,
-                                   label));
+        values[i].fail(
+            fmt::format("value {} repeats an earlier one (sample name '{}')", text, label));
       sweep.values.push_back(text);
       sweep.labels.push_back(label);
     }
@@ -221,10 +226,9 @@ StudySpec parse_study(const YAML::Node& root_node, std::shared_ptr<const YamlSou
         }
         sample.name = safe_name(sample.name);
         if (!names.insert(sample.name).second)
-          throw InputError(fmt::format("{}: two samples are named '{}'", study_label,
-                                       sample.name));
-        sample.overrides.push_back(fmt::format("sample.bending_angle_deg=[0, {}]",
-                                               number_text(crimp)));
+          throw InputError(fmt::format("{}: two samples are named '{}'", study_label, sample.name));
+        sample.overrides.push_back(
+            fmt::format("sample.bending_angle_deg=[0, {}]", number_text(crimp)));
         sample.overrides.push_back(fmt::format("sample.seed={}", seed));
         sample.overrides.push_back("output.directory=.");
         auto sample_source = std::make_shared<YamlSource>(*base_source);
@@ -235,11 +239,11 @@ StudySpec parse_study(const YAML::Node& root_node, std::shared_ptr<const YamlSou
           for (const auto& o : all) apply_override(doc, o, *sample_source);
           sample.spec = parse_case(doc, sample_source);
         } catch (const InputError& e) {
-          std::string what = study.sweep ? fmt::format(" ({}={})", study.sweep->key,
-                                                       study.sweep->values[w])
-                                         : std::string();
-          throw InputError(fmt::format("{}: sample {}{}: {}", study_label, sample.name, what,
-                                       e.what()));
+          std::string what = study.sweep
+                                 ? fmt::format(" ({}={})", study.sweep->key, study.sweep->values[w])
+                                 : std::string();
+          throw InputError(
+              fmt::format("{}: sample {}{}: {}", study_label, sample.name, what, e.what()));
         }
         study.samples.push_back(std::move(sample));
       }

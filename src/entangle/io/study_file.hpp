@@ -28,10 +28,10 @@ struct StudySweep {
 
 /// One sample of a study: its name, where it sits in the study and its case.
 struct StudySample {
-  std::string name;        ///< e.g. `crimp60_seed1`, `friction0.1_crimp60_seed1`
-  double crimp_deg = 0.0;  ///< bending-angle amplitude: sample.bending_angle_deg = [0, crimp]
-  long long seed = 0;      ///< sample.seed
-  int sweep_index = -1;    ///< index into sweep.values; -1 without a sweep
+  std::string name;       ///< e.g. `crimp60_seed1`, `friction0.1_crimp60_seed1`
+  double crimp_deg = 0.0; ///< bending-angle amplitude: sample.bending_angle_deg = [0, crimp]
+  long long seed = 0;     ///< sample.seed
+  int sweep_index = -1;   ///< index into sweep.values; -1 without a sweep
   /// The `--set` assignments applied to the base case, in order: the study's `set`, the
   /// command line's `--set`, the swept key, the crimp, the seed, output.directory=.
   std::vector<std::string> overrides;
@@ -42,9 +42,9 @@ struct StudySample {
 struct StudySpec {
   std::string file; ///< the study file; empty for the embedded default
   std::string name;
-  std::string base_case;  ///< `base_case:` as written (empty: an inline or the default base)
-  YAML::Node base;        ///< the base case document, the study's `set` applied
-  std::string base_file;  ///< where the base's lines are (the base case file, or the study)
+  std::string base_case;        ///< `base_case:` as written (empty: an inline or the default base)
+  YAML::Node base;              ///< the base case document, the study's `set` applied
+  std::string base_file;        ///< where the base's lines are (the base case file, or the study)
   std::vector<std::string> set; ///< the study's `set` as `key=value` assignments
   std::vector<double> crimps_deg;
   std::vector<long long> seeds;

@@ -189,9 +189,7 @@ nlohmann::json study_manifest(const io::StudySpec& study, const std::vector<int>
   m["format_version"] = 1;
   m["name"] = label.empty() ? study.name : study.name + ", " + label;
   m["study_file"] = study.file.empty() ? nlohmann::json() : nlohmann::json(study.file);
-  m["generator"] = {{"program", "entangle"},
-                    {"version", version()},
-                    {"git_commit", git_commit()}};
+  m["generator"] = {{"program", "entangle"}, {"version", version()}, {"git_commit", git_commit()}};
   if (study.sweep) {
     m["sweep"] = {{"key", study.sweep->key}, {"values", study.sweep->values}};
     if (!label.empty()) m["sweep_value"] = label;
@@ -264,7 +262,8 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
     for (std::size_t w = 0; w < study.sweep->values.size(); ++w) {
       std::vector<int> members;
       for (std::size_t i = 0; i < study.samples.size(); ++i)
-        if (study.samples[i].sweep_index == static_cast<int>(w)) members.push_back(static_cast<int>(i));
+        if (study.samples[i].sweep_index == static_cast<int>(w))
+          members.push_back(static_cast<int>(i));
       const std::string& label = study.sweep->labels[w];
       const fs::path folder = out / "sweep" / label;
       fs::create_directories(folder);
@@ -314,17 +313,17 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
     failed_before += o.state == SampleOutcome::State::failed_before;
   }
   if (done_before + failed_before > 0)
-    spdlog::info("study {}: {} sample{}, {} complete before{}, {} to run", study.name, n,
-                 n == 1 ? "" : "s", done_before,
-                 failed_before > 0
-                     ? fmt::format(", {} failed before (not run again: --retry-failed)",
-                                   failed_before)
-                     : std::string(),
-                 queue.size());
+    spdlog::info(
+        "study {}: {} sample{}, {} complete before{}, {} to run", study.name, n, n == 1 ? "" : "s",
+        done_before,
+        failed_before > 0
+            ? fmt::format(", {} failed before (not run again: --retry-failed)", failed_before)
+            : std::string(),
+        queue.size());
   else
     spdlog::info("study {}: {} sample{} to run, {} at once, in {}", study.name, n,
-                 n == 1 ? "" : "s", std::min<std::size_t>(n, static_cast<std::size_t>(options.jobs)),
-                 out.string());
+                 n == 1 ? "" : "s",
+                 std::min<std::size_t>(n, static_cast<std::size_t>(options.jobs)), out.string());
   for (const auto& o : summary.samples)
     if (o.state == SampleOutcome::State::failed_before)
       spdlog::warn("{}: failed before: {}", o.name, o.message);
@@ -361,7 +360,8 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
     int n_estimates = 0;
     for (const auto& r : running) {
       const double elapsed = seconds_since(r.started);
-      const double lf = last_load_factor(out / "samples" / study.samples[static_cast<std::size_t>(r.index)].name);
+      const double lf =
+          last_load_factor(out / "samples" / study.samples[static_cast<std::size_t>(r.index)].name);
       if (lf > 0.0 && !r.restart) {
         work += elapsed * (1.0 - lf) / lf;
         estimates += elapsed / lf;
@@ -377,16 +377,16 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
       if (mean <= 0.0) return -1.0;
       work += mean * static_cast<double>(queue.size());
     }
-    const double lanes = static_cast<double>(
-        std::min<std::size_t>(static_cast<std::size_t>(options.jobs), running.size() + queue.size()));
+    const double lanes = static_cast<double>(std::min<std::size_t>(
+        static_cast<std::size_t>(options.jobs), running.size() + queue.size()));
     return lanes > 0 ? work / lanes : 0.0;
   };
   const auto show_status = [&] {
     if (!options.status_line) return;
-    const std::string line = fmt::format(
-        "study: {}/{} done, {} running, {} failed, {} to start; elapsed {}, ETA {}",
-        finished - n_failed, total, running.size(), n_failed, queue.size(),
-        format_duration(seconds_since(t0)), format_duration(eta()));
+    const std::string line =
+        fmt::format("study: {}/{} done, {} running, {} failed, {} to start; elapsed {}, ETA {}",
+                    finished - n_failed, total, running.size(), n_failed, queue.size(),
+                    format_duration(seconds_since(t0)), format_duration(eta()));
     std::fprintf(stderr, "\r\033[K%s", line.c_str());
     std::fflush(stderr);
     status_shown = true;
@@ -403,8 +403,7 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
       for (const auto& r : running) ::kill(r.pid, stop_signal);
       queue.clear();
     }
-    while (stop_signal == 0 && !queue.empty() &&
-           static_cast<int>(running.size()) < options.jobs) {
+    while (stop_signal == 0 && !queue.empty() && static_cast<int>(running.size()) < options.jobs) {
       const int i = queue.front();
       queue.pop_front();
       const auto& sample = study.samples[static_cast<std::size_t>(i)];
@@ -460,7 +459,7 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
       const fs::path folder = out / "samples" / sample.name;
       const double elapsed = seconds_since(done.started);
       const nlohmann::json meta = read_metadata(folder);
-      const int code = r < 0 ? -1
+      const int code = r < 0               ? -1
                        : WIFEXITED(status) ? WEXITSTATUS(status)
                                            : 128 + WTERMSIG(status);
       o.exit_status = code;
@@ -486,8 +485,8 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
       } else {
         o.state = SampleOutcome::State::failed;
         ++n_failed;
-        spdlog::error("[{}/{}] {}: failed (exit status {}): {}", finished, total, sample.name,
-                      code, o.message);
+        spdlog::error("[{}/{}] {}: failed (exit status {}): {}", finished, total, sample.name, code,
+                      o.message);
       }
     }
     if (queue.empty() && running.empty()) break;
@@ -505,8 +504,8 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
   int completed_now = 0;
   for (const auto& o : summary.samples) completed_now += o.state == SampleOutcome::State::completed;
   spdlog::info("study {}: {} of {} samples complete ({} now, {} before), {} failed, in {}",
-               study.name, completed_now + done_before, total, completed_now, done_before,
-               n_failed, format_duration(summary.wall_time));
+               study.name, completed_now + done_before, total, completed_now, done_before, n_failed,
+               format_duration(summary.wall_time));
   return summary;
 }
 
@@ -553,11 +552,13 @@ std::string exponent_table(const nlohmann::json& fits) {
     const nlohmann::json p = paper.value(row.key, nlohmann::json::object());
     line.push_back(number(p.value(row.quantity, nlohmann::json())));
     for (const auto& c : crimps)
-      line.push_back(cell(c.value("fits", nlohmann::json::object()).value(row.key, nlohmann::json()),
-                          row.quantity));
+      line.push_back(
+          cell(c.value("fits", nlohmann::json::object()).value(row.key, nlohmann::json()),
+               row.quantity));
     const nlohmann::json ensemble = fits.value("ensemble", nlohmann::json::object());
-    line.push_back(cell(ensemble.value("fits", nlohmann::json::object()).value(row.key, nlohmann::json()),
-                        row.quantity));
+    line.push_back(
+        cell(ensemble.value("fits", nlohmann::json::object()).value(row.key, nlohmann::json()),
+             row.quantity));
     table.push_back(line);
   }
   std::vector<std::size_t> width(header.size(), 0);

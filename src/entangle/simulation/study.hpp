@@ -31,12 +31,12 @@ struct StudyOptions {
 /// How one sample ended (or why it did not run).
 struct SampleOutcome {
   enum class State {
-    completed,       ///< ran now to its end
-    done_before,     ///< already complete: not run again
-    failed,          ///< ran now and did not complete (solver stopped, crash, bad restart)
-    failed_before,   ///< an earlier run failed (exit status 3); not run again
-    interrupted,     ///< stopped by the study's signal (a checkpoint written)
-    not_started,     ///< the study was stopped before it started
+    completed,     ///< ran now to its end
+    done_before,   ///< already complete: not run again
+    failed,        ///< ran now and did not complete (solver stopped, crash, bad restart)
+    failed_before, ///< an earlier run failed (exit status 3); not run again
+    interrupted,   ///< stopped by the study's signal (a checkpoint written)
+    not_started,   ///< the study was stopped before it started
   };
   std::string name;
   State state = State::not_started;
@@ -48,8 +48,8 @@ struct SampleOutcome {
 
 /// A group of samples analysed together: the whole study, or one value of its sweep.
 struct AnalysisGroup {
-  std::string label;  ///< empty for the whole study, else the sweep value's label
-  std::string folder; ///< holds its study.json; the analysis goes to FOLDER/analysis
+  std::string label;        ///< empty for the whole study, else the sweep value's label
+  std::string folder;       ///< holds its study.json; the analysis goes to FOLDER/analysis
   std::vector<int> samples; ///< its samples (indices into the study's)
 };
 
