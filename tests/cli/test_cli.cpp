@@ -1066,7 +1066,8 @@ TEST_F(CliTest, StudyPrintsAndChecksItsDefault) {
 TEST_F(CliTest, SigtermStopsAStudyAndItResumesFromTheCheckpoints) {
   write("study.yaml",
         replaced(kStudy, "strain: 0.05, increments: 5", "strain: 0.1, increments: 20"));
-  // In the background; SIGTERM once both samples have 2 rows in history.csv.
+  // In the background; SIGTERM once both samples have 2 rows in history.csv (and a second
+  // study has tried the same folder).
   const std::string h1 = "out/samples/crimp60_seed3/history.csv";
   const std::string h2 = "out/samples/crimp90_seed3/history.csv";
   const std::string command =
@@ -1075,10 +1076,17 @@ TEST_F(CliTest, SigtermStopsAStudyAndItResumesFromTheCheckpoints) {
       "while [ $i -lt 3000 ]; do if [ -f " +
       h1 + " ] && [ -f " + h2 + " ] && [ $(wc -l < " + h1 + ") -ge 3 ] && [ $(wc -l < " + h2 +
       ") -ge 3 ]; then break; fi; sleep 0.01; i=$((i+1)); "
-      "done; kill -TERM $pid; wait $pid; echo $? > rc.txt)";
+      "done; " +
+      shell_quote(ENTANGLE_BINARY) +
+      " study study.yaml -o out 2>err2.txt; echo $? > rc2.txt; "
+      "kill -TERM $pid; wait $pid; echo $? > rc.txt)";
   ASSERT_EQ(std::system(command.c_str()), 0);
   const int rc = std::stoi(read_file(path("rc.txt")));
   if (rc == 0) GTEST_SKIP() << "the study ended before the signal came";
+  // A second study in the same folder while the first runs: refused.
+  EXPECT_EQ(std::stoi(read_file(path("rc2.txt"))), 2);
+  EXPECT_NE(read_file(path("err2.txt")).find("another entangle study is running"),
+            std::string::npos);
   ASSERT_EQ(rc, 143) << read_file(path("err.txt"));
   int stopped = 0;
   for (const char* name : {"crimp60_seed3", "crimp90_seed3"}) {

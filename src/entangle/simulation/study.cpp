@@ -3,6 +3,7 @@
 #include <fcntl.h>
 #include <fmt/format.h>
 #include <spdlog/spdlog.h>
+#include <sys/file.h>
 #include <sys/prctl.h>
 #include <sys/wait.h>
 #include <unistd.h>
@@ -244,6 +245,17 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
   const auto t0 = Clock::now();
   const fs::path out(options.output_directory);
   fs::create_directories(out / "samples");
+  // One study at a time in a folder (the lock goes with the process, also when it is killed).
+  const int lock = ::open((out / "study.lock").c_str(), O_RDWR | O_CREAT | O_CLOEXEC, 0644);
+  if (lock < 0 || ::flock(lock, LOCK_EX | LOCK_NB) != 0) {
+    if (lock >= 0) ::close(lock);
+    throw InputError(
+        fmt::format("{}: another entangle study is running in this folder", out.string()));
+  }
+  struct Unlock {
+    int fd;
+    ~Unlock() { ::close(fd); }
+  } unlock{lock};
 
   // The manifests and the resolved study.
   StudySummary summary;
