@@ -130,8 +130,9 @@ StudySpec parse_study(const YAML::Node& root_node, std::shared_ptr<const YamlSou
   if (auto s = root.find("set")) {
     if (!s->is_map()) s->fail("expected a map of case key paths to values");
     for (const auto& item : s->raw()) {
-      const std::string key = item.first.as<std::string>();
-      if (key.empty()) s->fail("empty key");
+      if (!item.first.IsScalar() || item.first.Scalar().empty())
+        s->fail("expected case key paths as keys (`compression.strain: 0.5`)");
+      const std::string key = item.first.Scalar();
       study.set.push_back(key + "=" + flow_text(item.second));
     }
   }

@@ -210,6 +210,10 @@ TEST(StudyFile, MalformedStudies) {
   EXPECT_NE(k.find("study.yaml:6: contakt: unknown key 'contakt' (did you mean 'contact'?)"),
             std::string::npos)
       << k;
+  EXPECT_EQ(error("set: [compression.strain=0.5]\n"),
+            "study.yaml:1: set: expected a map of case key paths to values");
+  EXPECT_EQ(error("set: {[a]: 1}\n"),
+            "study.yaml:1: set: expected case key paths as keys (`compression.strain: 0.5`)");
   EXPECT_NE(error("seeds: [1]\n", {"contact.frixion=0.3"}).find("unknown key 'frixion'"),
             std::string::npos);
 }
