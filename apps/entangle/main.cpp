@@ -311,8 +311,10 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(1, 4096));
   study_cmd->add_option("--threads", study_args.threads, "Threads of each sample (default 1)")
       ->check(CLI::Range(1, 1024));
-  study_cmd->add_option("--set", study_args.overrides,
-                        "Override a key of every sample's case: --set key.path=value");
+  study_cmd
+      ->add_option("--set", study_args.overrides,
+                   "Override a key of every sample's case: --set key.path=value (repeatable)")
+      ->allow_extra_args(false); // one value per --set: a study file may follow
   study_cmd->add_flag("--retry-failed", study_args.retry_failed,
                       "Run again the samples whose earlier run failed");
   study_cmd->add_flag("--print-default", study_args.print_default,

@@ -1060,6 +1060,11 @@ TEST_F(CliTest, StudyPrintsAndChecksItsDefault) {
   const Result check = run("study default.yaml --check");
   EXPECT_EQ(check.exit_code, 0) << check.err;
   EXPECT_NE(check.err.find("ok (9 samples)"), std::string::npos) << check.err;
+  // One value per --set: the study file may follow it.
+  write("study.yaml", kStudy);
+  const Result set = run("study --set compression.strain=0.06 study.yaml --check");
+  EXPECT_EQ(set.exit_code, 0) << set.err;
+  EXPECT_NE(set.err.find("study.yaml: ok (2 samples)"), std::string::npos) << set.err;
   EXPECT_FALSE(fs::exists(path("out")));
 }
 
