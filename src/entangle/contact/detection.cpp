@@ -400,14 +400,15 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       const auto [ki, ui] = ci.locate(si);
       const auto [kj, uj] = cj.locate(sj);
       {
-        const auto closest = geometry::closest_points(
-            ci.node(ki, 0), ci.node(ki + 1, 0), cj.node(kj, 0) + shift, cj.node(kj + 1, 0) + shift);
+        const auto closest = geometry::closest_points(ci.node(ki, 0), ci.node(ki + 1, 0),
+                                                      cj.node(kj, 0) + shift,
+                                                      cj.node(kj + 1, 0) + shift);
         const double tolerance = 0.02 * std::min(r_i, r_j);
         if (!ambiguous && closest.distance > std::max(r_i, r_j) &&
             d.dot(normal) < closest.distance - tolerance) {
           const Vec3 pi = ci.node(ki, 0) + closest.s * (ci.node(ki + 1, 0) - ci.node(ki, 0));
-          const Vec3 pj =
-              cj.node(kj, 0) + shift + closest.t * (cj.node(kj + 1, 0) - cj.node(kj, 0));
+          const Vec3 pj = cj.node(kj, 0) + shift +
+                          closest.t * (cj.node(kj + 1, 0) - cj.node(kj, 0));
           normal = (pi - pj) / closest.distance;
         }
       }
@@ -425,77 +426,6 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       g.offset_j = shift; // the kernel measures x_i - (x_j + offset_j)
       g.abscissa_i = si;
       g.abscissa_j = sj;
-      out.elements.push_back(g);
-    }
-
-    // The points of the intermediate geometry can all miss where the fibres come closest
-    // (two parts of one line crossing at a wide angle, curved fibres between the points):
-    // every local minimum of the element chords' distance within reach of contact also gets
-    // an element at the chords' closest points, normal along them, unless a point of the
-    // zone already sits there (within a radius along both fibres).
-    const std::size_t zone_first = out.elements.size() - static_cast<std::size_t>(n_points);
-    const double reach = r_i + r_j + settings.proximity * std::min(r_i, r_j);
-    for (int m : members) {
-      const ClosePair& p = pairs[static_cast<std::size_t>(m)];
-      if (p.distance > reach || !(p.distance > 0.0)) continue;
-      bool minimum = true;
-      for (int other : members) {
-        const ClosePair& o = pairs[static_cast<std::size_t>(other)];
-        if (other != m && std::abs(o.local_p - p.local_p) <= 1 &&
-            std::abs(o.local_q - p.local_q) <= 1 &&
-            (o.distance < p.distance || (o.distance == p.distance && other < m)))
-          minimum = false;
-      }
-      if (!minimum) continue;
-      // Covered: a point of the zone near it along both fibres that sees the fibres about as
-      // close (its gap along its normal).
-      const double chords_gap = p.distance - r_i - r_j;
-      bool covered = false;
-      for (std::size_t k = zone_first; k < out.elements.size() && !covered; ++k) {
-        const ContactElementGeometry& e = out.elements[k];
-        if (std::abs(e.abscissa_i - p.sigma_p) + std::abs(e.abscissa_j - p.sigma_q) >=
-            std::min(r_i, r_j))
-          continue;
-        // The section's extent along the normal: r |G^T N| = r sin(N, t) for a round one.
-        auto extent = [&](const Curve& c, double sigma, double r) {
-          const double along = c.derivative(sigma).normalized().dot(e.normal);
-          return r * std::sqrt(std::max(0.0, 1.0 - along * along));
-        };
-        const double gap = (ci.at(e.abscissa_i) - cj.at(e.abscissa_j) - shift).dot(e.normal) -
-                           extent(ci, e.abscissa_i, r_i) - extent(cj, e.abscissa_j, r_j);
-        covered = gap <= chords_gap + 0.05 * std::min(r_i, r_j);
-      }
-      if (covered) continue;
-      const Vec3 xi = ci.at(p.sigma_p);
-      const Vec3 xj = cj.at(p.sigma_q) + shift;
-      Vec3 normal = (xi - xj) / p.distance;
-      if (previous_zone && p.distance < std::max(r_i, r_j)) {
-        double nearest = INFINITY;
-        const Vec3* previous_normal = nullptr;
-        for (const auto& pn : previous_zone->normals) {
-          const double distance =
-              std::abs(pn.abscissa_i - p.sigma_p) + std::abs(pn.abscissa_j - p.sigma_q);
-          if (distance < nearest) {
-            nearest = distance;
-            previous_normal = &pn.normal;
-          }
-        }
-        if (previous_normal && normal.dot(*previous_normal) < 0.0) normal = -normal;
-      }
-      const auto [ki, ui] = ci.locate(p.sigma_p);
-      const auto [kj, uj] = cj.locate(p.sigma_q);
-      const auto pi = border_particle(ci.at(p.sigma_p, 3), ci.at(p.sigma_p, 6), -normal, r_i);
-      const auto pj = border_particle(cj.at(p.sigma_q, 3), cj.at(p.sigma_q, 6), normal, r_j);
-      ContactElementGeometry g;
-      g.zone = zone_index;
-      g.element_i = ci.first_element + ki;
-      g.element_j = cj.first_element + kj;
-      g.particle_i = {ui, pi.first, pi.second};
-      g.particle_j = {uj, pj.first, pj.second};
-      g.normal = normal;
-      g.offset_j = shift;
-      g.abscissa_i = p.sigma_p;
-      g.abscissa_j = p.sigma_q;
       out.elements.push_back(g);
     }
   }
