@@ -4,7 +4,9 @@
 #include <gtest/gtest.h>
 #include <omp.h>
 
+#include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 
 #include "support/compression_run.hpp"
@@ -144,6 +146,60 @@ TEST(Compression, RandomSampleWorkBalance) {
   EXPECT_NEAR(stored / end.work, 1.0, 1e-2);
   EXPECT_GT(end.elastic, 0.5 * end.work); // the work goes into the fibres, not the viscosity
   EXPECT_LT(end.stabilization, 0.02 * end.work);
+}
+
+// Free lateral sides (compression.lateral: free): the random sample compressed by 45%. At every
+// converged increment the lateral box forces vanish to the lateral tolerance (1e-6 of the
+// axial one), the ties hold in the box of the current lateral lengths, the virial equals
+// L_k dW/dL_k on every axis (so about 0 laterally), and the work of the load balances the
+// stored and dissipated energy.
+TEST(Compression, FreeLateralSidesCarryNoLateralLoad) {
+  const auto run =
+      compress(small_sample(), beam::Material{1e4, 0.3}, 0.45, 45, 0.2, 1e-3, true, true);
+  ASSERT_FALSE(run.rows.empty());
+  ASSERT_NEAR(run.rows.back().t, 1.0, 1e-12);
+  EXPECT_EQ(run.tie_violations, 0);
+  EXPECT_GT(run.lateral_updates, 0);
+  double worst = 0.0;
+  for (const auto& row : run.rows) {
+    const double axial = std::abs(row.box_force.z());
+    for (int k = 0; k < 2; ++k) {
+      worst = std::max(worst, std::abs(row.box_force(k)) / axial);
+      EXPECT_LE(std::abs(row.box_force(k)), 1e-6 * axial) << "t " << row.t << " axis " << k;
+    }
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(row.virial(k), row.lengths(k) * row.box_force(k),
+                  1e-6 * std::abs(row.height * row.box_force.z()) + 1e-12)
+          << "t " << row.t << " axis " << k;
+  }
+  const auto& end = run.rows.back();
+  // The sides moved: the sample spreads sideways under the load.
+  EXPECT_GT(end.lengths.x() + end.lengths.y(), 1.0 + 1e-3);
+  const double stored = end.elastic + end.friction + end.stabilization;
+  EXPECT_NEAR(stored / end.work, 1.0, 1e-2);
+  std::printf("[ lateral free ] %zu increments, %d lateral steps, %d cut-backs, worst |F_lat| / "
+              "|F_z| %.3e, box %.6f x %.6f x %.6f, load %.4e, stored / work %.5f\n",
+              run.rows.size(), run.lateral_updates, run.cutbacks, worst, end.lengths.x(),
+              end.lengths.y(), end.lengths.z(), end.force, stored / end.work);
+}
+
+// The same sample with its sides held: the lateral box forces are not zero (the test above
+// discriminates), and the virial holds on the lateral axes too.
+TEST(Compression, ConfinedLateralSidesCarryALateralLoad) {
+  const auto run = compress(small_sample(), beam::Material{1e4, 0.3}, 0.45, 45, 0.2, 1e-3);
+  ASSERT_FALSE(run.rows.empty());
+  const auto& end = run.rows.back();
+  EXPECT_EQ(end.lengths.x(), 0.5);
+  EXPECT_EQ(end.lengths.y(), 0.5);
+  const double axial = std::abs(end.box_force.z());
+  for (int k = 0; k < 2; ++k) EXPECT_GT(std::abs(end.box_force(k)), 1e-2 * axial) << k;
+  for (const auto& row : run.rows)
+    for (int k = 0; k < 3; ++k)
+      EXPECT_NEAR(row.virial(k), row.lengths(k) * row.box_force(k),
+                  1e-6 * std::abs(row.height * row.box_force.z()) + 1e-12)
+          << "t " << row.t << " axis " << k;
+  std::printf("[ confined ] lateral box forces %.4e %.4e, axial %.4e\n", end.box_force.x(),
+              end.box_force.y(), end.box_force.z());
 }
 
 } // namespace

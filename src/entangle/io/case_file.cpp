@@ -300,9 +300,6 @@ void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has
   c.axis = node.get_choice("axis", "z", {"x", "y", "z"})[0] - 'x';
   c.strain = node.get_double("strain", c.strain, Range::open(0.0, 1.0));
   c.lateral = node.get_choice("lateral", c.lateral, {"confined", "free"});
-  if (c.lateral == "free")
-    node.at("lateral").fail("lateral: free (lateral box lengths as unknowns) is not available "
-                            "yet; use lateral: confined");
   if (node.has("increments")) {
     if (loading_has_increments)
       node.at("increments")

@@ -91,11 +91,16 @@ BoundaryConditions::BoundaryConditions(const FibreModel& model,
 }
 
 VecX BoundaryConditions::full_state(const VecX& u, double t, const VecX& reference) const {
+  return full_state(u, t, reference,
+                    periodicity_ ? periodicity_->box.lengths(t) : Vec3(Vec3::Zero()));
+}
+
+VecX BoundaryConditions::full_state(const VecX& u, double t, const VecX& reference,
+                                    const Vec3& lengths) const {
   VecX x = reference;
   for (std::size_t d = 0; d < free_index_.size(); ++d)
     if (free_index_[d] >= 0) x(static_cast<Eigen::Index>(d)) = u(free_index_[d]);
   if (periodicity_) {
-    const Vec3 lengths = periodicity_->box.lengths(t);
     for (const auto& tie : periodicity_->ties)
       x(dof_index(tie.node, tie.axis)) += lengths(tie.axis);
   }

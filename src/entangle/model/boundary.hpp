@@ -46,11 +46,15 @@ struct PeriodicTie {
 
 /// The periodic box of a run and how it deforms (seed section 6): its length along `axis`
 /// goes linearly from the initial one at load factor 0 to (1 - strain) times it at load
-/// factor 1; the other lengths stay (confined lateral sides).
+/// factor 1; the other lengths stay (confined lateral sides) or, with `lateral_free`, are
+/// unknowns of the problem that make the lateral box forces vanish (FibreProblem).
 struct BoxLoading {
   geometry::PeriodicBox initial;
   int axis = 2;
   double strain = 0.0;
+  bool lateral_free = false;
+  /// The prescribed lengths at load factor t: the lateral ones are the initial ones (with
+  /// `lateral_free`, FibreProblem::box gives the current ones).
   Vec3 lengths(double t) const;
   geometry::PeriodicBox box(double t) const { return {lengths(t)}; }
 };
@@ -84,8 +88,10 @@ public:
   const std::vector<int>& prescribed_dofs() const { return prescribed_dofs_; }
 
   /// The full state for free unknowns `u` at load factor `t`: prescribed values, tied nodes
-  /// placed from their partners in the box of load factor t.
+  /// placed from their partners in the box of load factor t (its prescribed lengths).
   VecX full_state(const VecX& u, double t, const VecX& reference) const;
+  /// The same in a box of the given `lengths` (free lateral sides: the problem's current ones).
+  VecX full_state(const VecX& u, double t, const VecX& reference, const Vec3& lengths) const;
   /// The free unknowns of a full state.
   VecX free_values(const VecX& x) const;
   /// Writes the prescribed values at load factor `t` into the global state `x`.

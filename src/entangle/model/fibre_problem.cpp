@@ -1,5 +1,7 @@
 #include "entangle/model/fibre_problem.hpp"
 
+#include <fmt/format.h>
+
 #include <algorithm>
 #include <array>
 #include <cmath>
@@ -71,6 +73,7 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
   }
   for (int d = 0; d < model.n_dofs(); ++d)
     if (boundary.free_index()[static_cast<std::size_t>(d)] < 0) weight_(d) = 0.0;
+  if (const auto& p = boundary.periodicity()) box_start_ = committed_box_ = p->box.initial.lengths;
   state_ = model.reference();
   increment_start_ = state_;
   internal_force_ = VecX::Zero(model.n_dofs());
@@ -100,18 +103,33 @@ void FibreProblem::build_assembler() {
 }
 
 Vec3 FibreProblem::lengths(double t) const {
-  if (const auto& p = boundary_.periodicity()) return p->box.lengths(t);
+  if (const auto& p = boundary_.periodicity()) {
+    Vec3 l = p->box.lengths(t);
+    if (p->box.lateral_free)
+      for (int k = 0; k < 3; ++k)
+        if (k != p->box.axis) l(k) = box_start_(k) + lateral_rate_(k) * (t - t_start_);
+    return l;
+  }
   return box_ ? box_->lengths : Vec3::Ones();
 }
 
+bool FibreProblem::lateral_free() const {
+  const auto& p = boundary_.periodicity();
+  return p && p->box.lateral_free;
+}
+
 std::optional<geometry::PeriodicBox> FibreProblem::box(double t) const {
-  if (const auto& p = boundary_.periodicity()) return p->box.box(t);
+  if (boundary_.periodicity()) return geometry::PeriodicBox{lengths(t)};
   return box_;
 }
 
 void FibreProblem::begin_increment(const VecX& u, double t) {
-  increment_start_ = full_state(u, t);
+  // Every attempt starts from the committed lateral lengths, at the last increment's rate.
   t_start_ = t;
+  box_start_ = committed_box_;
+  lateral_rate_ = committed_rate_;
+  lateral_updates_ = 0;
+  increment_start_ = full_state(u, t);
   redetections_ = 0;
   if (!contact_) return;
   contact_->rebuild(model_, increment_start_, box(t));
@@ -119,7 +137,7 @@ void FibreProblem::begin_increment(const VecX& u, double t) {
 }
 
 solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t) {
-  if (!contact_) return Verdict::accept;
+  if (!contact_) return lateral_free() ? balance_lateral(u, t) : Verdict::accept;
   const VecX x = full_state(u, t);
   VecX f_int;
   std::vector<contact::ContactOutput> outputs;
@@ -154,7 +172,91 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
       return Verdict::reject;
     }
   }
-  return Verdict::accept;
+  return lateral_free() ? balance_lateral(u, t) : Verdict::accept;
+}
+
+Vec3 FibreProblem::box_force_at(const VecX& u, double t) {
+  const VecX x = full_state(u, t);
+  VecX f_int;
+  Pass pass;
+  assemble(x, t, f_int, pass);
+  return pass.box_force;
+}
+
+double FibreProblem::lateral_imbalance(const VecX& u, double t, Vec3& force) {
+  force = box_force_at(u, t);
+  const int axis = boundary_.periodicity()->box.axis;
+  const double allowed = lateral_tolerance_ * std::max(std::abs(force(axis)), force_floor_);
+  double worst = 0.0;
+  for (int k = 0; k < 3; ++k)
+    if (k != axis) worst = std::max(worst, std::abs(force(k)) / allowed);
+  return worst;
+}
+
+bool FibreProblem::keep_unadapted(const VecX& u, double t) {
+  if (!lateral_free()) return true;
+  Vec3 force;
+  const double imbalance = lateral_imbalance(u, t, force);
+  if (imbalance <= 1.0) return true;
+  rejection_ = fmt::format("lateral box forces ({:.3e}, {:.3e}, {:.3e}) not balanced (a lateral "
+                           "one {:.3g} times its tolerance) when the redos ran out",
+                           force(0), force(1), force(2), imbalance);
+  return false;
+}
+
+solver::IncrementalProblem::Verdict FibreProblem::balance_lateral(const VecX& u, double t) {
+  Vec3 force;
+  const double imbalance = lateral_imbalance(u, t, force);
+  if (imbalance <= 1.0) return Verdict::accept;
+  const int axis = boundary_.periodicity()->box.axis;
+  const std::array<int, 2> lateral{(axis + 1) % 3, (axis + 2) % 3};
+  const double dt = t - t_start_;
+  auto fail = [&](const std::string& why) {
+    rejection_ = fmt::format("lateral box forces ({:.3e}, {:.3e}, {:.3e}) not balanced: {}",
+                             force(0), force(1), force(2), why);
+    return Verdict::reject;
+  };
+  if (lateral_updates_ >= kMaxLateralUpdates)
+    return fail(fmt::format("{} lateral steps in the increment", lateral_updates_));
+  if (!(dt > 0.0)) return fail("no load step");
+  // The stiffness of the lateral forces along the equilibrium path at fixed t, column by
+  // column: L_k moved by delta, u re-equilibrated by one linear solve with the tangent at
+  // (u, t), the change of the lateral forces over delta (the Schur complement of the tangent
+  // with the box lengths as unknowns, by differences).
+  const solver::Evaluation ev = evaluate(u, t, solver::EvaluationRequest{true, nullptr});
+  if (!lateral_solver_) lateral_solver_ = solver::make_direct_solver();
+  if (!lateral_solver_->factorize(*ev.tangent, ev.symmetric)) return fail("singular tangent");
+  const VecX r0 = ev.residual;
+  const Vec3 l0 = lengths(t);
+  Eigen::Matrix2d stiffness;
+  for (int j = 0; j < 2; ++j) {
+    const int k = lateral[static_cast<std::size_t>(j)];
+    const double rate = lateral_rate_(k);
+    lateral_rate_(k) = rate + 1e-6 * l0(k) / dt;
+    const double delta = lengths(t)(k) - l0(k);
+    const VecX r1 = evaluate(u, t, solver::EvaluationRequest{}).residual;
+    const VecX du = lateral_solver_->solve(r0 - r1);
+    const Vec3 f1 = box_force_at(u + du, t);
+    lateral_rate_(k) = rate;
+    for (int i = 0; i < 2; ++i) {
+      const int m = lateral[static_cast<std::size_t>(i)];
+      stiffness(i, j) = (f1(m) - force(m)) / delta;
+    }
+  }
+  const Eigen::Vector2d f_lateral(force(lateral[0]), force(lateral[1]));
+  Eigen::Vector2d step = stiffness.fullPivLu().solve(-f_lateral);
+  if (!stiffness.allFinite() || !(stiffness.determinant() > 0.0) || !step.allFinite())
+    return fail(fmt::format("lateral stiffness [[{:.3e}, {:.3e}], [{:.3e}, {:.3e}]]",
+                            stiffness(0, 0), stiffness(0, 1), stiffness(1, 0), stiffness(1, 1)));
+  // At most 5% of a length in one step.
+  double limit = 1.0;
+  for (int i = 0; i < 2; ++i)
+    limit = std::min(limit, 0.05 * l0(lateral[static_cast<std::size_t>(i)]) / std::abs(step(i)));
+  step *= limit;
+  for (int i = 0; i < 2; ++i) lateral_rate_(lateral[static_cast<std::size_t>(i)]) += step(i) / dt;
+  ++lateral_updates_;
+  ++total_lateral_updates_;
+  return Verdict::redo;
 }
 
 VecX FibreProblem::initial_unknowns() const {
@@ -162,7 +264,7 @@ VecX FibreProblem::initial_unknowns() const {
 }
 
 VecX FibreProblem::full_state(const VecX& u, double t) const {
-  return boundary_.full_state(u, t, model_.reference());
+  return boundary_.full_state(u, t, model_.reference(), lengths(t));
 }
 
 void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
@@ -354,6 +456,8 @@ void FibreProblem::commit(const VecX& u, double t) {
   stabilization_work_ += pass.stabilization_work;
   if (contact_) contact_->commit(contact_outputs_);
   load_factor_ = t;
+  committed_box_ = lengths(t);
+  committed_rate_ = lateral_rate_;
 }
 
 FibreProblemState FibreProblem::committed_state() const {
@@ -367,6 +471,10 @@ FibreProblemState FibreProblem::committed_state() const {
   s.box_force = box_force_;
   s.virial = virial_;
   s.stabilization_work = stabilization_work_;
+  if (boundary_.periodicity()) {
+    s.box_lengths = committed_box_;
+    s.lateral_rate = committed_rate_;
+  }
   if (contact_) s.contact = contact_->committed_state();
   return s;
 }
@@ -401,6 +509,16 @@ void FibreProblem::restore(const FibreProblemState& s, double load_factor) {
   box_force_ = s.box_force;
   virial_ = s.virial;
   stabilization_work_ = s.stabilization_work;
+  if (const auto& p = boundary_.periodicity()) {
+    // The lateral rate per load factor follows a change of the load factor's scale.
+    const double scale =
+        load_factor > 0.0 && s.load_factor > 0.0 ? s.load_factor / load_factor : 1.0;
+    committed_box_ = s.box_lengths.value_or(p->box.lengths(load_factor));
+    committed_rate_ = s.lateral_rate.value_or(Vec3::Zero()) * scale;
+    box_start_ = committed_box_;
+    lateral_rate_ = committed_rate_;
+    lateral_updates_ = 0;
+  }
   increment_start_ = state_;
   t_start_ = load_factor;
 }

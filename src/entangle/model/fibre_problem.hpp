@@ -13,6 +13,7 @@
 #include "entangle/model/boundary.hpp"
 #include "entangle/model/fibre_model.hpp"
 #include "entangle/solver/incremental_solver.hpp"
+#include "entangle/solver/linear_solver.hpp"
 
 namespace entangle::model {
 
@@ -28,6 +29,11 @@ struct FibreProblemState {
   Vec3 box_force = Vec3::Zero();
   Vec3 virial = Vec3::Zero();
   double stabilization_work = 0.0;
+  /// Box lengths at the committed load factor, and the rate d L / d t of the free lateral ones
+  /// in the last increment (the predictor of the next); empty: the box's prescribed lengths,
+  /// rate 0 (a state without a periodic box, or written before lateral sides could be free).
+  std::optional<Vec3> box_lengths;
+  std::optional<Vec3> lateral_rate;
   std::optional<contact::ContactSetState> contact; ///< with contact
 };
 
@@ -68,9 +74,26 @@ public:
   /// the allowed penetration since the first check, and accepted if not (elements built at
   /// the converged state that still leave it are measuring it differently: a shorter step
   /// would not change that).
+  ///
+  /// With free lateral sides (BoxLoading::lateral_free), last: if a lateral box force exceeds
+  /// the lateral tolerance, the lateral lengths take a Newton step on the lateral balance
+  /// (with the stiffness of the equilibrium path, u re-equilibrated at fixed t) and the
+  /// increment is solved again (redo); after kMaxLateralUpdates steps in one increment the
+  /// increment is rejected (cut back).
   Verdict adapt(const VecX& u, double t) override;
+  bool keep_unadapted(const VecX& u, double t) override;
   static constexpr int kMaxRedetections = 3;
+  static constexpr int kMaxLateralUpdates = 6;
   std::string rejection() const override { return rejection_; }
+
+  /// Free lateral sides: balanced when every lateral box force is at most `tolerance` times
+  /// max(|axial box force|, force floor) (docs/theory.md, "Free lateral sides").
+  void set_lateral_tolerance(double tolerance) { lateral_tolerance_ = tolerance; }
+  double lateral_tolerance() const { return lateral_tolerance_; }
+  /// Whether the lateral box lengths are unknowns.
+  bool lateral_free() const;
+  /// Lateral Newton steps of the whole run so far.
+  int lateral_updates() const { return total_lateral_updates_; }
 
   /// The contact set (null without contact) and the kernel outputs at the committed state.
   const contact::ContactSet* contact() const { return contact_ ? &*contact_ : nullptr; }
@@ -81,7 +104,8 @@ public:
   VecX initial_unknowns() const;
   /// The full state for free unknowns `u` at load factor `t`.
   VecX full_state(const VecX& u, double t) const;
-  /// The box at load factor `t` (none without a box).
+  /// The box at load factor `t` (none without a box): with free lateral sides, the lateral
+  /// lengths of the increment in progress (or of the committed state at its load factor).
   std::optional<geometry::PeriodicBox> box(double t) const;
 
   /// Committed state: full unknowns, internal and external forces on all unknowns (internal:
@@ -137,6 +161,13 @@ private:
   void assemble(const VecX& x, double t, VecX& f_int, Pass& pass);
   void build_assembler();
   Vec3 lengths(double t) const;
+  /// The box force at free unknowns `u`, load factor `t`.
+  Vec3 box_force_at(const VecX& u, double t);
+  /// Largest lateral box force over its tolerance at (u, t) (<= 1: balanced), with the box
+  /// force there.
+  double lateral_imbalance(const VecX& u, double t, Vec3& force);
+  /// The lateral step of adapt().
+  Verdict balance_lateral(const VecX& u, double t);
 
   const FibreModel& model_;
   const BoundaryConditions& boundary_;
@@ -153,6 +184,17 @@ private:
   std::string rejection_;
   int redetections_ = 0; ///< in this increment
   double first_missed_overlap_ = 0.0; ///< the overlap that started them
+
+  // Free lateral sides: L_k(t) = box_start_(k) + lateral_rate_(k) (t - t_start_) in an
+  // increment; the committed lengths and rate start the next one.
+  Vec3 box_start_ = Vec3::Ones();
+  Vec3 lateral_rate_ = Vec3::Zero();
+  Vec3 committed_box_ = Vec3::Ones();
+  Vec3 committed_rate_ = Vec3::Zero();
+  double lateral_tolerance_ = 1e-6;
+  int lateral_updates_ = 0; ///< in this increment
+  int total_lateral_updates_ = 0;
+  std::unique_ptr<solver::LinearSolver> lateral_solver_;
 
   VecX weight_; ///< stabilization weight of every global unknown (0 where prescribed)
 

@@ -164,6 +164,10 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
   c.reals["box_force"] = {p.box_force(0), p.box_force(1), p.box_force(2)};
   c.reals["virial"] = {p.virial(0), p.virial(1), p.virial(2)};
   c.scalars["stabilization_work"] = p.stabilization_work;
+  if (p.box_lengths) c.reals["box_lengths"] = {(*p.box_lengths)(0), (*p.box_lengths)(1),
+                                                (*p.box_lengths)(2)};
+  if (p.lateral_rate) c.reals["lateral_rate"] = {(*p.lateral_rate)(0), (*p.lateral_rate)(1),
+                                                  (*p.lateral_rate)(2)};
 
   // The contact set: elements and zones, flattened, and its statistics.
   c.integers["contact_enabled"] = {p.contact ? 1 : 0};
@@ -196,7 +200,7 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
 
   // The run's own accumulators and outputs.
   if (run.compression)
-    c.reals["compression"] = {(*run.compression)[0], (*run.compression)[1], (*run.compression)[2]};
+    c.reals["compression"] = *run.compression;
   put_pvd(c, "fibres", run.fibres_pvd);
   put_pvd(c, "contacts", run.contacts_pvd);
   put_pvd(c, "box", run.box_pvd);
@@ -238,6 +242,15 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   const auto& virial = reals(c, "virial", 3);
   p.virial = Vec3(virial[0], virial[1], virial[2]);
   p.stabilization_work = c.scalar("stabilization_work");
+  // The box lengths (free lateral sides); absent in the checkpoints of earlier versions.
+  if (c.reals.count("box_lengths")) {
+    const auto& l = reals(c, "box_lengths", 3);
+    p.box_lengths = Vec3(l[0], l[1], l[2]);
+  }
+  if (c.reals.count("lateral_rate")) {
+    const auto& l = reals(c, "lateral_rate", 3);
+    p.lateral_rate = Vec3(l[0], l[1], l[2]);
+  }
 
   if (integers(c, "contact_enabled", 1)[0] != 0) {
     contact::ContactSetState set;
@@ -297,8 +310,10 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   }
 
   if (c.reals.count("compression")) {
-    const auto& v = reals(c, "compression", 3);
-    run.compression = std::array<double, 3>{v[0], v[1], v[2]};
+    const auto& v = c.real_array("compression");
+    if (v.size() != 3 && v.size() != 7)
+      bad(c, fmt::format("reals/compression: {} values, expected 3 or 7", v.size()));
+    run.compression = v;
   }
   run.fibres_pvd = get_pvd(c, "fibres");
   run.contacts_pvd = get_pvd(c, "contacts");

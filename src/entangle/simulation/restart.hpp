@@ -29,8 +29,9 @@ struct RunCheckpoint {
   std::string git_commit;
   solver::SolverState solver;
   model::FibreProblemState problem;
-  /// The compression test's accumulators: previous height, previous force, external work.
-  std::optional<std::array<double, 3>> compression;
+  /// The compression test's accumulators: previous height, previous force, external work,
+  /// then the previous lateral lengths and forces (absent in earlier versions: 3 values).
+  std::optional<std::vector<double>> compression;
   std::string history_csv; ///< history.csv as written up to this increment (header included)
   double wall_time = 0.0;  ///< seconds of computation up to this increment, restarts included
   int restarts = 0;        ///< restarts before this run (0: the run that wrote it started afresh)

@@ -79,15 +79,21 @@ public:
   }
   struct Row {
     double strain, height, volume_fraction, volume_fraction_actual, force, stress;
+    std::array<double, 2> lateral_length, lateral_force; ///< along lateral_axes()
   };
-  /// The measures at the problem's committed state; accumulates the external work.
+  /// The two lateral axes, in the order of their columns.
+  std::array<int, 2> lateral_axes() const { return {(box_.axis + 1) % 3, (box_.axis + 2) % 3}; }
+  /// The measures at the problem's committed state; accumulates the external work (of the
+  /// load along the axis and of the lateral box forces, zero when the sides are held).
   Row update(const model::FibreProblem& problem) {
     const double t = problem.load_factor();
-    const Vec3 l = box_.lengths(t);
+    const Vec3 l = problem.box(t)->lengths;
     Row row{};
     row.height = l(box_.axis);
     row.strain = 1.0 - row.height / height0_;
-    row.volume_fraction = volume_fraction0_ * height0_ / row.height;
+    row.volume_fraction = box_.lateral_free
+                              ? volume_fraction0_ * box_.initial.volume() / l.prod()
+                              : volume_fraction0_ * height0_ / row.height;
     row.volume_fraction_actual = fibre_volume(problem.state()) / l.prod();
     // The compressive load: minus the force conjugate to the box height.
     row.force = -problem.box_force()(box_.axis);
@@ -95,15 +101,35 @@ public:
     work_ += 0.5 * (previous_force_ + row.force) * (previous_height_ - row.height);
     previous_force_ = row.force;
     previous_height_ = row.height;
+    const auto axes = lateral_axes();
+    for (std::size_t i = 0; i < 2; ++i) {
+      row.lateral_length[i] = l(axes[i]);
+      row.lateral_force[i] = problem.box_force()(axes[i]);
+      if (box_.lateral_free) // F_k = dW / dL_k: the work done on the sample is F_k dL_k
+        work_ += 0.5 * (previous_lateral_force_[i] + row.lateral_force[i]) *
+                 (row.lateral_length[i] - previous_lateral_length_[i]);
+      previous_lateral_force_[i] = row.lateral_force[i];
+      previous_lateral_length_[i] = row.lateral_length[i];
+    }
     return row;
   }
   double external_work() const { return work_; }
-  /// The accumulators (previous height, previous force, external work), for a checkpoint.
-  std::array<double, 3> accumulators() const { return {previous_height_, previous_force_, work_}; }
-  void restore(const std::array<double, 3>& a) {
+  /// The accumulators (previous height, previous force, external work, then the previous
+  /// lateral lengths and forces), for a checkpoint.
+  std::vector<double> accumulators() const {
+    return {previous_height_,           previous_force_,           work_,
+            previous_lateral_length_[0], previous_lateral_length_[1], previous_lateral_force_[0],
+            previous_lateral_force_[1]};
+  }
+  /// From a checkpoint's accumulators (3 from a version without the lateral ones).
+  void restore(const std::vector<double>& a) {
     previous_height_ = a[0];
     previous_force_ = a[1];
     work_ = a[2];
+    if (a.size() >= 7) {
+      previous_lateral_length_ = {a[3], a[4]};
+      previous_lateral_force_ = {a[5], a[6]};
+    }
   }
 
 private:
@@ -126,6 +152,9 @@ private:
   double previous_height_;
   double previous_force_ = 0.0;
   double work_ = 0.0;
+  std::array<double, 2> previous_lateral_length_{box_.initial.lengths((box_.axis + 1) % 3),
+                                                 box_.initial.lengths((box_.axis + 2) % 3)};
+  std::array<double, 2> previous_lateral_force_{};
 };
 
 } // namespace
@@ -235,6 +264,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     periodicity =
         sample::periodic_conditions(*sample, model, spec.compression ? spec.compression->axis : 2,
                                     spec.compression ? spec.compression->strain : 0.0);
+  if (periodicity && spec.compression)
+    periodicity->box.lateral_free = spec.compression->lateral == "free";
   const model::BoundaryConditions boundary(model, io::node_conditions(spec), periodicity);
   model::FibreProblem problem(model, boundary, spec.contact);
   std::optional<Compression> compression;
@@ -298,8 +329,13 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     history_text = restart->history_csv;
   } else {
     history_text = "increment,load_factor";
-    if (compression)
+    if (compression) {
       history_text += ",strain,box_height,volume_fraction,volume_fraction_actual,force,stress";
+      const char* const names[] = {"x", "y", "z"};
+      for (const char* what : {"box_length", "lateral_force"})
+        for (int k : compression->lateral_axes())
+          history_text += fmt::format(",{}_{}", what, names[k]);
+    }
     history_text += ",newton_iterations,residual";
     for (int i : reaction_entries)
       for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
@@ -395,6 +431,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
       const Compression::Row c = compression->update(problem);
       row += fmt::format(",{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}", c.strain, c.height,
                          c.volume_fraction, c.volume_fraction_actual, c.force, c.stress);
+      row += fmt::format(",{:.17g},{:.17g},{:.17g},{:.17g}", c.lateral_length[0],
+                         c.lateral_length[1], c.lateral_force[0], c.lateral_force[1]);
     }
     row += fmt::format(",{},{:.6e}", r.iterations, r.residual);
     for (int i : reaction_entries) {

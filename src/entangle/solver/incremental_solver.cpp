@@ -168,7 +168,9 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     // The problem may adapt its parameters to the converged state and ask for the same
     // load factor again (a few times at most).
     // After kMaxRedo rounds the last solution (with the problem's last parameters) is kept
-    // without asking again: what is committed is always in equilibrium with them.
+    // without asking again, if the problem agrees: what is committed is always in
+    // equilibrium with them.
+    bool settled = false;
     for (int redo = 0; outcome.converged && redo < kMaxRedo; ++redo) {
       const IncrementalProblem::Verdict verdict = problem.adapt(u, t_new);
       if (verdict == IncrementalProblem::Verdict::reject) {
@@ -177,11 +179,19 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
         spdlog::debug("    increment rejected: {}", outcome.why);
         break;
       }
-      if (verdict == IncrementalProblem::Verdict::accept) break;
+      if (verdict == IncrementalProblem::Verdict::accept) {
+        settled = true;
+        break;
+      }
       const int iterations = outcome.iterations;
       outcome =
           newton_increment(problem, u, t_new, t_new, nullptr, settings, linear_solver, method);
       outcome.iterations += iterations;
+    }
+    if (outcome.converged && !settled && !problem.keep_unadapted(u, t_new)) {
+      outcome.converged = false;
+      outcome.why = problem.rejection();
+      spdlog::debug("    increment rejected after {} redos: {}", kMaxRedo, outcome.why);
     }
     if (!outcome.converged) {
       u = u_committed;

@@ -50,7 +50,11 @@ public:
   };
   /// Called when an increment has converged at (u, t), before commit.
   virtual Verdict adapt(const VecX& /*u*/, double /*t*/) { return Verdict::accept; }
-  /// Why the last adapt() rejected (for the log and the error message).
+  /// Called when adapt() has asked for a redo too many times in one increment: whether the
+  /// last converged solution may be committed as it is (false: the step is cut back, and
+  /// rejection() says why).
+  virtual bool keep_unadapted(const VecX& /*u*/, double /*t*/) { return true; }
+  /// Why the last adapt() or keep_unadapted() rejected (for the log and the error message).
   virtual std::string rejection() const { return {}; }
   /// A converged state at load factor t.
   virtual void commit(const VecX& u, double t) = 0;

@@ -90,7 +90,9 @@ RunCheckpoint example() {
   set.max_penetration = 0.04;
   set.dissipation = 5e-8;
   r.problem.contact = set;
-  r.compression = std::array<double, 3>{0.45, 1e-6, 2e-8};
+  r.compression = std::vector<double>{0.45, 1e-6, 2e-8, 0.5, 0.49, 1e-9, -2e-9};
+  r.problem.box_lengths = Vec3(0.5, 0.51, 0.45);
+  r.problem.lateral_rate = Vec3(1e-3, -2e-3, 0.0);
   r.fibres_pvd = {{0.0, "vtk/fibres_000000.vtp"}, {0.3, "vtk/fibres_000017.vtp"}};
   r.contacts_pvd = {{0.3, "vtk/contacts_000017.vtp"}};
   r.box_pvd = {};
@@ -187,6 +189,10 @@ TEST(RunCheckpoint, RoundTripsBitForBitThroughAFile) {
   EXPECT_EQ(y.dissipation, x.dissipation);
   ASSERT_TRUE(b.compression.has_value());
   EXPECT_EQ(*b.compression, *a.compression);
+  ASSERT_TRUE(b.problem.box_lengths.has_value());
+  EXPECT_EQ(*b.problem.box_lengths, *a.problem.box_lengths);
+  ASSERT_TRUE(b.problem.lateral_rate.has_value());
+  EXPECT_EQ(*b.problem.lateral_rate, *a.problem.lateral_rate);
   EXPECT_EQ(b.fibres_pvd, a.fibres_pvd);
   EXPECT_EQ(b.contacts_pvd, a.contacts_pvd);
   EXPECT_EQ(b.box_pvd, a.box_pvd);

@@ -18,6 +18,7 @@ struct CompressionRow {
   double t, height, force, elastic, friction, stabilization, work, max_penetration;
   Vec3 virial;
   Vec3 box_force;
+  Vec3 lengths; ///< the box
   int active_contacts;
 };
 
@@ -26,17 +27,21 @@ struct CompressionRun {
   VecX state;
   double height0 = 0.0;
   int tie_violations = 0; ///< increments where a tie did not hold to round-off
+  int lateral_updates = 0; ///< lateral Newton steps (free lateral sides)
+  int cutbacks = 0;
 };
 
 /// Compresses `sample` along z by `strain` in `increments`, with contact (friction `mu`) and
-/// the stabilization factor `stabilization` (in E I / H0^4, as the case key).
+/// the stabilization factor `stabilization` (in E I / H0^4, as the case key); the lateral
+/// sides held, or free with `lateral_free`. The external work counts the lateral box forces'.
 inline CompressionRun compress(const sample::Sample& sample, const beam::Material& material,
                                double strain, int increments, double mu, double stabilization,
-                               bool contact = true) {
+                               bool contact = true, bool lateral_free = false) {
   const model::FibreModel model(sample::fibre_geometries(sample), material,
                                 sample::fibre_links(sample));
-  const model::BoundaryConditions boundary(model, {},
-                                           sample::periodic_conditions(sample, model, 2, strain));
+  model::Periodicity periodicity = sample::periodic_conditions(sample, model, 2, strain);
+  periodicity.box.lateral_free = lateral_free;
+  const model::BoundaryConditions boundary(model, {}, periodicity);
   contact::ContactParameters parameters;
   parameters.enabled = contact;
   parameters.friction = mu;
@@ -57,16 +62,23 @@ inline CompressionRun compress(const sample::Sample& sample, const beam::Materia
   CompressionRun run;
   run.height0 = h0;
   double previous_force = 0.0, previous_height = h0, work = 0.0;
-  solver::solve_incrementally(problem, u, settings, *linear, [&](const solver::IncrementReport&) {
+  Vec3 previous_lengths = sample.box.lengths, previous_box_force = Vec3::Zero();
+  solver::solve_incrementally(problem, u, settings, *linear, [&](const solver::IncrementReport& report) {
     const double t = problem.load_factor();
-    const Vec3 l = boundary.periodicity()->box.lengths(t);
+    const Vec3 l = problem.box(t)->lengths;
     CompressionRow row{};
     row.t = t;
     row.height = l.z();
+    row.lengths = l;
     row.force = -problem.box_force().z();
     work += 0.5 * (previous_force + row.force) * (previous_height - row.height);
+    for (int k = 0; k < 2; ++k) // the lateral box forces' work, F_k dL_k
+      work += 0.5 * (previous_box_force(k) + problem.box_force()(k)) * (l(k) - previous_lengths(k));
     previous_force = row.force;
     previous_height = row.height;
+    previous_lengths = l;
+    previous_box_force = problem.box_force();
+    run.cutbacks = report.total_cutbacks;
     row.work = work;
     row.elastic = problem.elastic_energy();
     row.stabilization = problem.stabilization_work();
@@ -91,6 +103,7 @@ inline CompressionRun compress(const sample::Sample& sample, const beam::Materia
     run.rows.push_back(row);
   });
   run.state = problem.state();
+  run.lateral_updates = problem.lateral_updates();
   return run;
 }
 
