@@ -556,14 +556,19 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   ASSERT_GE(history.size(), 6u) << "a header and at least 5 increments";
   EXPECT_EQ(history[0],
             "increment,load_factor,strain,box_height,volume_fraction,volume_fraction_actual,"
-            "force,stress,newton_iterations,residual,active_contacts,contact_zones,"
+            "force,stress,box_length_x,box_length_y,lateral_force_x,lateral_force_y,"
+            "newton_iterations,residual,active_contacts,contact_zones,"
             "max_penetration,friction_dissipation,stabilization_energy,elastic_energy,"
             "external_work,cutbacks,wall_time");
   // The last row: strain 0.05, box height 0.475, nominal volume fraction phi0 / 0.95.
   std::vector<double> last;
   std::stringstream row(history.back());
   for (std::string cell; std::getline(row, cell, ',');) last.push_back(std::stod(cell));
-  ASSERT_EQ(last.size(), 19u);
+  ASSERT_EQ(last.size(), 23u);
+  // Confined: the lateral lengths stay, the held sides carry a load.
+  EXPECT_EQ(last[8], 0.5);
+  EXPECT_EQ(last[9], 0.5);
+  EXPECT_NE(last[10], 0.0);
   EXPECT_DOUBLE_EQ(last[1], 1.0);
   EXPECT_NEAR(last[2], 0.05, 1e-12);
   EXPECT_NEAR(last[3], 0.475, 1e-12);
@@ -578,6 +583,35 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   EXPECT_NE(read_file(out / "box.pvd").find("vtk/box_000000.vtp"), std::string::npos);
   // The resolved case has the compression block and runs again.
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("compression:"), std::string::npos);
+  EXPECT_EQ(run("check out/case.resolved.yaml").exit_code, 0);
+}
+
+// lateral: free is accepted and written back; the run writes the lateral lengths, which move,
+// and lateral forces that vanish next to the load (the tolerance: 1e-5 of the axial one).
+TEST_F(CliTest, CompressionWithFreeLateralSides) {
+  std::string text = kCompressionCase;
+  const std::string held = "compression: {axis: z, strain: 0.05, increments: 5}";
+  text.replace(text.find(held), held.size(),
+               "compression: {axis: z, strain: 0.05, increments: 5, lateral: free}");
+  write("case.yaml", text);
+  const Result r = run("run case.yaml -o out --threads 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const fs::path out = path("out");
+  EXPECT_NE(read_file(out / "case.resolved.yaml").find("lateral: free"), std::string::npos);
+  const std::vector<std::string> history = lines_of(read_file(out / "history.csv"));
+  ASSERT_GE(history.size(), 6u);
+  EXPECT_NE(history[0].find(",stress,box_length_x,box_length_y,lateral_force_x,lateral_force_y,"),
+            std::string::npos)
+      << history[0];
+  std::vector<double> last;
+  std::stringstream row(history.back());
+  for (std::string cell; std::getline(row, cell, ',');) last.push_back(std::stod(cell));
+  ASSERT_EQ(last.size(), 23u);
+  EXPECT_GT(last[6], 0.0) << "a compressive load";
+  EXPECT_NE(last[8] + last[9], 1.0) << "the lateral lengths moved";
+  for (int k : {10, 11}) EXPECT_LE(std::abs(last[k]), 1e-5 * last[6]) << "column " << k;
+  // stress = force / lateral area, with the current lateral lengths.
+  EXPECT_NEAR(last[7], last[6] / (last[8] * last[9]), 1e-9 * std::abs(last[7]));
   EXPECT_EQ(run("check out/case.resolved.yaml").exit_code, 0);
 }
 

@@ -1,6 +1,7 @@
 #include "entangle/model/fibre_problem.hpp"
 
 #include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <array>
@@ -193,6 +194,10 @@ double FibreProblem::lateral_imbalance(const VecX& u, double t, Vec3& force) {
   return worst;
 }
 
+VecX FibreProblem::rebalanced_start(const VecX& u) const {
+  return lateral_response_.size() == u.size() ? VecX(u + lateral_response_) : u;
+}
+
 bool FibreProblem::keep_unadapted(const VecX& u, double t) {
   if (!lateral_free()) return true;
   Vec3 force;
@@ -229,14 +234,25 @@ solver::IncrementalProblem::Verdict FibreProblem::balance_lateral(const VecX& u,
   const VecX r0 = ev.residual;
   const Vec3 l0 = lengths(t);
   Eigen::Matrix2d stiffness;
+  std::array<VecX, 2> response; // d u / d L_k
   for (int j = 0; j < 2; ++j) {
     const int k = lateral[static_cast<std::size_t>(j)];
     const double rate = lateral_rate_(k);
     lateral_rate_(k) = rate + 1e-6 * l0(k) / dt;
     const double delta = lengths(t)(k) - l0(k);
     const VecX r1 = evaluate(u, t, solver::EvaluationRequest{}).residual;
-    const VecX du = lateral_solver_->solve(r0 - r1);
+    // The lateral forces change far less than the tie forces with u held (the fibres follow
+    // the box): u is re-equilibrated to well below the change of the residual, by a few
+    // corrections with the same factorization.
+    VecX du = lateral_solver_->solve(r0 - r1);
+    const double change = (r1 - r0).norm();
+    for (int pass = 0; pass < kLateralCorrections; ++pass) {
+      const VecX r2 = evaluate(u + du, t, solver::EvaluationRequest{}).residual - r0;
+      if (!(r2.norm() > 1e-9 * change)) break;
+      du -= lateral_solver_->solve(r2);
+    }
     const Vec3 f1 = box_force_at(u + du, t);
+    response[static_cast<std::size_t>(j)] = du / delta;
     lateral_rate_(k) = rate;
     for (int i = 0; i < 2; ++i) {
       const int m = lateral[static_cast<std::size_t>(i)];
@@ -252,11 +268,16 @@ solver::IncrementalProblem::Verdict FibreProblem::balance_lateral(const VecX& u,
   double limit = 1.0;
   for (int i = 0; i < 2; ++i)
     limit = std::min(limit, 0.05 * l0(lateral[static_cast<std::size_t>(i)]) / std::abs(step(i)));
-  step *= limit;
-  for (int i = 0; i < 2; ++i) lateral_rate_(lateral[static_cast<std::size_t>(i)]) += step(i) / dt;
+  spdlog::debug("    lateral step {}: box forces ({:.3e}, {:.3e}, {:.3e}), lengths {:.6g} {:.6g} + "
+                "({:.3e}, {:.3e})",
+                lateral_updates_ + 1, force(0), force(1), force(2), l0(lateral[0]), l0(lateral[1]),
+                limit * step(0), limit * step(1));
+  for (int i = 0; i < 2; ++i)
+    lateral_rate_(lateral[static_cast<std::size_t>(i)]) += limit * step(i) / dt;
+  lateral_response_ = limit * (step(0) * response[0] + step(1) * response[1]);
   ++lateral_updates_;
   ++total_lateral_updates_;
-  return Verdict::redo;
+  return Verdict::rebalance;
 }
 
 VecX FibreProblem::initial_unknowns() const {

@@ -78,12 +78,15 @@ public:
   /// With free lateral sides (BoxLoading::lateral_free), last: if a lateral box force exceeds
   /// the lateral tolerance, the lateral lengths take a Newton step on the lateral balance
   /// (with the stiffness of the equilibrium path, u re-equilibrated at fixed t) and the
-  /// increment is solved again (redo); after kMaxLateralUpdates steps in one increment the
+  /// increment is solved again (rebalance); after kMaxLateralUpdates steps in one increment the
   /// increment is rejected (cut back).
   Verdict adapt(const VecX& u, double t) override;
   bool keep_unadapted(const VecX& u, double t) override;
+  /// After a lateral step: u moved by its linearized response to the step.
+  VecX rebalanced_start(const VecX& u) const override;
   static constexpr int kMaxRedetections = 3;
   static constexpr int kMaxLateralUpdates = 6;
+  static constexpr int kLateralCorrections = 8; ///< of u in a lateral stiffness column
   std::string rejection() const override { return rejection_; }
 
   /// Free lateral sides: balanced when every lateral box force is at most `tolerance` times
@@ -191,10 +194,11 @@ private:
   Vec3 lateral_rate_ = Vec3::Zero();
   Vec3 committed_box_ = Vec3::Ones();
   Vec3 committed_rate_ = Vec3::Zero();
-  double lateral_tolerance_ = 1e-6;
+  double lateral_tolerance_ = 1e-5;
   int lateral_updates_ = 0; ///< in this increment
   int total_lateral_updates_ = 0;
   std::unique_ptr<solver::LinearSolver> lateral_solver_;
+  VecX lateral_response_; ///< linearized change of u with the last lateral step
 
   VecX weight_; ///< stabilization weight of every global unknown (0 where prescribed)
 

@@ -164,10 +164,10 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
   c.reals["box_force"] = {p.box_force(0), p.box_force(1), p.box_force(2)};
   c.reals["virial"] = {p.virial(0), p.virial(1), p.virial(2)};
   c.scalars["stabilization_work"] = p.stabilization_work;
-  if (p.box_lengths) c.reals["box_lengths"] = {(*p.box_lengths)(0), (*p.box_lengths)(1),
-                                                (*p.box_lengths)(2)};
-  if (p.lateral_rate) c.reals["lateral_rate"] = {(*p.lateral_rate)(0), (*p.lateral_rate)(1),
-                                                  (*p.lateral_rate)(2)};
+  if (p.box_lengths)
+    c.reals["box_lengths"] = {(*p.box_lengths)(0), (*p.box_lengths)(1), (*p.box_lengths)(2)};
+  if (p.lateral_rate)
+    c.reals["lateral_rate"] = {(*p.lateral_rate)(0), (*p.lateral_rate)(1), (*p.lateral_rate)(2)};
 
   // The contact set: elements and zones, flattened, and its statistics.
   c.integers["contact_enabled"] = {p.contact ? 1 : 0};
@@ -199,8 +199,7 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
   }
 
   // The run's own accumulators and outputs.
-  if (run.compression)
-    c.reals["compression"] = *run.compression;
+  if (run.compression) c.reals["compression"] = *run.compression;
   put_pvd(c, "fibres", run.fibres_pvd);
   put_pvd(c, "contacts", run.contacts_pvd);
   put_pvd(c, "box", run.box_pvd);

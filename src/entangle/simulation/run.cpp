@@ -91,9 +91,8 @@ public:
     Row row{};
     row.height = l(box_.axis);
     row.strain = 1.0 - row.height / height0_;
-    row.volume_fraction = box_.lateral_free
-                              ? volume_fraction0_ * box_.initial.volume() / l.prod()
-                              : volume_fraction0_ * height0_ / row.height;
+    row.volume_fraction = box_.lateral_free ? volume_fraction0_ * box_.initial.volume() / l.prod()
+                                            : volume_fraction0_ * height0_ / row.height;
     row.volume_fraction_actual = fibre_volume(problem.state()) / l.prod();
     // The compressive load: minus the force conjugate to the box height.
     row.force = -problem.box_force()(box_.axis);
@@ -117,8 +116,12 @@ public:
   /// The accumulators (previous height, previous force, external work, then the previous
   /// lateral lengths and forces), for a checkpoint.
   std::vector<double> accumulators() const {
-    return {previous_height_,           previous_force_,           work_,
-            previous_lateral_length_[0], previous_lateral_length_[1], previous_lateral_force_[0],
+    return {previous_height_,
+            previous_force_,
+            work_,
+            previous_lateral_length_[0],
+            previous_lateral_length_[1],
+            previous_lateral_force_[0],
             previous_lateral_force_[1]};
   }
   /// From a checkpoint's accumulators (3 from a version without the lateral ones).

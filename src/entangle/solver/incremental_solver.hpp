@@ -46,10 +46,17 @@ public:
   enum class Verdict {
     accept, ///< commit it
     redo,   ///< it changed its own parameters (an adaptive penalty): solve again from u at t
-    reject  ///< the step was too long for it (a contact missed): cut the step back
+    /// it moved unknowns of its own load (free box lengths) towards their balance: solve
+    /// again from u at t, as redo; the iterations of these solves do not count against the
+    /// step's growth (they follow the same path, not a hard step)
+    rebalance,
+    reject ///< the step was too long for it (a contact missed): cut the step back
   };
   /// Called when an increment has converged at (u, t), before commit.
   virtual Verdict adapt(const VecX& /*u*/, double /*t*/) { return Verdict::accept; }
+  /// After a rebalance verdict: where the solve again starts from `u` (e.g. u moved by its
+  /// linearized response to the problem's own move); u itself by default.
+  virtual VecX rebalanced_start(const VecX& u) const { return u; }
   /// Called when adapt() has asked for a redo too many times in one increment: whether the
   /// last converged solution may be committed as it is (false: the step is cut back, and
   /// rejection() says why).

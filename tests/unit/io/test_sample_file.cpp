@@ -72,6 +72,27 @@ TEST(SampleCase, GeneratesTheSampleAndResolvesToTheSameSample) {
   }
 }
 
+// compression.lateral: confined by default; free is accepted and written back (it was
+// refused before lateral box lengths could be unknowns); anything else is an error.
+TEST(SampleCase, CompressionLateralSides) {
+  const std::string base = "sample: {box: [0.5, 0.5, 0.5], seed: 3}\n";
+  const CaseSpec held = parse_text(base + "compression: {strain: 0.3}\n");
+  ASSERT_TRUE(held.compression.has_value());
+  EXPECT_EQ(held.compression->lateral, "confined");
+  const CaseSpec spec = parse_text(base + "compression: {strain: 0.3, lateral: free}\n");
+  ASSERT_TRUE(spec.compression.has_value());
+  EXPECT_EQ(spec.compression->lateral, "free");
+  YAML::Emitter emitter;
+  emitter << to_yaml(spec);
+  const std::string resolved = emitter.c_str();
+  EXPECT_NE(resolved.find("lateral: free"), std::string::npos) << resolved;
+  EXPECT_EQ(parse_text(resolved).compression->lateral, "free");
+  EXPECT_NE(error_of([&] {
+              parse_text(base + "compression: {strain: 0.3, lateral: loose}\n");
+            }).find("compression.lateral"),
+            std::string::npos);
+}
+
 TEST(CaseRamps, ParsedCheckedAndResolved) {
   const std::string text = R"(fibres:
   radius: 0.01

@@ -26,7 +26,7 @@ struct CompressionRun {
   std::vector<CompressionRow> rows;
   VecX state;
   double height0 = 0.0;
-  int tie_violations = 0; ///< increments where a tie did not hold to round-off
+  int tie_violations = 0;  ///< increments where a tie did not hold to round-off
   int lateral_updates = 0; ///< lateral Newton steps (free lateral sides)
   int cutbacks = 0;
 };
@@ -63,45 +63,47 @@ inline CompressionRun compress(const sample::Sample& sample, const beam::Materia
   run.height0 = h0;
   double previous_force = 0.0, previous_height = h0, work = 0.0;
   Vec3 previous_lengths = sample.box.lengths, previous_box_force = Vec3::Zero();
-  solver::solve_incrementally(problem, u, settings, *linear, [&](const solver::IncrementReport& report) {
-    const double t = problem.load_factor();
-    const Vec3 l = problem.box(t)->lengths;
-    CompressionRow row{};
-    row.t = t;
-    row.height = l.z();
-    row.lengths = l;
-    row.force = -problem.box_force().z();
-    work += 0.5 * (previous_force + row.force) * (previous_height - row.height);
-    for (int k = 0; k < 2; ++k) // the lateral box forces' work, F_k dL_k
-      work += 0.5 * (previous_box_force(k) + problem.box_force()(k)) * (l(k) - previous_lengths(k));
-    previous_force = row.force;
-    previous_height = row.height;
-    previous_lengths = l;
-    previous_box_force = problem.box_force();
-    run.cutbacks = report.total_cutbacks;
-    row.work = work;
-    row.elastic = problem.elastic_energy();
-    row.stabilization = problem.stabilization_work();
-    row.virial = problem.virial();
-    row.box_force = problem.box_force();
-    if (const auto* c = problem.contact()) {
-      row.friction = c->dissipation();
-      row.max_penetration = c->max_penetration();
-      row.active_contacts = c->active_contacts();
-    }
-    // The ties: paired ends one box length apart along their axis, directors equal.
-    const VecX& x = problem.state();
-    for (const auto& tie : boundary.periodicity()->ties) {
-      Vec3 d = x.segment<3>(model::dof_index(tie.node, 0)) -
-               x.segment<3>(model::dof_index(tie.partner, 0));
-      d(tie.axis) -= l(tie.axis);
-      const double g = (x.segment<6>(model::dof_index(tie.node, 3)) -
-                        x.segment<6>(model::dof_index(tie.partner, 3)))
-                           .norm();
-      if (d.norm() > 1e-12 * l.maxCoeff() || g != 0.0) ++run.tie_violations;
-    }
-    run.rows.push_back(row);
-  });
+  solver::solve_incrementally(
+      problem, u, settings, *linear, [&](const solver::IncrementReport& report) {
+        const double t = problem.load_factor();
+        const Vec3 l = problem.box(t)->lengths;
+        CompressionRow row{};
+        row.t = t;
+        row.height = l.z();
+        row.lengths = l;
+        row.force = -problem.box_force().z();
+        work += 0.5 * (previous_force + row.force) * (previous_height - row.height);
+        for (int k = 0; k < 2; ++k) // the lateral box forces' work, F_k dL_k
+          work +=
+              0.5 * (previous_box_force(k) + problem.box_force()(k)) * (l(k) - previous_lengths(k));
+        previous_force = row.force;
+        previous_height = row.height;
+        previous_lengths = l;
+        previous_box_force = problem.box_force();
+        run.cutbacks = report.total_cutbacks;
+        row.work = work;
+        row.elastic = problem.elastic_energy();
+        row.stabilization = problem.stabilization_work();
+        row.virial = problem.virial();
+        row.box_force = problem.box_force();
+        if (const auto* c = problem.contact()) {
+          row.friction = c->dissipation();
+          row.max_penetration = c->max_penetration();
+          row.active_contacts = c->active_contacts();
+        }
+        // The ties: paired ends one box length apart along their axis, directors equal.
+        const VecX& x = problem.state();
+        for (const auto& tie : boundary.periodicity()->ties) {
+          Vec3 d = x.segment<3>(model::dof_index(tie.node, 0)) -
+                   x.segment<3>(model::dof_index(tie.partner, 0));
+          d(tie.axis) -= l(tie.axis);
+          const double g = (x.segment<6>(model::dof_index(tie.node, 3)) -
+                            x.segment<6>(model::dof_index(tie.partner, 3)))
+                               .norm();
+          if (d.norm() > 1e-12 * l.maxCoeff() || g != 0.0) ++run.tie_violations;
+        }
+        run.rows.push_back(row);
+      });
   run.state = problem.state();
   run.lateral_updates = problem.lateral_updates();
   return run;
