@@ -774,6 +774,35 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
   EXPECT_GE(std::stod(cells_of(rows.back()).back()), std::stod(cells_of(rows[25]).back()));
 }
 
+// With free lateral sides the lateral lengths and their rate are in the checkpoint: a run
+// stopped and restarted writes the same rows (all but the wall time) as one that did not stop.
+TEST_F(CliTest, RestartWithFreeLateralSidesContinuesBitForBit) {
+  std::string text = kRestartCase;
+  const std::string held = "compression: {axis: z, strain: 0.1, increments: 40}";
+  text.replace(text.find(held), held.size(),
+               "compression: {axis: z, strain: 0.1, increments: 12, lateral: free}");
+  write("case.yaml", text);
+  const Result straight = run("run case.yaml -o straight --threads 1");
+  ASSERT_EQ(straight.exit_code, 0) << straight.err;
+  const std::vector<std::string> expected = lines_of(read_file(path("straight") / "history.csv"));
+  ASSERT_GE(expected.size(), 10u);
+  ASSERT_EQ(run("run case.yaml -o part --threads 1 --stop-after 7").exit_code, 0);
+  const Result rest = run("run case.yaml --restart part --threads 1 -q");
+  ASSERT_EQ(rest.exit_code, 0) << rest.err;
+  const std::vector<std::string> got = lines_of(read_file(path("part") / "history.csv"));
+  ASSERT_EQ(got.size(), expected.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    std::vector<std::string> a = cells_of(got[i]), b = cells_of(expected[i]);
+    ASSERT_EQ(a.size(), b.size());
+    a.pop_back(); // wall_time
+    b.pop_back();
+    EXPECT_EQ(a, b) << "row " << i;
+  }
+  // The lateral lengths moved.
+  const std::vector<std::string> last = cells_of(expected.back());
+  EXPECT_NE(last[8], "0.5");
+}
+
 TEST_F(CliTest, RestartRaisesTheStrain) {
   write("case.yaml", kRestartCase);
   const Result first = run("run case.yaml -o out --threads 1 --set compression.strain=0.05");
