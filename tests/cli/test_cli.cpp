@@ -556,14 +556,19 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   ASSERT_GE(history.size(), 6u) << "a header and at least 5 increments";
   EXPECT_EQ(history[0],
             "increment,load_factor,strain,box_height,volume_fraction,volume_fraction_actual,"
-            "force,stress,newton_iterations,residual,active_contacts,contact_zones,"
+            "force,stress,box_length_x,box_length_y,lateral_force_x,lateral_force_y,"
+            "newton_iterations,residual,active_contacts,contact_zones,"
             "max_penetration,friction_dissipation,stabilization_energy,elastic_energy,"
             "external_work,cutbacks,wall_time");
   // The last row: strain 0.05, box height 0.475, nominal volume fraction phi0 / 0.95.
   std::vector<double> last;
   std::stringstream row(history.back());
   for (std::string cell; std::getline(row, cell, ',');) last.push_back(std::stod(cell));
-  ASSERT_EQ(last.size(), 19u);
+  ASSERT_EQ(last.size(), 23u);
+  // Confined: the lateral lengths stay, the held sides carry a load.
+  EXPECT_EQ(last[8], 0.5);
+  EXPECT_EQ(last[9], 0.5);
+  EXPECT_NE(last[10], 0.0);
   EXPECT_DOUBLE_EQ(last[1], 1.0);
   EXPECT_NEAR(last[2], 0.05, 1e-12);
   EXPECT_NEAR(last[3], 0.475, 1e-12);
@@ -578,6 +583,35 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   EXPECT_NE(read_file(out / "box.pvd").find("vtk/box_000000.vtp"), std::string::npos);
   // The resolved case has the compression block and runs again.
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("compression:"), std::string::npos);
+  EXPECT_EQ(run("check out/case.resolved.yaml").exit_code, 0);
+}
+
+// lateral: free is accepted and written back; the run writes the lateral lengths, which move,
+// and lateral forces that vanish next to the load (the tolerance: 1e-5 of the axial one).
+TEST_F(CliTest, CompressionWithFreeLateralSides) {
+  std::string text = kCompressionCase;
+  const std::string held = "compression: {axis: z, strain: 0.05, increments: 5}";
+  text.replace(text.find(held), held.size(),
+               "compression: {axis: z, strain: 0.05, increments: 5, lateral: free}");
+  write("case.yaml", text);
+  const Result r = run("run case.yaml -o out --threads 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const fs::path out = path("out");
+  EXPECT_NE(read_file(out / "case.resolved.yaml").find("lateral: free"), std::string::npos);
+  const std::vector<std::string> history = lines_of(read_file(out / "history.csv"));
+  ASSERT_GE(history.size(), 6u);
+  EXPECT_NE(history[0].find(",stress,box_length_x,box_length_y,lateral_force_x,lateral_force_y,"),
+            std::string::npos)
+      << history[0];
+  std::vector<double> last;
+  std::stringstream row(history.back());
+  for (std::string cell; std::getline(row, cell, ',');) last.push_back(std::stod(cell));
+  ASSERT_EQ(last.size(), 23u);
+  EXPECT_GT(last[6], 0.0) << "a compressive load";
+  EXPECT_NE(last[8] + last[9], 1.0) << "the lateral lengths moved";
+  for (int k : {10, 11}) EXPECT_LE(std::abs(last[k]), 1e-5 * last[6]) << "column " << k;
+  // stress = force / lateral area, with the current lateral lengths.
+  EXPECT_NEAR(last[7], last[6] / (last[8] * last[9]), 1e-9 * std::abs(last[7]));
   EXPECT_EQ(run("check out/case.resolved.yaml").exit_code, 0);
 }
 
@@ -738,6 +772,35 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
   // wall_time goes on from the checkpoint's.
   const auto rows = lines_of(history);
   EXPECT_GE(std::stod(cells_of(rows.back()).back()), std::stod(cells_of(rows[25]).back()));
+}
+
+// With free lateral sides the lateral lengths and their rate are in the checkpoint: a run
+// stopped and restarted writes the same rows (all but the wall time) as one that did not stop.
+TEST_F(CliTest, RestartWithFreeLateralSidesContinuesBitForBit) {
+  std::string text = kRestartCase;
+  const std::string held = "compression: {axis: z, strain: 0.1, increments: 40}";
+  text.replace(text.find(held), held.size(),
+               "compression: {axis: z, strain: 0.1, increments: 12, lateral: free}");
+  write("case.yaml", text);
+  const Result straight = run("run case.yaml -o straight --threads 1");
+  ASSERT_EQ(straight.exit_code, 0) << straight.err;
+  const std::vector<std::string> expected = lines_of(read_file(path("straight") / "history.csv"));
+  ASSERT_GE(expected.size(), 10u);
+  ASSERT_EQ(run("run case.yaml -o part --threads 1 --stop-after 7").exit_code, 0);
+  const Result rest = run("run case.yaml --restart part --threads 1 -q");
+  ASSERT_EQ(rest.exit_code, 0) << rest.err;
+  const std::vector<std::string> got = lines_of(read_file(path("part") / "history.csv"));
+  ASSERT_EQ(got.size(), expected.size());
+  for (std::size_t i = 0; i < got.size(); ++i) {
+    std::vector<std::string> a = cells_of(got[i]), b = cells_of(expected[i]);
+    ASSERT_EQ(a.size(), b.size());
+    a.pop_back(); // wall_time
+    b.pop_back();
+    EXPECT_EQ(a, b) << "row " << i;
+  }
+  // The lateral lengths moved.
+  const std::vector<std::string> last = cells_of(expected.back());
+  EXPECT_NE(last[8], "0.5");
 }
 
 TEST_F(CliTest, RestartRaisesTheStrain) {

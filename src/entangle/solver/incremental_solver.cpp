@@ -171,7 +171,10 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     // The problem may adapt its parameters to the converged state and ask for the same
     // load factor again (a few times at most).
     // After kMaxRedo rounds the last solution (with the problem's last parameters) is kept
-    // without asking again: what is committed is always in equilibrium with them.
+    // without asking again, if the problem agrees: what is committed is always in
+    // equilibrium with them.
+    bool settled = false;
+    int rebalance_iterations = 0; // of the solves after a rebalance
     for (int redo = 0; outcome.converged && redo < kMaxRedo; ++redo) {
       const IncrementalProblem::Verdict verdict = problem.adapt(u, t_new);
       if (verdict == IncrementalProblem::Verdict::reject) {
@@ -180,11 +183,22 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
         spdlog::debug("    increment rejected: {}", outcome.why);
         break;
       }
-      if (verdict == IncrementalProblem::Verdict::accept) break;
+      if (verdict == IncrementalProblem::Verdict::accept) {
+        settled = true;
+        break;
+      }
       const int iterations = outcome.iterations;
+      if (verdict == IncrementalProblem::Verdict::rebalance) u = problem.rebalanced_start(u);
       outcome =
           newton_increment(problem, u, t_new, t_new, nullptr, settings, linear_solver, method);
+      if (verdict == IncrementalProblem::Verdict::rebalance)
+        rebalance_iterations += outcome.iterations;
       outcome.iterations += iterations;
+    }
+    if (outcome.converged && !settled && !problem.keep_unadapted(u, t_new)) {
+      outcome.converged = false;
+      outcome.why = problem.rejection();
+      spdlog::debug("    increment rejected after {} redos: {}", kMaxRedo, outcome.why);
     }
     if (!outcome.converged) {
       u = u_committed;
@@ -208,7 +222,11 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     u_committed = u;
     const int cutbacks = cutbacks_here;
     cutbacks_here = 0;
+<<<<<<< HEAD
     if (step_iterations <= settings.easy_iterations) {
+=======
+    if (outcome.iterations - rebalance_iterations <= settings.easy_iterations) {
+>>>>>>> lateral
       if (++easy_in_a_row >= 2) step = std::min(step * settings.growth, max_step);
     } else {
       easy_in_a_row = 0;
