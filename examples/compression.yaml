@@ -7,9 +7,10 @@
 #        by the `radius` array); history.csv for the load and contacts per increment.
 # Stop:  Ctrl-C or SIGTERM (a checkpoint of the last converged increment is written);
 #        go on with  entangle run examples/compression.yaml --restart out/compression
-# The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run is long
-# (measured: 10% strain in about 10 minutes on 2 cores), and its work balance is off (see
-# docs/theory.md section 6, "What does not hold yet").
+# The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run is long:
+# measured on one core, 47% strain in 8 minutes and 61% in 18 (work balance within 2%), after
+# which it slows to a crawl (docs/theory.md section 6, "What does not hold yet";
+# docs/performance.md).
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
   box: [1, 1, 1]
