@@ -91,7 +91,9 @@ std::string python_interpreter() {
 }
 
 /// The exit status of a std::system() call.
-int exit_code_of(int status) { return WIFEXITED(status) ? WEXITSTATUS(status) : 1; }
+int exit_code_of(int status) {
+  return WIFEXITED(status) ? WEXITSTATUS(status) : 1;
+}
 
 /// Renders OUTDIR/sample.json with scripts/plot_sample.py (matplotlib).
 int plot_sample(const char* argv0, const std::string& folder, std::string png, int size) {
@@ -109,8 +111,8 @@ int plot_sample(const char* argv0, const std::string& folder, std::string png, i
   }
   if (png.empty()) png = (fs::path(folder) / "sample.png").string();
   const std::string command = python_interpreter() + " " + shell_quote(script.string()) + " " +
-                              shell_quote(json.string()) + " -o " + shell_quote(png) +
-                              " --size " + std::to_string(size);
+                              shell_quote(json.string()) + " -o " + shell_quote(png) + " --size " +
+                              std::to_string(size);
   const int status = std::system(command.c_str());
   if (status != 0) return exit_code_of(status);
   std::fprintf(stderr, "written: %s\n", png.c_str());
@@ -132,20 +134,12 @@ int analyze(const char* argv0, const std::string& folder, const std::string& rep
     std::fprintf(stderr, "error: scripts/analyze.py not found\n");
     return 1;
   }
-  std::string command = python_interpreter() + " " + shell_quote(script.string()) + " " +
-                        shell_quote(folder);
+  std::string command =
+      python_interpreter() + " " + shell_quote(script.string()) + " " + shell_quote(folder);
   if (!report_dir.empty()) command += " -o " + shell_quote(report_dir);
   if (quiet) command += " -q";
   const int status = std::system(command.c_str());
   return status == 0 ? 0 : exit_code_of(status);
-}
-
-std::string format_eta(double seconds) {
-  if (!(seconds >= 0.0) || seconds > 1e7) return "--";
-  if (seconds < 60) return fmt::format("{:.0f}s", seconds);
-  if (seconds < 3600)
-    return fmt::format("{:.0f}m{:02.0f}s", std::floor(seconds / 60), std::fmod(seconds, 60));
-  return fmt::format("{:.0f}h{:02.0f}m", std::floor(seconds / 3600), std::fmod(seconds / 60, 60));
 }
 
 /// Options of `entangle study`.
@@ -405,9 +399,9 @@ int main(int argc, char** argv) {
   const bool tty = isatty(fileno(stderr)) != 0 && !quiet;
   const auto progress = [&](const entangle::solver::IncrementReport& r, double elapsed) {
     const double eta = r.load_factor > 0 ? elapsed * (1.0 - r.load_factor) / r.load_factor : -1.0;
-    const std::string line =
-        fmt::format("increment {:5d}  load {:7.4f}  newton {:2d}  residual {:9.3e}  ETA {}",
-                    r.increment, r.load_factor, r.iterations, r.residual, format_eta(eta));
+    const std::string line = fmt::format(
+        "increment {:5d}  load {:7.4f}  newton {:2d}  residual {:9.3e}  ETA {}", r.increment,
+        r.load_factor, r.iterations, r.residual, entangle::simulation::format_duration(eta));
     if (tty) {
       std::fprintf(stderr, "\r%s%s", line.c_str(), r.load_factor >= 1.0 ? "\n" : "   ");
       std::fflush(stderr);
