@@ -904,13 +904,14 @@ def _umask_mode():
     return 0o666 & ~mask
 
 
-def _save(fig, path):
-    """Write the figure atomically (temporary file, then rename)."""
+def _atomic_write(path, binary, write, suffix=""):
+    """Write `path` atomically: `write(file)` into a temporary file beside it, then rename."""
     d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".analyze-", suffix=".png", dir=d)
+    fd, tmp = tempfile.mkstemp(prefix=".analyze-", suffix=suffix, dir=d)
     try:
-        with os.fdopen(fd, "wb") as fh:
-            fig.savefig(fh, format="png", dpi=DPI)
+        with os.fdopen(fd, "wb" if binary else "w",
+                       **({} if binary else {"encoding": "utf-8"})) as fh:
+            write(fh)
         os.chmod(tmp, _umask_mode())
         os.replace(tmp, path)
     except BaseException:
@@ -919,6 +920,13 @@ def _save(fig, path):
         except OSError:
             pass
         raise
+
+
+def _save(fig, path):
+    """Write the figure atomically (temporary file, then rename)."""
+    try:
+        _atomic_write(path, True,
+                      lambda fh: fig.savefig(fh, format="png", dpi=DPI), ".png")
     finally:
         plt.close(fig)
 
@@ -1483,19 +1491,8 @@ def render_html(blocks, folder):
 
 
 def write_text(path, text):
-    d = os.path.dirname(os.path.abspath(path))
-    fd, tmp = tempfile.mkstemp(prefix=".analyze-", dir=d)
-    try:
-        with os.fdopen(fd, "w", encoding="utf-8") as f:
-            f.write(text)
-        os.chmod(tmp, _umask_mode())
-        os.replace(tmp, path)
-    except BaseException:
-        try:
-            os.unlink(tmp)
-        except OSError:
-            pass
-        raise
+    """Write a text file atomically."""
+    _atomic_write(path, False, lambda fh: fh.write(text))
 
 
 def png_size(path):
