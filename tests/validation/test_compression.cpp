@@ -133,7 +133,7 @@ TEST(Compression, SameHistoryWhateverTheThreads) {
 
 // The work of the load (trapezoid rule on the load against the height) against stored
 // energy plus friction and stabilization dissipation, within 1%, on a random sample
-// compressed by 60% in 60 increments (measured: 1.0068, with the stabilization 0.9% of the
+// compressed by 60% in 60 increments (measured: 1.0091, with the stabilization 1.2% of the
 // work). Before the contacts percolate the load is almost all viscous and the sums are tiny
 // (at 30% the same sample balances within 3%, the trapezoid rule's first step, from a load
 // of 0 to the viscous one, weighing in).

@@ -56,13 +56,15 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
     ZoneState s;
     s.zone = z;
     s.penalty = default_penalty_;
+    // The zone of the last increment that shares the most with this one (two zones of a
+    // pair of fibres can abut along one of them: the first that touches it may be the other).
+    double shared = -1.0;
     for (std::size_t p = 0; p < zones_.size(); ++p) {
-      const Zone& old = zones_[p].zone;
-      if (old.fibre_i == z.fibre_i && old.fibre_j == z.fibre_j && old.image == z.image &&
-          old.a_i <= z.b_i && z.a_i <= old.b_i) {
+      const double overlap = zone_overlap(zones_[p].zone, z);
+      if (overlap > shared) {
+        shared = overlap;
         s.penalty = zones_[p].penalty;
         matched[k] = static_cast<int>(p);
-        break;
       }
     }
     zones.push_back(s);

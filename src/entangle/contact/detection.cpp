@@ -122,6 +122,15 @@ struct ClosePair {
 
 } // namespace
 
+double zone_overlap(const Zone& a, const Zone& b) {
+  if (a.fibre_i != b.fibre_i || a.fibre_j != b.fibre_j || a.image != b.image) return -1.0;
+  const double along_i = std::min(a.b_i, b.b_i) - std::max(a.a_i, b.a_i);
+  const double along_j = std::min(std::max(a.a_j, a.b_j), std::max(b.a_j, b.b_j)) -
+                         std::max(std::min(a.a_j, a.b_j), std::min(b.a_j, b.b_j));
+  if (along_i < 0.0 || along_j < 0.0) return -1.0;
+  return along_i + along_j;
+}
+
 Detection detect_contacts(const model::FibreModel& model, const VecX& state,
                           const std::optional<geometry::PeriodicBox>& box,
                           const DetectionSettings& settings,
@@ -320,13 +329,14 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
 
     // The previous normals of this zone, if it persists.
     const PreviousZone* previous_zone = nullptr;
-    for (const auto& pz : previous)
-      if (pz.zone.fibre_i == zone.fibre_i && pz.zone.fibre_j == zone.fibre_j &&
-          pz.zone.image == zone.image && pz.zone.a_i <= zone.b_i && zone.a_i <= pz.zone.b_i &&
-          !pz.normals.empty()) {
+    double shared = -1.0;
+    for (const auto& pz : previous) {
+      const double overlap = zone_overlap(pz.zone, zone);
+      if (overlap > shared && !pz.normals.empty()) {
+        shared = overlap;
         previous_zone = &pz;
-        break;
       }
+    }
 
     // Seed 3.3: N_c points on the intermediate geometry (eq. 9).
     const double zone_length = std::max(zone.b_i - zone.a_i, std::abs(zone.b_j - zone.a_j));
@@ -342,6 +352,11 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     double walk_ai = zone.a_i, walk_bi = zone.b_i, walk_aj = zone.a_j, walk_bj = zone.b_j;
     if (hi_i - lo_i < 0.1 * (hi_j - lo_j)) walk_ai = walk_bi = mid_i;
     if (hi_j - lo_j < 0.1 * (hi_i - lo_i)) walk_aj = walk_bj = mid_j;
+    struct Point {
+      double si, sj;         // abscissae on fibres i and j
+      bool closest = false;  // on the element chords' closest approach
+    };
+    std::vector<Point> points;
     for (int k = 0; k < n_points; ++k) {
       const double s = static_cast<double>(k) / (n_points - 1);
       const double sigma_i = (1.0 - s) * walk_ai + s * walk_bi;
@@ -352,11 +367,49 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       if (t.norm() < 1e-12 * (r_i + r_j)) t = ci.derivative(sigma_i);
       t.normalize();
       // The centroids in the normal plane at c (seed Fig. 3).
-      const double si =
-          section_in_plane(ci, Vec3::Zero(), c, t, sigma_i, zone.a_i - window, zone.b_i + window);
-      const double sj =
-          section_in_plane(cj, shift, c, t, sigma_j, std::min(zone.a_j, zone.b_j) - window,
-                           std::max(zone.a_j, zone.b_j) + window);
+      points.push_back(
+          {section_in_plane(ci, Vec3::Zero(), c, t, sigma_i, zone.a_i - window, zone.b_i + window),
+           section_in_plane(cj, shift, c, t, sigma_j, std::min(zone.a_j, zone.b_j) - window,
+                            std::max(zone.a_j, zone.b_j) + window)});
+    }
+    // The points sample the gap; between them it can be smaller, most where the centrelines
+    // (polylines) kink at a node or two parts of fibres cross at a wide angle, where the
+    // normal planes of the intermediate geometry can put every point on a neighbouring beam
+    // element. At each local minimum of the element chords' distance within reach of contact,
+    // the nearest point is moved onto the chords' closest approach if its centroids are
+    // further apart than the chords there by more than `closest_tolerance` radii (not where
+    // it nearly sees it already: moved onto the minimum at every rebuild, the points of a
+    // contact that rolls jump with it, and a run's work balance drifts by a few percent).
+    // There the normal is the direction of the closest approach (where the chords' closest
+    // points are inside both, the common perpendicular of seed 3.4; at a kink, the true one).
+    const double reach = r_i + r_j + 0.1 * std::min(r_i, r_j);
+    for (int m : members) {
+      const ClosePair& p = pairs[static_cast<std::size_t>(m)];
+      if (p.distance > reach) continue;
+      bool minimum = true;
+      for (int o : members) {
+        const ClosePair& q = pairs[static_cast<std::size_t>(o)];
+        if (o != m && std::abs(q.local_p - p.local_p) <= 1 &&
+            std::abs(q.local_q - p.local_q) <= 1 &&
+            (q.distance < p.distance || (q.distance == p.distance && o < m)))
+          minimum = false;
+      }
+      if (!minimum) continue;
+      std::size_t nearest = 0;
+      double nearest_distance = INFINITY;
+      for (std::size_t k = 0; k < points.size(); ++k) {
+        const double d =
+            std::abs(points[k].si - p.sigma_p) + std::abs(points[k].sj - p.sigma_q);
+        if (d < nearest_distance) {
+          nearest_distance = d;
+          nearest = k;
+        }
+      }
+      const double seen = (ci.at(points[nearest].si) - cj.at(points[nearest].sj) - shift).norm();
+      if (seen > p.distance + settings.closest_tolerance * std::min(r_i, r_j))
+        points[nearest] = {p.sigma_p, p.sigma_q, true};
+    }
+    for (const auto& [si, sj, on_closest] : points) {
       const Vec3 xi = ci.at(si);
       const Vec3 xj = cj.at(sj) + shift;
       const Vec3* previous_normal = nullptr;
@@ -386,7 +439,7 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       if (ambiguous && n_centroids.dot(*previous_normal) < 0.0) n_centroids = -n_centroids;
       Vec3 normal = n_centroids;
       const double w = smoothstep((sine - cos_parallel) / (cos_crossing - cos_parallel));
-      if (w > 0.0 && sine > 0.0) {
+      if (w > 0.0 && sine > 0.0 && !on_closest) {
         cross /= sine;
         if (cross.dot(n_centroids) < 0.0) cross = -cross;
         normal = (w * cross + (1.0 - w) * n_centroids).normalized();

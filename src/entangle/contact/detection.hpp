@@ -27,6 +27,9 @@ struct DetectionSettings {
   double self_exclusion = 8.0;      ///< a fibre's parts closer than this along it never touch
   double parallel_angle_deg = 15.0; ///< below: the normal is the centroid direction
   double crossing_angle_deg = 30.0; ///< above: the normal is the tangents' cross product
+  /// A zone's point nearest to a local minimum of the element chords' distance moves onto it
+  /// when it sees the fibres further apart than the chords there by more than this (radii).
+  double closest_tolerance = 0.05;
 };
 
 /// A zone (seed eq. 8): [a_i, b_i] x [a_j, b_j] in reference arc length, with the periodic
@@ -39,6 +42,12 @@ struct Zone {
   double a_i = 0, b_i = 0, a_j = 0, b_j = 0;
   double min_distance = 0; ///< smallest axis distance found in it
 };
+
+/// How much two zones share: the lengths their intervals overlap along fibre i plus along
+/// fibre j; negative when they are of other fibres or images, or apart along either fibre
+/// (the same zone one increment later shares the most with its former self: two zones of
+/// one pair of fibres can abut along one of them).
+double zone_overlap(const Zone& a, const Zone& b);
 
 /// A contact element as built: which beam elements, which particles, which normal.
 struct ContactElementGeometry {

@@ -312,6 +312,39 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     wall_time_before = restart->wall_time;
   }
 
+  // history.csv: written and flushed row by row, so a run stopped at any time keeps its rows;
+  // also kept in memory for the checkpoints. A restart takes it from its checkpoint.
+  std::vector<int> reaction_entries;
+  for (std::size_t i = 0; i < spec.boundary.size(); ++i)
+    if (spec.boundary[i].condition.constrains()) reaction_entries.push_back(static_cast<int>(i));
+  std::string header = "increment,load_factor";
+  if (compression) {
+    header += ",strain,box_height,volume_fraction,volume_fraction_actual,force,stress";
+    const char* const names[] = {"x", "y", "z"};
+    for (const char* what : {"box_length", "lateral_force"})
+      for (int k : compression->lateral_axes())
+        header += fmt::format(",{}_{}", what, names[k]);
+  }
+  header += ",newton_iterations,residual";
+  for (int i : reaction_entries)
+    for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
+      header += fmt::format(",reaction_{}_{}", i, c);
+  if (spec.contact.enabled)
+    header += ",active_contacts,contact_zones,max_penetration,friction_dissipation";
+  if (compression) header += ",stabilization_energy";
+  header += ",elastic_energy";
+  if (compression) header += ",external_work";
+  header += ",cutbacks,wall_time\n";
+  std::string history_text = header;
+  if (restart) {
+    history_text = restart->history_csv;
+    if (history_text.compare(0, header.size(), header) != 0)
+      throw InputError(fmt::format(
+          "{}: the history in {} has other columns than this version writes (a checkpoint of "
+          "an earlier version): restart it with that version, or run the case afresh",
+          spec.file, restart_file));
+  }
+
   fs::create_directories(out_dir / "vtk");
   // A run that starts afresh in a folder of an earlier run: its checkpoints go (a restart
   // would take the highest-numbered one).
@@ -321,35 +354,6 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                             std::string("# entangle ") + version() +
                                 ": the case as run, every default filled in\n" + resolved_yaml +
                                 "\n");
-
-  // history.csv: written and flushed row by row, so a run stopped at any time keeps its rows;
-  // also kept in memory for the checkpoints. A restart takes it from its checkpoint.
-  std::vector<int> reaction_entries;
-  for (std::size_t i = 0; i < spec.boundary.size(); ++i)
-    if (spec.boundary[i].condition.constrains()) reaction_entries.push_back(static_cast<int>(i));
-  std::string history_text;
-  if (restart) {
-    history_text = restart->history_csv;
-  } else {
-    history_text = "increment,load_factor";
-    if (compression) {
-      history_text += ",strain,box_height,volume_fraction,volume_fraction_actual,force,stress";
-      const char* const names[] = {"x", "y", "z"};
-      for (const char* what : {"box_length", "lateral_force"})
-        for (int k : compression->lateral_axes())
-          history_text += fmt::format(",{}_{}", what, names[k]);
-    }
-    history_text += ",newton_iterations,residual";
-    for (int i : reaction_entries)
-      for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
-        history_text += fmt::format(",reaction_{}_{}", i, c);
-    if (spec.contact.enabled)
-      history_text += ",active_contacts,contact_zones,max_penetration,friction_dissipation";
-    if (compression) history_text += ",stabilization_energy";
-    history_text += ",elastic_energy";
-    if (compression) history_text += ",external_work";
-    history_text += ",cutbacks,wall_time\n";
-  }
   io::write_text_atomically((out_dir / "history.csv").string(), history_text);
   std::ofstream history(out_dir / "history.csv", std::ios::app);
   if (!history) throw std::runtime_error("cannot write " + (out_dir / "history.csv").string());

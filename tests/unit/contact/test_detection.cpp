@@ -8,15 +8,15 @@
 
 #include "entangle/contact/contact_element.hpp"
 #include "entangle/contact/detection.hpp"
+#include "entangle/sample/sample.hpp"
 
 namespace entangle::contact {
 namespace {
 
 using std::numbers::pi;
 
-/// Gap of a detected element in the reference state (the kernel's eq. 11).
-double gap_of(const model::FibreModel& model, const ContactElementGeometry& g) {
-  const VecX& x = model.reference();
+/// Gap of a detected element in state x (the kernel's eq. 11).
+double gap_at(const model::FibreModel& model, const VecX& x, const ContactElementGeometry& g) {
   ContactInput in;
   for (int side = 0; side < 2; ++side) {
     const auto& e =
@@ -33,6 +33,11 @@ double gap_of(const model::FibreModel& model, const ContactElementGeometry& g) {
   in.offset_j = g.offset_j;
   in.offset_j_start = g.offset_j;
   return contact_element(in, false).gap;
+}
+
+/// Gap of a detected element in the reference state.
+double gap_of(const model::FibreModel& model, const ContactElementGeometry& g) {
+  return gap_at(model, model.reference(), g);
 }
 
 /// The smallest gap over the detected elements.
@@ -194,6 +199,91 @@ TEST(Detection, ThroughThePeriodicBoxOnly) {
   expect_well_formed(model, d);
   const double smallest = smallest_gap(model, d);
   EXPECT_NEAR(smallest, gap, 1e-9);
+}
+
+// A random periodic sample with its fibres moved rigidly at random (overlapping, as in a
+// compression step that went too far): in every zone some contact element sees the fibres as
+// close as the zone's closest element chords are, within a tenth of a radius. The points of
+// the intermediate geometry alone can miss that spot where the centrelines kink at a node or
+// parts of fibres cross at a wide angle: one zone of the 78 here by 0.14 r, before the nearest
+// point was moved onto each local minimum of the chords' distance. What remains (measured:
+// 0.094 r at most) is the sections' tilt against the chords at the kinks of this coarse mesh:
+// a section is a disc normal to the interpolated directors, the chords' distance a capsule.
+TEST(Detection, EveryZoneSeesItsClosestApproach) {
+  int zones = 0;
+  for (const double shift : {1.0, 2.0, 3.0})
+    for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u, 6u, 7u, 8u}) {
+      sample::SampleParameters p;
+      p.box = Vec3(0.5, 0.5, 0.5);
+      p.radius = 0.015;
+      p.volume_fraction = 0.05;
+      p.segment_length = {0.05, 0.15};
+      p.bending_angle_deg = {0, 90};
+      p.seed = seed;
+      const sample::Sample sample = sample::generate_sample(p);
+      const model::FibreModel model(sample::fibre_geometries(sample), beam::Material{},
+                                    sample::fibre_links(sample));
+      // Each fibre moved rigidly by up to `shift` radii (sections stay normal to the axes).
+      VecX x = model.reference();
+      std::uint64_t state = seed * 2654435761u + 1;
+      auto uniform = [&] {
+        state = state * 6364136223846793005u + 1442695040888963407u;
+        return static_cast<double>(state >> 11) / 9007199254740992.0 * 2.0 - 1.0;
+      };
+      for (const auto& f : model.fibres()) {
+        const Vec3 move = shift * p.radius * Vec3(uniform(), uniform(), uniform());
+        for (int n = f.first_node; n < f.first_node + f.n_nodes; ++n)
+          x.segment<3>(model::dof_index(n, 0)) += move;
+      }
+      const geometry::PeriodicBox box = sample.box;
+      const Detection d = detect_contacts(model, x, box, DetectionSettings{});
+      std::vector<double> seen(d.zones.size(), INFINITY);
+      for (const auto& g : d.elements)
+        seen[static_cast<std::size_t>(g.zone)] =
+            std::min(seen[static_cast<std::size_t>(g.zone)], gap_at(model, x, g));
+      for (std::size_t z = 0; z < d.zones.size(); ++z) {
+        const Zone& zone = d.zones[z];
+        const double chords = zone.min_distance - 2.0 * p.radius;
+        if (chords > 0.0) continue; // overlapping zones only
+        // Not at a fibre's end: a beam ends in a flat section, which the chords' distance
+        // (a round cap) does not measure (the line goes on in the fibre across the face).
+        auto at_end = [&](int f, double a, double b) {
+          const double length = model.fibres()[static_cast<std::size_t>(f)].arc_length.back();
+          return std::min(a, b) <= 0.0 || std::max(a, b) >= length;
+        };
+        if (at_end(zone.fibre_i, zone.a_i, zone.b_i) || at_end(zone.fibre_j, zone.a_j, zone.b_j))
+          continue;
+        ++zones;
+        EXPECT_LT(seen[z], chords + 0.1 * p.radius)
+            << "seed " << seed << " shift " << shift << " zone " << z;
+      }
+    }
+  EXPECT_GT(zones, 60); // measured: 78
+}
+
+// A zone one increment later is matched to its former self, not to another zone of the same
+// two fibres that abuts it along one of them (in the paper's sample at 70% strain, two zones of
+// fibres 18 and 32 shared the abscissa 0.9791 of fibre 18: the stiffened penalty of one went to
+// the other at every increment, and the solver stiffened it again, for hundreds of increments).
+TEST(Detection, ZoneOverlapMatchesAZoneToItsFormerSelf) {
+  Zone first{18, 32, Eigen::Vector3i::Zero(), 0.916, 0.9791, 1.996, 2.079, 0.0};
+  Zone second{18, 32, Eigen::Vector3i::Zero(), 0.9791, 1.1126, 0.5899, 0.7262, 0.0};
+  Zone second_later = second;
+  second_later.a_i += 0.001;
+  second_later.b_j += 0.002;
+  EXPECT_LT(zone_overlap(first, second_later), 0.0); // abut along fibre i, apart along j
+  EXPECT_GT(zone_overlap(second, second_later), 0.2);
+  // Fibres walked in opposite directions (b_j < a_j) overlap the same.
+  Zone reversed = second_later;
+  std::swap(reversed.a_j, reversed.b_j);
+  EXPECT_DOUBLE_EQ(zone_overlap(second, reversed), zone_overlap(second, second_later));
+  // Another image or pair of fibres never matches.
+  Zone image = second;
+  image.image = Eigen::Vector3i(0, 0, 1);
+  EXPECT_LT(zone_overlap(second, image), 0.0);
+  Zone other = second;
+  other.fibre_j = 33;
+  EXPECT_LT(zone_overlap(second, other), 0.0);
 }
 
 } // namespace
