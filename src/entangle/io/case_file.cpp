@@ -276,7 +276,8 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
 
 void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   node.expect_keys({"increments", "min_step", "max_iterations", "residual_tolerance",
-                    "energy_tolerance", "line_search", "easy_iterations", "growth"});
+                    "energy_tolerance", "line_search", "easy_iterations", "growth",
+                    "steady_increments"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
   s.max_iterations =
@@ -289,6 +290,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   s.easy_iterations =
       static_cast<int>(node.get_int("easy_iterations", s.easy_iterations, Range::closed(1, 1000)));
   s.growth = node.get_double("growth", s.growth, Range::closed(1.0, 10.0));
+  s.steady_increments = static_cast<int>(
+      node.get_int("steady_increments", s.steady_increments, Range::closed(0, 1000000)));
 }
 
 void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has_increments) {
@@ -497,6 +500,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["line_search"] = s.line_search;
   root["loading"]["easy_iterations"] = s.easy_iterations;
   root["loading"]["growth"] = number(s.growth);
+  root["loading"]["steady_increments"] = s.steady_increments;
   root["output"]["directory"] = spec.output.directory;
   root["output"]["every"] = spec.output.every;
   root["checkpoint"]["every"] = spec.checkpoint.every;

@@ -149,7 +149,8 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
   c.scalars["solver_load_factor"] = s.load_factor;
   c.scalars["solver_step"] = s.step;
   c.scalars["solver_previous_load_factor"] = s.previous_load_factor;
-  c.integers["solver_counters"] = {s.increment, s.easy_in_a_row, s.total_cutbacks};
+  c.integers["solver_counters"] = {s.increment, s.easy_in_a_row, s.total_cutbacks,
+                                   s.steady_in_a_row};
   c.reals["solver_unknowns"] = to_vector(s.unknowns);
   c.reals["solver_previous_unknowns"] = to_vector(s.previous_unknowns);
 
@@ -220,10 +221,15 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   s.load_factor = c.scalar("solver_load_factor");
   s.step = c.scalar("solver_step");
   s.previous_load_factor = c.scalar("solver_previous_load_factor");
-  const auto& counters = integers(c, "solver_counters", 3);
+  // Three counters in the checkpoints of earlier versions (no steady increments counted).
+  const auto& counters = c.integer_array("solver_counters");
+  if (counters.size() != 3 && counters.size() != 4)
+    bad(c, fmt::format("integers/solver_counters: {} values, expected 4", counters.size()));
   s.increment = to_int(c, counters[0], "integers/solver_counters");
   s.easy_in_a_row = to_int(c, counters[1], "integers/solver_counters");
   s.total_cutbacks = to_int(c, counters[2], "integers/solver_counters");
+  if (counters.size() == 4)
+    s.steady_in_a_row = to_int(c, counters[3], "integers/solver_counters");
   s.unknowns = to_vecx(c.real_array("solver_unknowns"));
   s.previous_unknowns = to_vecx(c.real_array("solver_previous_unknowns"));
   if (s.previous_unknowns.size() != 0 && s.previous_unknowns.size() != s.unknowns.size())

@@ -144,6 +144,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   double t = state.load_factor;
   double step = state.step > 0.0 ? std::min(state.step, max_step) : max_step;
   int easy_in_a_row = state.easy_in_a_row;
+  int steady_in_a_row = state.steady_in_a_row;
   int increment = state.increment;
   int cutbacks_here = 0;
   int total_cutbacks = state.total_cutbacks;
@@ -202,6 +203,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       ++cutbacks_here;
       ++total_cutbacks;
       easy_in_a_row = 0;
+      steady_in_a_row = 0;
       step *= 0.5;
       if (step < settings.min_step) {
         throw SolverError(fmt::format(
@@ -219,16 +221,25 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     u_committed = u;
     const int cutbacks = cutbacks_here;
     cutbacks_here = 0;
+    const bool steady = cutbacks == 0 && step_iterations <= 2 * settings.easy_iterations;
+    steady_in_a_row = steady ? steady_in_a_row + 1 : 0;
+    bool grow = false;
     if (step_iterations <= settings.easy_iterations) {
-      if (++easy_in_a_row >= 2) step = std::min(step * settings.growth, max_step);
+      grow = ++easy_in_a_row >= 2;
     } else {
       easy_in_a_row = 0;
+      grow = settings.steady_increments > 0 && steady_in_a_row >= settings.steady_increments;
+    }
+    if (grow) {
+      step = std::min(step * settings.growth, max_step);
+      steady_in_a_row = 0;
     }
     state.load_factor = t;
     // At the end, the step the path was going at (for a restart that takes it further).
     state.step = t < 1.0 - 1e-12 ? step : step_unclamped;
     state.increment = increment;
     state.easy_in_a_row = easy_in_a_row;
+    state.steady_in_a_row = steady_in_a_row;
     state.total_cutbacks = total_cutbacks;
     state.unknowns = u_committed;
     state.previous_unknowns = u_previous;

@@ -78,6 +78,11 @@ struct SolverSettings {
   int easy_iterations =
       4; ///< increments whose first solve converges within this many iterations are easy
   double growth = 1.5; ///< step growth after two easy increments in a row
+  /// The step grows too after this many converged increments in a row without a cut-back
+  /// whose first solve took at most twice easy_iterations (0: never). A step left short by a
+  /// cut-back is tried longer again even where each increment costs a few iterations at any
+  /// step (the problem's parameters rebuilt at every increment's start: contact elements).
+  int steady_increments = 10;
 };
 
 /// What the driver reports after each converged increment.
@@ -100,6 +105,7 @@ struct SolverState {
                             ///< shortened to end there); <= 0: 1 / increments
   int increment = 0;        ///< converged increments so far
   int easy_in_a_row = 0;    ///< easy increments in a row just before (step growth)
+  int steady_in_a_row = 0;  ///< steady ones (SolverSettings::steady_increments) since a growth
   int total_cutbacks = 0;   ///< cut-backs so far
   VecX unknowns;            ///< free unknowns of the last converged increment
   VecX previous_unknowns;   ///< ... of the one before (secant predictor); empty when none
