@@ -186,5 +186,38 @@ TEST(IncrementalSolver, StopsWithAClearErrorAndKeepsTheLastConvergedState) {
   for (int i = 0; i < 3; ++i) EXPECT_NEAR(u(i), problem.exact(i, 0.5), 1e-10);
 }
 
+// Where every increment's first solve costs more than easy_iterations whatever its step (in a
+// compression: the contact elements rebuilt at each start), a step left short by cut-backs
+// grows again after steady_increments converged increments in a row; without that it never
+// does.
+TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
+  for (const int steady : {0, 10}) {
+    SpringProblem problem(2.0, 0.06); // increments longer than 0.06 fail
+    auto linear = make_direct_solver();
+    VecX u = VecX::Zero(3);
+    SolverSettings s;
+    s.increments = 4;         // 0.25: cut back three times to 0.03125
+    s.easy_iterations = 2;    // no first solve here is that short (3 or 4): never easy
+    s.steady_increments = steady;
+    int most_iterations = 0, fewest_iterations = 1000;
+    double last_t = 0.0, largest_step = 0.0;
+    solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+      fewest_iterations = std::min(fewest_iterations, r.iterations);
+      if (r.cutbacks == 0) most_iterations = std::max(most_iterations, r.iterations);
+      largest_step = std::max(largest_step, r.load_factor - last_t);
+      last_t = r.load_factor;
+    });
+    EXPECT_EQ(last_t, 1.0);
+    EXPECT_GT(fewest_iterations, s.easy_iterations);    // never easy
+    EXPECT_LE(most_iterations, 2 * s.easy_iterations); // steady
+    if (steady == 0)
+      EXPECT_NEAR(largest_step, 0.03125, 1e-12);
+    else
+      EXPECT_GT(largest_step, 0.04); // 0.03125 x 1.5
+    EXPECT_LE(largest_step, 0.06 + 1e-12);
+    for (int i = 0; i < 3; ++i) EXPECT_NEAR(u(i), problem.exact(i, 1.0), 1e-10);
+  }
+}
+
 } // namespace
 } // namespace entangle::solver
