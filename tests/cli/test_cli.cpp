@@ -24,6 +24,7 @@
 #include <vector>
 
 #include "entangle/core/version.hpp"
+#include "entangle/io/checkpoint.hpp"
 
 namespace {
 
@@ -888,6 +889,22 @@ TEST_F(CliTest, BadRestartExitsWithTwoAndWritesNothing) {
   EXPECT_NE(r.err.find("checkpoint_000002.h5"), std::string::npos) << r.err;
   fs::remove(path("out") / "checkpoints" / "checkpoint_000002.h5");
   EXPECT_EQ(listing(path("out")), files) << "nothing written";
+  // A checkpoint whose history has other columns (as an earlier version's can): its rows
+  // would be continued under the wrong names.
+  {
+    const std::string file = (path("out") / "checkpoints" / "checkpoint_000001.h5").string();
+    const entangle::io::Checkpoint original = entangle::io::read_checkpoint(file);
+    entangle::io::Checkpoint older = original;
+    std::string& history = older.texts.at("history_csv");
+    history.replace(0, history.find(','), "step");
+    entangle::io::write_checkpoint(file, older);
+    r = run("run case.yaml --restart out");
+    EXPECT_EQ(r.exit_code, 2);
+    expect_one_line(r.err);
+    EXPECT_NE(r.err.find("has other columns than this version writes"), std::string::npos) << r.err;
+    entangle::io::write_checkpoint(file, original);
+    EXPECT_EQ(listing(path("out")), files) << "nothing written";
+  }
   // Loading, output and checkpoint keys may change; the run then ends, with a checkpoint.
   r = run("run case.yaml --restart out --set loading.max_iterations=30 --set output.every=2");
   ASSERT_EQ(r.exit_code, 0) << r.err;

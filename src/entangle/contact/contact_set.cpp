@@ -154,10 +154,10 @@ ContactSet::missed_contact(const model::FibreModel& model, const VecX& state,
   const double limit = parameters_.max_penetration;
   if (overlap <= std::max(seen + limit, 2.0 * limit)) return std::nullopt;
   return MissedContact{overlap, "fibres " + std::to_string(detection.overlap_fibre_i) + " and " +
-                                   std::to_string(detection.overlap_fibre_j) +
-                                   " overlap at the end of the increment beyond what its "
-                                   "contact elements saw (by " +
-                                   std::to_string(overlap) + " radius)"};
+                                    std::to_string(detection.overlap_fibre_j) +
+                                    " overlap at the end of the increment beyond what its "
+                                    "contact elements saw (by " +
+                                    std::to_string(overlap) + " radius)"};
 }
 
 bool ContactSet::follow(const model::FibreModel& model, const VecX& state,

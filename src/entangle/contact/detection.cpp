@@ -353,8 +353,8 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     if (hi_i - lo_i < 0.1 * (hi_j - lo_j)) walk_ai = walk_bi = mid_i;
     if (hi_j - lo_j < 0.1 * (hi_i - lo_i)) walk_aj = walk_bj = mid_j;
     struct Point {
-      double si, sj;         // abscissae on fibres i and j
-      bool closest = false;  // on the element chords' closest approach
+      double si, sj;        // abscissae on fibres i and j
+      bool closest = false; // on the element chords' closest approach
     };
     std::vector<Point> points;
     for (int k = 0; k < n_points; ++k) {
@@ -398,8 +398,7 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       std::size_t nearest = 0;
       double nearest_distance = INFINITY;
       for (std::size_t k = 0; k < points.size(); ++k) {
-        const double d =
-            std::abs(points[k].si - p.sigma_p) + std::abs(points[k].sj - p.sigma_q);
+        const double d = std::abs(points[k].si - p.sigma_p) + std::abs(points[k].sj - p.sigma_q);
         if (d < nearest_distance) {
           nearest_distance = d;
           nearest = k;
@@ -453,15 +452,14 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       const auto [ki, ui] = ci.locate(si);
       const auto [kj, uj] = cj.locate(sj);
       {
-        const auto closest = geometry::closest_points(ci.node(ki, 0), ci.node(ki + 1, 0),
-                                                      cj.node(kj, 0) + shift,
-                                                      cj.node(kj + 1, 0) + shift);
+        const auto closest = geometry::closest_points(
+            ci.node(ki, 0), ci.node(ki + 1, 0), cj.node(kj, 0) + shift, cj.node(kj + 1, 0) + shift);
         const double tolerance = 0.02 * std::min(r_i, r_j);
         if (!ambiguous && closest.distance > std::max(r_i, r_j) &&
             d.dot(normal) < closest.distance - tolerance) {
           const Vec3 pi = ci.node(ki, 0) + closest.s * (ci.node(ki + 1, 0) - ci.node(ki, 0));
-          const Vec3 pj = cj.node(kj, 0) + shift +
-                          closest.t * (cj.node(kj + 1, 0) - cj.node(kj, 0));
+          const Vec3 pj =
+              cj.node(kj, 0) + shift + closest.t * (cj.node(kj + 1, 0) - cj.node(kj, 0));
           normal = (pi - pj) / closest.distance;
         }
       }

@@ -228,8 +228,7 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   s.increment = to_int(c, counters[0], "integers/solver_counters");
   s.easy_in_a_row = to_int(c, counters[1], "integers/solver_counters");
   s.total_cutbacks = to_int(c, counters[2], "integers/solver_counters");
-  if (counters.size() == 4)
-    s.steady_in_a_row = to_int(c, counters[3], "integers/solver_counters");
+  if (counters.size() == 4) s.steady_in_a_row = to_int(c, counters[3], "integers/solver_counters");
   s.unknowns = to_vecx(c.real_array("solver_unknowns"));
   s.previous_unknowns = to_vecx(c.real_array("solver_previous_unknowns"));
   if (s.previous_unknowns.size() != 0 && s.previous_unknowns.size() != s.unknowns.size())

@@ -162,6 +162,35 @@ private:
 
 } // namespace
 
+namespace {
+
+/// The first line of history.csv for `spec`, with its newline.
+std::string history_header(const io::CaseSpec& spec) {
+  std::string header = "increment,load_factor";
+  if (spec.compression) {
+    header += ",strain,box_height,volume_fraction,volume_fraction_actual,force,stress";
+    const char* const names[] = {"x", "y", "z"};
+    const int axis = spec.compression->axis;
+    for (const char* what : {"box_length", "lateral_force"})
+      for (int k : {(axis + 1) % 3, (axis + 2) % 3})
+        header += fmt::format(",{}_{}", what, names[k]);
+  }
+  header += ",newton_iterations,residual";
+  for (std::size_t i = 0; i < spec.boundary.size(); ++i)
+    if (spec.boundary[i].condition.constrains())
+      for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
+        header += fmt::format(",reaction_{}_{}", i, c);
+  if (spec.contact.enabled)
+    header += ",active_contacts,contact_zones,max_penetration,friction_dissipation";
+  if (spec.compression) header += ",stabilization_energy";
+  header += ",elastic_energy";
+  if (spec.compression) header += ",external_work";
+  header += ",cutbacks,wall_time\n";
+  return header;
+}
+
+} // namespace
+
 RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options) {
   const fs::path out_dir(options.output_directory);
   const io::CheckpointSeries checkpoints((out_dir / "checkpoints").string(), spec.checkpoint.keep);
@@ -219,6 +248,13 @@ RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options) {
     throw InputError(fmt::format("{}: the checkpoint {} is at load factor 1: nothing left to do",
                                  spec.file, plan.file));
   }
+  // Its rows go on under this version's column names.
+  const std::string header = history_header(spec);
+  if (plan.checkpoint.history_csv.compare(0, header.size(), header) != 0)
+    throw InputError(fmt::format(
+        "{}: the history in {} has other columns than this version writes (a checkpoint of "
+        "an earlier version): restart it with that version, or run the case afresh",
+        spec.file, plan.file));
   return plan;
 }
 
@@ -317,33 +353,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   std::vector<int> reaction_entries;
   for (std::size_t i = 0; i < spec.boundary.size(); ++i)
     if (spec.boundary[i].condition.constrains()) reaction_entries.push_back(static_cast<int>(i));
-  std::string header = "increment,load_factor";
-  if (compression) {
-    header += ",strain,box_height,volume_fraction,volume_fraction_actual,force,stress";
-    const char* const names[] = {"x", "y", "z"};
-    for (const char* what : {"box_length", "lateral_force"})
-      for (int k : compression->lateral_axes())
-        header += fmt::format(",{}_{}", what, names[k]);
-  }
-  header += ",newton_iterations,residual";
-  for (int i : reaction_entries)
-    for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
-      header += fmt::format(",reaction_{}_{}", i, c);
-  if (spec.contact.enabled)
-    header += ",active_contacts,contact_zones,max_penetration,friction_dissipation";
-  if (compression) header += ",stabilization_energy";
-  header += ",elastic_energy";
-  if (compression) header += ",external_work";
-  header += ",cutbacks,wall_time\n";
-  std::string history_text = header;
-  if (restart) {
-    history_text = restart->history_csv;
-    if (history_text.compare(0, header.size(), header) != 0)
-      throw InputError(fmt::format(
-          "{}: the history in {} has other columns than this version writes (a checkpoint of "
-          "an earlier version): restart it with that version, or run the case afresh",
-          spec.file, restart_file));
-  }
+  std::string history_text = restart ? restart->history_csv : history_header(spec);
 
   fs::create_directories(out_dir / "vtk");
   // A run that starts afresh in a folder of an earlier run: its checkpoints go (a restart

@@ -196,8 +196,8 @@ TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
     auto linear = make_direct_solver();
     VecX u = VecX::Zero(3);
     SolverSettings s;
-    s.increments = 4;         // 0.25: cut back three times to 0.03125
-    s.easy_iterations = 2;    // no first solve here is that short (3 or 4): never easy
+    s.increments = 4;      // 0.25: cut back three times to 0.03125
+    s.easy_iterations = 2; // no first solve here is that short (3 or 4): never easy
     s.steady_increments = steady;
     int most_iterations = 0, fewest_iterations = 1000;
     double last_t = 0.0, largest_step = 0.0;
@@ -208,7 +208,7 @@ TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
       last_t = r.load_factor;
     });
     EXPECT_EQ(last_t, 1.0);
-    EXPECT_GT(fewest_iterations, s.easy_iterations);    // never easy
+    EXPECT_GT(fewest_iterations, s.easy_iterations);   // never easy
     EXPECT_LE(most_iterations, 2 * s.easy_iterations); // steady
     if (steady == 0)
       EXPECT_NEAR(largest_step, 0.03125, 1e-12);
