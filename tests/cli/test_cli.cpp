@@ -896,7 +896,7 @@ TEST_F(CliTest, BadRestartExitsWithTwoAndWritesNothing) {
     const entangle::io::Checkpoint original = entangle::io::read_checkpoint(file);
     entangle::io::Checkpoint older = original;
     std::string& history = older.texts.at("history_csv");
-    history.replace(0, history.find(','), "step");
+    history = "step" + history.substr(history.find(','));
     entangle::io::write_checkpoint(file, older);
     r = run("run case.yaml --restart out");
     EXPECT_EQ(r.exit_code, 2);

@@ -154,7 +154,13 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   double t_previous = state.previous_load_factor; // its load factor; < 0 while there is none
   std::string method;
   double step_unclamped = step; // before the step was shortened to end at 1
+  // Where the step would be cut back below min_step, the same step is tried again with the
+  // line search (settings.line_search_on_failure); it stays on for the rest of the increment.
+  SolverSettings with_line_search = settings;
+  with_line_search.line_search = true;
+  bool searching = settings.line_search;
   while (t < 1.0 - 1e-12) {
+    const SolverSettings& now = searching ? with_line_search : settings;
     step_unclamped = step;
     step = std::min(step, 1.0 - t);
     const double t_new = (1.0 - t - step < 1e-12) ? 1.0 : t + step;
@@ -165,7 +171,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     if (use_secant) secant = (u_committed - u_previous) * ((t_new - t) / (t - t_previous));
     problem.begin_increment(u_committed, t);
     NewtonOutcome outcome = newton_increment(problem, u, t, t_new, use_secant ? &secant : nullptr,
-                                             settings, linear_solver, method);
+                                             now, linear_solver, method);
     // How hard the step was: the first solve's iterations (the repeats re-balance the same
     // load factor after the problem changed its parameters, whatever the step).
     const int step_iterations = outcome.iterations;
@@ -189,14 +195,24 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       }
       const int iterations = outcome.iterations;
       if (verdict == IncrementalProblem::Verdict::rebalance) u = problem.rebalanced_start(u);
-      outcome =
-          newton_increment(problem, u, t_new, t_new, nullptr, settings, linear_solver, method);
+      outcome = newton_increment(problem, u, t_new, t_new, nullptr, now, linear_solver, method);
       outcome.iterations += iterations;
     }
     if (outcome.converged && !settled && !problem.keep_unadapted(u, t_new)) {
       outcome.converged = false;
       outcome.why = problem.rejection();
       spdlog::debug("    increment rejected after {} redos: {}", kMaxRedo, outcome.why);
+    }
+    if (!outcome.converged && !searching && settings.line_search_on_failure &&
+        0.5 * step < settings.min_step) {
+      // Newton cycling between contact states whatever the step: the same step again, with
+      // the line search (not earlier: through an instability the line search converges at a
+      // long step, where a short one lets the stabilization take the energy the fibres
+      // release; a random sample's work balance then lost 2.5 to 4%).
+      spdlog::debug("    again with the line search: {}", outcome.why);
+      u = u_committed;
+      searching = true;
+      continue;
     }
     if (!outcome.converged) {
       u = u_committed;
@@ -213,6 +229,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       }
       continue;
     }
+    searching = settings.line_search;
     t_previous = t;
     t = t_new;
     ++increment;

@@ -75,6 +75,9 @@ struct SolverSettings {
   double residual_tolerance = 1e-8; ///< ||r|| <= tol * force scale
   double energy_tolerance = 1e-16;  ///< |du . r| <= tol * the increment's first |du . r|
   bool line_search = false;         ///< energy line search (off: see docs/theory.md)
+  /// A Newton solve that does not converge where a cut-back would go below min_step is tried
+  /// again at the same step with the line search (kept on for the rest of the increment).
+  bool line_search_on_failure = true;
   int easy_iterations =
       4; ///< increments whose first solve converges within this many iterations are easy
   double growth = 1.5; ///< step growth after two easy increments in a row

@@ -219,5 +219,63 @@ TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
   }
 }
 
+/// r = atan(u - t - d): its equilibrium moves by 2 d at every increment's start, whatever the
+/// step (as the contact elements built again move a sample's); from 2 or more away, Newton on
+/// atan overshoots and diverges, at any step.
+class JumpingProblem final : public IncrementalProblem {
+public:
+  int size() const override { return 1; }
+  void begin_increment(const VecX&, double) override { d_ = -d_; }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    Evaluation ev;
+    const double x = u(0) - t - d_;
+    ev.residual = VecX::Constant(1, std::atan(x));
+    ev.force_scale = 1.0;
+    ev.residual_floor = 1e-14;
+    if (request.tangent) {
+      tangent_.resize(1, 1);
+      tangent_.insert(0, 0) = 1.0 / (1.0 + x * x);
+      ev.tangent = &tangent_;
+    }
+    if (request.load_target) ev.load_change = VecX::Constant(1, -(*request.load_target - t));
+    return ev;
+  }
+  void commit(const VecX&, double) override {}
+
+private:
+  double d_ = 1.5;
+  SparseMatrix tangent_;
+};
+
+// Where Newton fails whatever the step, the step is cut back to min_step and then solved
+// with the line search, which converges; without it the run stops there.
+TEST(IncrementalSolver, LineSearchIsTheLastResortBeforeMinStep) {
+  for (const bool rescue : {false, true}) {
+    JumpingProblem problem;
+    auto linear = make_direct_solver();
+    VecX u = VecX::Zero(1);
+    SolverSettings s;
+    s.increments = 4;
+    s.min_step = 0.05;
+    s.line_search_on_failure = rescue;
+    double last_t = 0.0;
+    int cutbacks = 0;
+    auto solve = [&] {
+      solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+        last_t = r.load_factor;
+        cutbacks = r.total_cutbacks;
+      });
+    };
+    if (!rescue) {
+      EXPECT_THROW(solve(), SolverError);
+      EXPECT_LT(last_t, 1.0);
+      continue;
+    }
+    solve();
+    EXPECT_EQ(last_t, 1.0);
+    EXPECT_GT(cutbacks, 0); // the line search only once the step could not be cut further
+  }
+}
+
 } // namespace
 } // namespace entangle::solver
