@@ -213,12 +213,9 @@ TEST(Detection, EveryZoneSeesItsClosestApproach) {
   int zones = 0;
   for (const double shift : {1.0, 2.0, 3.0})
     for (const std::uint64_t seed : {1u, 2u, 3u, 4u, 5u, 6u, 7u, 8u}) {
-      sample::SampleParameters p;
+      sample::SampleParameters p; // the paper's material (radius 0.015, crimp 90 degrees)
       p.box = Vec3(0.5, 0.5, 0.5);
-      p.radius = 0.015;
       p.volume_fraction = 0.05;
-      p.segment_length = {0.05, 0.15};
-      p.bending_angle_deg = {0, 90};
       p.seed = seed;
       const sample::Sample sample = sample::generate_sample(p);
       const model::FibreModel model(sample::fibre_geometries(sample), beam::Material{},
