@@ -188,8 +188,9 @@ TEST(Compression, FreeLateralSidesCarryNoLateralLoad) {
   expect_free_lateral_sides(0.3, 30, 0.04);
 }
 
-// Not yet: at 60% (60 increments) the free sample cuts back 27 times (498 increments, 2.6 min)
-// and balances within 2.1% (0.979), against 0.7% confined (RandomSampleWorkBalance).
+// Not yet: at 60% (60 increments) the free sample cuts back 18 times (444 increments, 33 s in
+// the release build) and balances within 2.4% (0.976), against 0.9% confined
+// (RandomSampleWorkBalance).
 TEST(Compression, DISABLED_FreeLateralSidesWorkBalanceAt60) {
   expect_free_lateral_sides(0.6, 60, 1e-2);
 }
