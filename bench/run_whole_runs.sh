@@ -1,0 +1,51 @@
+#!/usr/bin/env bash
+# Whole-run timings (docs/performance.md, "Whole runs"): the paper's sample
+# (examples/compression.yaml) compressed to STRAIN (default 0.3, a few minutes) on 1 and on
+# all cores, then a summary per run (wall time, increments, Newton iterations, cut-backs,
+# strain, work balance, stabilization share) in bench/results/whole_runs.json.
+# Run it on an otherwise idle machine. STRAIN=0.9 for the whole test (hours).
+set -euo pipefail
+cd "$(dirname "${BASH_SOURCE[0]}")/.."
+
+strain=${STRAIN:-0.3}
+cores=$(nproc 2>/dev/null || echo 2)
+cmake --preset release
+cmake --build build/release -j"$cores" --target entangle
+mkdir -p bench/results
+runs=()
+for threads in 1 "$cores"; do
+  out="bench/results/whole_run_t${threads}"
+  rm -rf "$out"
+  start=$(date +%s.%N)
+  build/release/apps/entangle/entangle run examples/compression.yaml -o "$out" -q \
+    --threads "$threads" --set compression.strain="$strain" || true
+  end=$(date +%s.%N)
+  runs+=("$out:$threads:$start:$end")
+done
+/usr/bin/python3 - "$strain" "${runs[@]}" <<'PY'
+import csv, json, platform, sys
+strain = float(sys.argv[1])
+summary = {"case": "examples/compression.yaml", "strain_asked": strain,
+           "machine": platform.processor() or platform.machine(), "runs": []}
+for spec in sys.argv[2:]:
+    folder, threads, start, end = spec.rsplit(":", 3)
+    wall = float(end) - float(start)
+    rows = list(csv.DictReader(open(f"{folder}/history.csv")))
+    last = rows[-1]
+    work = float(last["external_work"])
+    stored = (float(last["elastic_energy"]) + float(last["friction_dissipation"])
+              + float(last["stabilization_energy"]))
+    iterations = sum(int(r["newton_iterations"]) for r in rows)
+    summary["runs"].append({
+        "threads": int(threads), "wall_s": round(wall, 2),
+        "strain_reached": float(last["strain"]), "increments": len(rows),
+        "newton_iterations": iterations,
+        "iterations_per_increment": round(iterations / len(rows), 2),
+        "cutbacks": sum(int(r["cutbacks"]) for r in rows),
+        "work_balance": stored / work if work > 0 else None,
+        "stabilization_share": float(last["stabilization_energy"]) / work if work > 0 else None,
+    })
+json.dump(summary, open("bench/results/whole_runs.json", "w"), indent=2)
+print(json.dumps(summary, indent=2))
+PY
+echo "results written to bench/results/whole_runs.json"
