@@ -893,8 +893,8 @@ TEST_F(CliTest, BadRestartExitsWithTwoAndWritesNothing) {
   // would be continued under the wrong names.
   {
     const std::string file = (path("out") / "checkpoints" / "checkpoint_000001.h5").string();
-    const entangle::io::Checkpoint original = entangle::io::read_checkpoint(file);
-    entangle::io::Checkpoint older = original;
+    fs::copy_file(file, path("checkpoint.bak"));
+    entangle::io::Checkpoint older = entangle::io::read_checkpoint(file);
     std::string& history = older.texts.at("history_csv");
     history = "step" + history.substr(history.find(','));
     entangle::io::write_checkpoint(file, older);
@@ -902,7 +902,9 @@ TEST_F(CliTest, BadRestartExitsWithTwoAndWritesNothing) {
     EXPECT_EQ(r.exit_code, 2);
     expect_one_line(r.err);
     EXPECT_NE(r.err.find("has other columns than this version writes"), std::string::npos) << r.err;
-    entangle::io::write_checkpoint(file, original);
+    // The file as it was, byte for byte (HDF5 writes differ in their metadata).
+    fs::copy_file(path("checkpoint.bak"), file, fs::copy_options::overwrite_existing);
+    fs::remove(path("checkpoint.bak"));
     EXPECT_EQ(listing(path("out")), files) << "nothing written";
   }
   // Loading, output and checkpoint keys may change; the run then ends, with a checkpoint.
