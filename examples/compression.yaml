@@ -8,9 +8,9 @@
 # Stop:  Ctrl-C or SIGTERM (a checkpoint of the last converged increment is written);
 #        go on with  entangle run examples/compression.yaml --restart out/compression
 # The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run is long:
-# measured on one core, 47% strain in 8 minutes and 61% in 18 (work balance within 2%), after
-# which it slows to a crawl (docs/theory.md section 6, "What does not hold yet";
-# docs/performance.md).
+# measured on one core, 46% strain in 3 minutes, 72% in 23, 82.6% in 46 (work balance within
+# 1.3%), after which the steps shrink to 1e-6 and it does not reach 90% in reasonable time
+# (docs/theory.md section 6, "What does not hold yet"; docs/performance.md, "Whole runs").
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
   box: [1, 1, 1]
