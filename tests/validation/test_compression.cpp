@@ -133,7 +133,7 @@ TEST(Compression, SameHistoryWhateverTheThreads) {
 
 // The work of the load (trapezoid rule on the load against the height) against stored
 // energy plus friction and stabilization dissipation, within 1%, on a random sample
-// compressed by 60% in 60 increments (measured: 1.0091, with the stabilization 1.2% of the
+// compressed by 60% in 60 increments (measured: 0.9992, with the stabilization 0.8% of the
 // work). Before the contacts percolate the load is almost all viscous and the sums are tiny
 // (at 30% the same sample balances within 3%, the trapezoid rule's first step, from a load
 // of 0 to the viscous one, weighing in).
@@ -189,7 +189,7 @@ TEST(Compression, FreeLateralSidesCarryNoLateralLoad) {
 }
 
 // Not yet: at 60% (60 increments) the free sample cuts back 18 times (444 increments, 33 s in
-// the release build) and balances within 2.4% (0.976), against 0.9% confined
+// the release build) and balances within 2.4% (0.976), against 0.1% confined
 // (RandomSampleWorkBalance).
 TEST(Compression, DISABLED_FreeLateralSidesWorkBalanceAt60) {
   expect_free_lateral_sides(0.6, 60, 1e-2);
