@@ -2,7 +2,8 @@
 # Whole-run timings (docs/performance.md, "Whole runs"): the paper's sample
 # (examples/compression.yaml) compressed to STRAIN (default 0.3, a few minutes) on 1 and on
 # all cores, then a summary per run (wall time, increments, Newton iterations, cut-backs,
-# strain, work balance, stabilization share) in bench/results/whole_runs.json.
+# strain, work balance, stabilization share, the time split of metadata.json with the shares
+# of the time, peak memory) in bench/results/whole_runs.json.
 # Run it on an otherwise idle machine. STRAIN=0.9 for the whole test (hours).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
@@ -36,6 +37,9 @@ for spec in sys.argv[2:]:
     stored = (float(last["elastic_energy"]) + float(last["friction_dissipation"])
               + float(last["stabilization_energy"]))
     iterations = sum(int(r["newton_iterations"]) for r in rows)
+    meta = json.load(open(f"{folder}/metadata.json"))
+    split = meta.get("time_split_s", {})
+    total = split.get("total", 0.0)
     summary["runs"].append({
         "threads": int(threads), "wall_s": round(wall, 2),
         "strain_reached": float(last["strain"]), "increments": len(rows),
@@ -44,6 +48,12 @@ for spec in sys.argv[2:]:
         "cutbacks": sum(int(r["cutbacks"]) for r in rows),
         "work_balance": stored / work if work > 0 else None,
         "stabilization_share": float(last["stabilization_energy"]) / work if work > 0 else None,
+        "time_split_s": split,
+        "time_shares": {k: round(v / total, 4) for k, v in split.items()
+                        if k != "total"} if total > 0 else None,
+        "seconds_per_newton_iteration": round(total / iterations, 5) if iterations else None,
+        "linear_solver_calls": meta.get("linear_solver_calls"),
+        "peak_memory_mib": meta.get("peak_memory_mib"),
     })
 json.dump(summary, open("bench/results/whole_runs.json", "w"), indent=2)
 print(json.dumps(summary, indent=2))

@@ -57,6 +57,14 @@ std::vector<std::string> lines_of(const std::string& text) {
   return lines;
 }
 
+/// The cells of a history.csv line.
+std::vector<std::string> cells_of(const std::string& line) {
+  std::vector<std::string> cells;
+  std::stringstream stream(line);
+  for (std::string cell; std::getline(stream, cell, ',');) cells.push_back(cell);
+  return cells;
+}
+
 /// The text with the last comma-separated column of every line removed (history.csv's
 /// wall_time, the only column that may differ between two runs).
 std::string without_last_column(const std::string& csv) {
@@ -585,6 +593,38 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   // The resolved case has the compression block and runs again.
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("compression:"), std::string::npos);
   EXPECT_EQ(run("check out/case.resolved.yaml").exit_code, 0);
+
+  // timings.csv: a row per increment, its Newton iterations those of the history, the parts
+  // of the time non-negative and summing to the increment's total.
+  const std::vector<std::string> timings = lines_of(read_file(out / "timings.csv"));
+  ASSERT_EQ(timings.size(), history.size());
+  EXPECT_EQ(timings[0], "increment,newton_iterations,detection,pattern,beam_assembly,"
+                        "contact_assembly,analysis,factorization,solve,other,total,"
+                        "peak_memory_mib");
+  double factorization = 0.0;
+  for (std::size_t k = 1; k < timings.size(); ++k) {
+    const std::vector<std::string> t = cells_of(timings[k]);
+    const std::vector<std::string> h = cells_of(history[k]);
+    ASSERT_EQ(t.size(), 12u);
+    EXPECT_EQ(t[0], h[0]);
+    EXPECT_EQ(t[1], h[12]) << "newton_iterations";
+    double parts = 0.0;
+    for (std::size_t c = 2; c <= 9; ++c) {
+      EXPECT_GE(std::stod(t[c]), 0.0) << timings[k];
+      parts += std::stod(t[c]);
+    }
+    EXPECT_NEAR(parts, std::stod(t[10]), 1e-5) << timings[k];
+    EXPECT_GT(std::stod(t[11]), 1.0) << "peak memory, MiB";
+    factorization += std::stod(t[7]);
+  }
+  EXPECT_GT(factorization, 0.0);
+  const nlohmann::json meta = nlohmann::json::parse(read_file(out / "metadata.json"));
+  ASSERT_TRUE(meta.contains("time_split_s"));
+  for (const char* key : {"detection", "pattern", "beam_assembly", "contact_assembly", "analysis",
+                          "factorization", "solve", "other", "total"})
+    EXPECT_GE(meta["time_split_s"].value(key, -1.0), 0.0) << key;
+  EXPECT_GT(meta["linear_solver_calls"].value("factorizations", 0), 0);
+  EXPECT_GT(meta.value("peak_memory_mib", 0.0), 1.0);
 }
 
 // lateral: free is accepted and written back; the run writes the lateral lengths, which move,
@@ -687,14 +727,6 @@ std::string fmt_increment(const std::string& name, int n) {
   return name + "_" + digits + (name.find("checkpoint") != std::string::npos ? ".h5" : ".vtp");
 }
 
-/// The cells of a history.csv line.
-std::vector<std::string> cells_of(const std::string& line) {
-  std::vector<std::string> cells;
-  std::stringstream stream(line);
-  for (std::string cell; std::getline(stream, cell, ',');) cells.push_back(cell);
-  return cells;
-}
-
 /// Every file under `dir` with its size and contents' hash: what a command that must write
 /// nothing may not change.
 std::string listing(const fs::path& dir) {
@@ -748,6 +780,12 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
   ASSERT_EQ(killed.size(), 27u);
   for (std::size_t k = 0; k < killed.size(); ++k)
     EXPECT_EQ(without_last_column(killed[k]), without_last_column(all[k])) << "row " << k;
+  // Its timings: the rows up to the checkpoint kept, the increments after it written again.
+  const std::vector<std::string> killed_timings =
+      lines_of(read_file(path("killed") / "timings.csv"));
+  ASSERT_EQ(killed_timings.size(), 27u);
+  for (std::size_t k = 1; k < killed_timings.size(); ++k)
+    EXPECT_EQ(cells_of(killed_timings[k])[0], std::to_string(k));
 
   const Result restarted = run("run case.yaml --restart part --threads 1");
   ASSERT_EQ(restarted.exit_code, 0) << restarted.err;

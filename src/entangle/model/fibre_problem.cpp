@@ -11,6 +11,7 @@
 #include <string>
 
 #include "entangle/beam/beam_element.hpp"
+#include "entangle/core/timer.hpp"
 
 namespace entangle::model {
 
@@ -82,6 +83,7 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
 }
 
 void FibreProblem::build_assembler() {
+  const ScopedTimer timer(timings_.pattern);
   // Beam elements (18 unknowns), then contact elements (36: both beam elements).
   const std::vector<int>& free_index = boundary_.free_index();
   std::vector<int> dofs;
@@ -133,7 +135,10 @@ void FibreProblem::begin_increment(const VecX& u, double t) {
   increment_start_ = full_state(u, t);
   redetections_ = 0;
   if (!contact_) return;
-  contact_->rebuild(model_, increment_start_, box(t));
+  {
+    const ScopedTimer timer(timings_.detection);
+    contact_->rebuild(model_, increment_start_, box(t));
+  }
   build_assembler();
 }
 
@@ -147,7 +152,12 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   assemble(x, t, f_int, pass);
   bool again = contact_->adapt(outputs);
   // Elements that the fibres have slid far past are built again from the converged state.
-  if (contact_->follow(model_, x, box(t), outputs)) {
+  bool followed = false;
+  {
+    const ScopedTimer timer(timings_.detection);
+    followed = contact_->follow(model_, x, box(t), outputs);
+  }
+  if (followed) {
     build_assembler();
     again = true;
   }
@@ -155,7 +165,12 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   double seen = 0.0;
   for (std::size_t k = 0; k < outputs.size(); ++k)
     seen = std::max(seen, -outputs[k].gap / contact_->contacts()[k].radius);
-  if (const auto missed = contact_->missed_contact(model_, x, box(t), seen)) {
+  std::optional<contact::ContactSet::MissedContact> missed;
+  {
+    const ScopedTimer timer(timings_.detection);
+    missed = contact_->missed_contact(model_, x, box(t), seen);
+  }
+  if (missed) {
     // Contact elements built again where the fibres are now, and the increment solved again;
     // if a few rounds do not settle it and the overlap grew, the step is too long. An overlap
     // that the elements built at the converged state hold where it was is no missed contact
@@ -168,7 +183,10 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
     last_missed_overlap_ = missed->overlap;
     if (helped && redetections_ < kMaxRedetections) {
       ++redetections_;
-      contact_->build(model_, x, box(t));
+      {
+        const ScopedTimer timer(timings_.detection);
+        contact_->build(model_, x, box(t));
+      }
       build_assembler();
       return Verdict::redo;
     }
@@ -305,6 +323,7 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
   const std::vector<int>& free_index = boundary_.free_index();
   auto free_of = [&](int d) { return free_index[static_cast<std::size_t>(d)]; };
   std::vector<beam::ElementOutput> block(static_cast<std::size_t>(std::min(kBlock, n_elements)));
+  std::optional<ScopedTimer> timer(std::in_place, timings_.beam_assembly);
   for (int start = 0; start < n_elements; start += kBlock) {
     const int count = std::min(kBlock, n_elements - start);
 #pragma omp parallel for schedule(static)
@@ -346,7 +365,9 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
       }
     }
   }
+  timer.reset();
   if (contact_) {
+    timer.emplace(timings_.contact_assembly);
     const Vec3 l_now = lengths(t);
     const Vec3 l_start = lengths(t_start_);
     const Vec3 l_change = dx ? Vec3(lengths(pass.t_next) - l_now) : Vec3::Zero();
@@ -397,6 +418,7 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
       }
       if (pass.contact_out) (*pass.contact_out)[k] = out;
     }
+    timer.reset();
   }
   const double dt = (dx ? pass.t_next : t) - t_start_;
   if (viscosity_ > 0.0 && dt > 0.0) {

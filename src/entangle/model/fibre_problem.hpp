@@ -37,6 +37,14 @@ struct FibreProblemState {
   std::optional<contact::ContactSetState> contact; ///< with contact
 };
 
+/// Where a FibreProblem's time went, accumulated since its creation (wall-clock seconds).
+struct ProblemTimings {
+  double detection = 0.0;        ///< contact elements built or followed, missed contacts sought
+  double pattern = 0.0;          ///< the tangent's sparsity pattern built for new elements
+  double beam_assembly = 0.0;    ///< beam kernels and their sums into residual and tangent
+  double contact_assembly = 0.0; ///< contact kernels and their sums
+};
+
 /// Residual r(u, t) = f_int(x) - f_ext(t) on the free unknowns u, where the full state x holds
 /// u and the values prescribed at load factor t. Elements are evaluated in parallel in fixed
 /// blocks and summed in element order, so results are bitwise the same for any thread count.
@@ -134,6 +142,8 @@ public:
 
   const FibreModel& model() const { return model_; }
   const BoundaryConditions& boundary() const { return boundary_; }
+  /// Where the time went so far (not part of the committed state: a measurement).
+  const ProblemTimings& timings() const { return timings_; }
 
   /// The committed state (for a checkpoint).
   FibreProblemState committed_state() const;
@@ -202,6 +212,7 @@ private:
   std::unique_ptr<solver::LinearSolver> lateral_solver_;
   VecX lateral_response_; ///< linearized change of u with the last lateral step
 
+  ProblemTimings timings_;
   VecX weight_; ///< stabilization weight of every global unknown (0 where prescribed)
 
   VecX state_;

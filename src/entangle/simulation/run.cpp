@@ -14,6 +14,8 @@
 #include <limits>
 #include <numbers>
 
+#include <sys/resource.h>
+
 #include "entangle/core/error.hpp"
 #include "entangle/core/version.hpp"
 #include "entangle/io/checkpoint.hpp"
@@ -60,6 +62,49 @@ void remove_vtk_after(const fs::path& vtk, int increment) {
     }
   }
   for (const auto& path : stale) fs::remove(path, ec);
+}
+
+/// Peak resident memory of this process so far, in MiB.
+double peak_memory_mib() {
+  rusage usage{};
+  if (getrusage(RUSAGE_SELF, &usage) != 0) return 0.0;
+  return static_cast<double>(usage.ru_maxrss) / 1024.0; // KiB on Linux
+}
+
+constexpr const char* kTimingsHeader =
+    "increment,newton_iterations,detection,pattern,beam_assembly,contact_assembly,analysis,"
+    "factorization,solve,other,total,peak_memory_mib\n";
+
+/// Where the time went, accumulated: the problem's and the linear solver's shares.
+struct TimeSplit {
+  double detection = 0.0, pattern = 0.0, beam = 0.0, contact = 0.0;
+  double analysis = 0.0, factorization = 0.0, solve = 0.0;
+  double measured() const {
+    return detection + pattern + beam + contact + analysis + factorization + solve;
+  }
+  static TimeSplit of(const model::ProblemTimings& p, const solver::LinearSolverStats& l) {
+    return {p.detection,        p.pattern,          p.beam_assembly,
+            p.contact_assembly, l.analysis_seconds, l.factorization_seconds,
+            l.solve_seconds};
+  }
+};
+
+/// The rows of an earlier timings.csv up to `increment` (a restart goes on after them), or
+/// just the header when there is none.
+std::string timings_before(const fs::path& file, int increment) {
+  std::ifstream in(file);
+  std::string text = kTimingsHeader;
+  if (!in) return text;
+  std::string line;
+  std::getline(in, line); // its header
+  while (std::getline(in, line)) {
+    const auto comma = line.find(',');
+    if (comma == std::string::npos || comma == 0 || comma > 9 ||
+        line.find_first_not_of("0123456789") != comma)
+      continue;
+    if (std::stoi(line.substr(0, comma)) <= increment) text += line + "\n";
+  }
+  return text;
 }
 
 std::string now_utc() {
@@ -440,7 +485,33 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     }
   };
 
+  auto linear = solver::make_direct_solver();
+  // timings.csv: where each increment's wall time went (a measurement: not reproducible, and
+  // not in the checkpoints; a restart keeps the rows up to its checkpoint).
+  io::write_text_atomically((out_dir / "timings.csv").string(),
+                            restart
+                                ? timings_before(out_dir / "timings.csv", solver_state.increment)
+                                : std::string(kTimingsHeader));
+  std::ofstream timings(out_dir / "timings.csv", std::ios::app);
+  if (!timings) throw std::runtime_error("cannot write " + (out_dir / "timings.csv").string());
+  TimeSplit split_before = TimeSplit::of(problem.timings(), linear->stats());
+  double elapsed_before = elapsed();
   const auto on_increment = [&](const solver::IncrementReport& r) {
+    const TimeSplit split = TimeSplit::of(problem.timings(), linear->stats());
+    const double now = elapsed();
+    {
+      const TimeSplit& b = split_before;
+      const double total = now - elapsed_before;
+      const double measured = split.measured() - b.measured();
+      timings << fmt::format("{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},"
+                             "{:.1f}\n",
+                             r.increment, r.iterations, split.detection - b.detection,
+                             split.pattern - b.pattern, split.beam - b.beam,
+                             split.contact - b.contact, split.analysis - b.analysis,
+                             split.factorization - b.factorization, split.solve - b.solve,
+                             std::max(0.0, total - measured), total, peak_memory_mib());
+      timings.flush();
+    }
     summary.increments = r.increment;
     summary.load_factor = r.load_factor;
     std::string row = fmt::format("{},{:.17g}", r.increment, r.load_factor);
@@ -473,6 +544,9 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     }
     if (spec.checkpoint.every > 0 && r.increment % spec.checkpoint.every == 0) save_checkpoint();
     if (progress) progress(r, elapsed());
+    // The outputs of this increment count in the next one's "other".
+    split_before = TimeSplit::of(problem.timings(), linear->stats());
+    elapsed_before = now;
   };
   int stopped_by = 0; // the signal that stopped the run
   const auto stop = [&] {
@@ -480,7 +554,6 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     return stopped_by != 0 || (options.stop_after > 0 && summary.increments >= options.stop_after);
   };
 
-  auto linear = solver::make_direct_solver();
   bool loaded = compression.has_value();
   for (const auto& c : boundary.conditions())
     loaded =
@@ -557,6 +630,21 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     from["version"] = restart->version;
     from["git_commit"] = restart->git_commit;
     meta["restarted_from"] = from;
+  }
+  {
+    // This session's time (not the runs' before a restart), where it went.
+    const TimeSplit t = TimeSplit::of(problem.timings(), linear->stats());
+    const double session = elapsed() - wall_time_before;
+    const solver::LinearSolverStats l = linear->stats();
+    meta["time_split_s"] = {
+        {"detection", t.detection}, {"pattern", t.pattern},
+        {"beam_assembly", t.beam},  {"contact_assembly", t.contact},
+        {"analysis", t.analysis},   {"factorization", t.factorization},
+        {"solve", t.solve},         {"other", std::max(0.0, session - t.measured())},
+        {"total", session}};
+    meta["linear_solver_calls"] = {
+        {"analyses", l.analyses}, {"factorizations", l.factorizations}, {"solves", l.solves}};
+    meta["peak_memory_mib"] = peak_memory_mib();
   }
   meta["fibres"] = model.fibres().size();
   meta["nodes"] = model.n_nodes();

@@ -158,7 +158,8 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   // line search (settings.line_search_on_failure); it stays on for the rest of the increment.
   SolverSettings with_line_search = settings;
   with_line_search.line_search = true;
-  bool searching = settings.line_search;
+  bool kept = state.line_search_kept;
+  bool searching = settings.line_search || kept;
   while (t < 1.0 - 1e-12) {
     const SolverSettings& now = searching ? with_line_search : settings;
     step_unclamped = step;
@@ -212,6 +213,11 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       spdlog::debug("    again with the line search: {}", outcome.why);
       u = u_committed;
       searching = true;
+      if (settings.keep_line_search && !kept) {
+        kept = true;
+        spdlog::info("line search on for the rest of the path (from load factor {:.6g}: {})", t,
+                     outcome.why);
+      }
       continue;
     }
     if (!outcome.converged) {
@@ -229,7 +235,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       }
       continue;
     }
-    searching = settings.line_search;
+    searching = settings.line_search || kept;
     t_previous = t;
     t = t_new;
     ++increment;
@@ -258,6 +264,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     state.easy_in_a_row = easy_in_a_row;
     state.steady_in_a_row = steady_in_a_row;
     state.total_cutbacks = total_cutbacks;
+    state.line_search_kept = kept;
     state.unknowns = u_committed;
     state.previous_unknowns = u_previous;
     state.previous_load_factor = t_previous;

@@ -78,6 +78,10 @@ struct SolverSettings {
   /// A Newton solve that does not converge where a cut-back would go below min_step is tried
   /// again at the same step with the line search (kept on for the rest of the increment).
   bool line_search_on_failure = true;
+  /// Once line_search_on_failure was needed, the line search stays on for the rest of the path
+  /// (false: for that increment only). Where the contacts first make Newton cycle whatever the
+  /// step, a denser contact state follows that does the same at every increment.
+  bool keep_line_search = true;
   int easy_iterations =
       4; ///< increments whose first solve converges within this many iterations are easy
   double growth = 1.5; ///< step growth after two easy increments in a row
@@ -110,8 +114,11 @@ struct SolverState {
   int easy_in_a_row = 0;    ///< easy increments in a row just before (step growth)
   int steady_in_a_row = 0;  ///< steady ones (SolverSettings::steady_increments) since a growth
   int total_cutbacks = 0;   ///< cut-backs so far
-  VecX unknowns;            ///< free unknowns of the last converged increment
-  VecX previous_unknowns;   ///< ... of the one before (secant predictor); empty when none
+  /// The line search has been turned on for the rest of the path
+  /// (SolverSettings::keep_line_search).
+  bool line_search_kept = false;
+  VecX unknowns;                      ///< free unknowns of the last converged increment
+  VecX previous_unknowns;             ///< ... of the one before (secant predictor); empty when none
   double previous_load_factor = -1.0; ///< its load factor; < 0 while there is none
 
   /// The start of a path at load factor `t` from the free unknowns `u`.

@@ -5,6 +5,8 @@
 
 #include <cstdint>
 
+#include "entangle/core/timer.hpp"
+
 namespace entangle::solver {
 
 namespace {
@@ -32,10 +34,16 @@ public:
     const std::uint64_t signature = pattern_signature(a);
     if (!symmetric) return factorize_lu(a, signature);
     if (signature != cholesky_pattern_) {
+      const ScopedTimer timer(stats_.analysis_seconds);
+      ++stats_.analyses;
       cholesky_.analyzePattern(a);
       cholesky_pattern_ = signature;
     }
-    cholesky_.factorize(a);
+    {
+      const ScopedTimer timer(stats_.factorization_seconds);
+      ++stats_.factorizations;
+      cholesky_.factorize(a);
+    }
     if (cholesky_.info() == Eigen::Success) {
       use_lu_ = false;
       return true;
@@ -45,17 +53,25 @@ public:
 
   bool factorize_lu(const SparseMatrix& a, std::uint64_t signature) {
     if (signature != lu_pattern_) {
+      const ScopedTimer timer(stats_.analysis_seconds);
+      ++stats_.analyses;
       lu_.analyzePattern(a);
       lu_pattern_ = signature;
     }
+    const ScopedTimer timer(stats_.factorization_seconds);
+    ++stats_.factorizations;
     lu_.factorize(a);
     use_lu_ = true;
     return lu_.info() == Eigen::Success;
   }
 
   VecX solve(const VecX& b) const override {
+    const ScopedTimer timer(stats_.solve_seconds);
+    ++stats_.solves;
     return use_lu_ ? VecX(lu_.solve(b)) : VecX(cholesky_.solve(b));
   }
+
+  LinearSolverStats stats() const override { return stats_; }
 
   std::string last_method() const override { return use_lu_ ? "umfpack-lu" : "cholmod-supernodal"; }
 
@@ -65,6 +81,7 @@ private:
   std::uint64_t cholesky_pattern_ = 0;
   std::uint64_t lu_pattern_ = 0;
   bool use_lu_ = false;
+  mutable LinearSolverStats stats_; // solve() is const
 };
 
 } // namespace

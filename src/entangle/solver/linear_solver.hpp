@@ -10,6 +10,16 @@
 
 namespace entangle::solver {
 
+/// Where a linear solver's time went, accumulated since its creation (wall-clock seconds).
+struct LinearSolverStats {
+  double analysis_seconds = 0.0;      ///< symbolic analyses (orderings)
+  double factorization_seconds = 0.0; ///< numeric factorizations
+  double solve_seconds = 0.0;         ///< triangular solves
+  long analyses = 0;
+  long factorizations = 0;
+  long solves = 0;
+};
+
 /// Factorizes and solves A x = b for a sparse A whose pattern may be reused across calls.
 class LinearSolver {
 public:
@@ -21,6 +31,8 @@ public:
   virtual VecX solve(const VecX& b) const = 0;
   /// Which method the last factorization used ("cholmod-supernodal", "umfpack-lu").
   virtual std::string last_method() const = 0;
+  /// Time spent so far (all zero for a solver that does not measure it).
+  virtual LinearSolverStats stats() const { return {}; }
 };
 
 /// Symmetric tangents: CHOLMOD supernodal Cholesky (AMD/METIS ordering chosen by CHOLMOD);

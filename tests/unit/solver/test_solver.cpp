@@ -6,6 +6,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <numeric>
 #include <random>
 
 #include "entangle/core/error.hpp"
@@ -274,6 +275,42 @@ TEST(IncrementalSolver, LineSearchIsTheLastResortBeforeMinStep) {
     solve();
     EXPECT_EQ(last_t, 1.0);
     EXPECT_GT(cutbacks, 0); // the line search only once the step could not be cut further
+  }
+}
+
+// Once the line search was the last resort it stays on (keep_line_search): the increments
+// after the first rescue are not cut back again, and the state says so for a restart, which
+// goes on with it. Without keep, the increments after the same rescue are cut back again.
+TEST(IncrementalSolver, KeptLineSearchStaysOnForTheRestOfThePath) {
+  std::size_t rescued_at = 0; // increments up to the rescue, with keep
+  for (const bool keep : {true, false}) {
+    JumpingProblem problem;
+    auto linear = make_direct_solver();
+    SolverSettings s;
+    s.increments = 4;
+    s.min_step = 0.05;
+    s.keep_line_search = keep;
+    SolverState state = SolverState::start(VecX::Zero(1));
+    std::vector<int> cutbacks; // per increment
+    auto record = [&](const IncrementReport& r) { cutbacks.push_back(r.cutbacks); };
+    // Stopped where the line search is kept on, then gone on from the state (as a restart).
+    const bool reached = solve_incrementally(problem, state, s, *linear, record,
+                                             [&] { return state.line_search_kept; });
+    EXPECT_EQ(state.line_search_kept, keep);
+    if (keep) {
+      ASSERT_FALSE(reached);
+      rescued_at = cutbacks.size();
+      EXPECT_TRUE(solve_incrementally(problem, state, s, *linear, record));
+    } else {
+      EXPECT_TRUE(reached);
+    }
+    ASSERT_GT(cutbacks.size(), rescued_at);
+    EXPECT_GT(std::accumulate(cutbacks.begin(), cutbacks.begin() + rescued_at, 0), 0);
+    const int later = std::accumulate(cutbacks.begin() + rescued_at, cutbacks.end(), 0);
+    if (keep)
+      EXPECT_EQ(later, 0);
+    else
+      EXPECT_GT(later, 0);
   }
 }
 
