@@ -1169,6 +1169,11 @@ TEST_F(CliTest, BadStudyExitsWithTwoAndWritesNothing) {
   expect_one_line(other.err);
   EXPECT_NE(other.err.find("samples/crimp60_seed3/case.yaml:"), std::string::npos) << other.err;
   EXPECT_EQ(read_file(path("out") / "study.json"), manifest);
+  const Result model = run("study study.yaml -o out --set contact.friction=0.3");
+  EXPECT_EQ(model.exit_code, 2);
+  EXPECT_NE(model.err.find("samples/crimp60_seed3/case.yaml:"), std::string::npos) << model.err;
+  // What a restart may change (not the strain) is no other study: nothing to run here.
+  EXPECT_EQ(run("study study.yaml -o out -q --no-analysis --set loading.growth=1.4").exit_code, 0);
 }
 
 TEST_F(CliTest, StudyPrintsAndChecksItsDefault) {
@@ -1223,13 +1228,21 @@ TEST_F(CliTest, SigtermStopsAStudyAndItResumesFromTheCheckpoints) {
     ++stopped;
   }
   EXPECT_GE(stopped, 1);
-  const Result resumed = run("study study.yaml -o out --jobs 2 --no-analysis");
+  // Resumed with a loading key changed (what a restart may change; a later version's new
+  // solver keys, say): the stopped samples go on from their checkpoints with the new case.
+  const Result resumed =
+      run("study study.yaml -o out --jobs 2 --no-analysis --set loading.keep_line_search=false");
   ASSERT_EQ(resumed.exit_code, 0) << resumed.err;
   EXPECT_NE(resumed.err.find("(from its checkpoint)"), std::string::npos) << resumed.err;
+  EXPECT_NE(resumed.err.find("goes on with its case changed"), std::string::npos) << resumed.err;
   for (const char* name : {"crimp60_seed3", "crimp90_seed3"}) {
     const fs::path folder = path("out") / "samples" / name;
     const auto meta = nlohmann::json::parse(read_file(folder / "metadata.json"));
     EXPECT_TRUE(meta.value("completed", false)) << name;
+    if (meta.value("restarts", 0) > 0) {
+      EXPECT_NE(read_file(folder / "case.yaml").find("keep_line_search: false"), std::string::npos)
+          << name;
+    }
     const auto rows = increments_of(folder / "history.csv");
     for (std::size_t k = 0; k < rows.size(); ++k) EXPECT_EQ(rows[k], static_cast<int>(k) + 1);
   }

@@ -146,6 +146,9 @@ TEST(Compression, RandomSampleWorkBalance) {
   EXPECT_NEAR(stored / end.work, 1.0, 1e-2);
   EXPECT_GT(end.elastic, 0.5 * end.work); // the work goes into the fibres, not the viscosity
   EXPECT_LT(end.stabilization, 0.02 * end.work);
+  std::printf("[ balance ] %zu increments, %d cut-backs, stored / work %.5f, stabilization / "
+              "work %.4f\n",
+              run.rows.size(), run.cutbacks, stored / end.work, end.stabilization / end.work);
 }
 
 // Free lateral sides (compression.lateral: free): the random sample compressed by 30% in 30

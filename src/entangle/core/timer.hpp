@@ -6,19 +6,28 @@
 
 namespace entangle {
 
+/// Wall-clock seconds since its construction.
+class Stopwatch {
+public:
+  double seconds() const {
+    return std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
+  }
+
+private:
+  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+};
+
 /// Adds the wall-clock seconds of its scope to `seconds`.
 class ScopedTimer {
 public:
   explicit ScopedTimer(double& seconds) : seconds_(seconds) {}
   ScopedTimer(const ScopedTimer&) = delete;
   ScopedTimer& operator=(const ScopedTimer&) = delete;
-  ~ScopedTimer() {
-    seconds_ += std::chrono::duration<double>(std::chrono::steady_clock::now() - start_).count();
-  }
+  ~ScopedTimer() { seconds_ += clock_.seconds(); }
 
 private:
   double& seconds_;
-  std::chrono::steady_clock::time_point start_ = std::chrono::steady_clock::now();
+  Stopwatch clock_;
 };
 
 } // namespace entangle

@@ -279,8 +279,8 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
 
 void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   node.expect_keys({"increments", "min_step", "max_iterations", "residual_tolerance",
-                    "energy_tolerance", "line_search", "line_search_on_failure", "keep_line_search",
-                    "easy_iterations", "growth", "steady_increments"});
+                    "energy_tolerance", "line_search", "line_search_on_failure", "line_search_step",
+                    "keep_line_search", "easy_iterations", "growth", "steady_increments"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
   s.max_iterations =
@@ -291,6 +291,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
       node.get_double("energy_tolerance", s.energy_tolerance, Range::half_open(0.0, 1.0));
   s.line_search = node.get_bool("line_search", s.line_search);
   s.line_search_on_failure = node.get_bool("line_search_on_failure", s.line_search_on_failure);
+  s.line_search_step =
+      node.get_double("line_search_step", s.line_search_step, Range::half_open(0.0, 1.0));
   s.keep_line_search = node.get_bool("keep_line_search", s.keep_line_search);
   s.easy_iterations =
       static_cast<int>(node.get_int("easy_iterations", s.easy_iterations, Range::closed(1, 1000)));
@@ -504,6 +506,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["energy_tolerance"] = number(s.energy_tolerance);
   root["loading"]["line_search"] = s.line_search;
   root["loading"]["line_search_on_failure"] = s.line_search_on_failure;
+  root["loading"]["line_search_step"] = number(s.line_search_step);
   root["loading"]["keep_line_search"] = s.keep_line_search;
   root["loading"]["easy_iterations"] = s.easy_iterations;
   root["loading"]["growth"] = number(s.growth);

@@ -323,7 +323,7 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
   const std::vector<int>& free_index = boundary_.free_index();
   auto free_of = [&](int d) { return free_index[static_cast<std::size_t>(d)]; };
   std::vector<beam::ElementOutput> block(static_cast<std::size_t>(std::min(kBlock, n_elements)));
-  std::optional<ScopedTimer> timer(std::in_place, timings_.beam_assembly);
+  const Stopwatch beam_clock;
   for (int start = 0; start < n_elements; start += kBlock) {
     const int count = std::min(kBlock, n_elements - start);
 #pragma omp parallel for schedule(static)
@@ -365,9 +365,9 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
       }
     }
   }
-  timer.reset();
+  timings_.beam_assembly += beam_clock.seconds();
   if (contact_) {
-    timer.emplace(timings_.contact_assembly);
+    const Stopwatch contact_clock;
     const Vec3 l_now = lengths(t);
     const Vec3 l_start = lengths(t_start_);
     const Vec3 l_change = dx ? Vec3(lengths(pass.t_next) - l_now) : Vec3::Zero();
@@ -418,7 +418,7 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
       }
       if (pass.contact_out) (*pass.contact_out)[k] = out;
     }
-    timer.reset();
+    timings_.contact_assembly += contact_clock.seconds();
   }
   const double dt = (dx ? pass.t_next : t) - t_start_;
   if (viscosity_ > 0.0 && dt > 0.0) {

@@ -22,6 +22,7 @@
 #include "entangle/core/error.hpp"
 #include "entangle/core/version.hpp"
 #include "entangle/io/fibre_output.hpp"
+#include "entangle/simulation/restart.hpp"
 #include "entangle/simulation/run.hpp"
 
 namespace entangle::simulation {
@@ -223,6 +224,20 @@ void check_study_folder(const io::StudySpec& study, const StudyOptions& options)
     const std::string was = read_text(file);
     const std::string now = case_text(sample);
     if (was == now) continue;
+    // Only in what a restart may change but the strain (loading, output, checkpoint: a later
+    // version's solver keys, say): a sample not done goes on from its checkpoint with the case
+    // of now (written when it starts).
+    try {
+      const YAML::Node a = YAML::Load(was), b = YAML::Load(now);
+      const auto strain = [](const YAML::Node& c) {
+        return c["compression"] && c["compression"]["strain"]
+                   ? c["compression"]["strain"].as<std::string>()
+                   : std::string();
+      };
+      if (!case_difference(a, b) && strain(a) == strain(b)) continue;
+    } catch (const YAML::Exception&) {
+      // not a case: reported below as a difference
+    }
     std::istringstream a(was), b(now);
     std::string la, lb;
     int line = 0;
@@ -429,6 +444,11 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
           // A fresh run in an empty folder (no files of an earlier run left behind).
           fs::remove_all(folder);
           fs::create_directories(folder);
+          io::write_text_atomically((folder / "case.yaml").string(), case_text(sample));
+        } else if (read_text(folder / "case.yaml") != case_text(sample)) {
+          // Only in what a restart may change (check_study_folder): the case of now.
+          spdlog::info("{}: goes on with its case changed in loading, output or checkpoint keys",
+                       sample.name);
           io::write_text_atomically((folder / "case.yaml").string(), case_text(sample));
         }
         std::vector<std::string> args{"run", "case.yaml"};

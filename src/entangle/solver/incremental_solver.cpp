@@ -205,7 +205,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       spdlog::debug("    increment rejected after {} redos: {}", kMaxRedo, outcome.why);
     }
     if (!outcome.converged && !searching && settings.line_search_on_failure &&
-        0.5 * step < settings.min_step) {
+        0.5 * step < std::max(settings.min_step, settings.line_search_step)) {
       // Newton cycling between contact states whatever the step: the same step again, with
       // the line search (not earlier: through an instability the line search converges at a
       // long step, where a short one lets the stabilization take the energy the fibres

@@ -75,9 +75,15 @@ struct SolverSettings {
   double residual_tolerance = 1e-8; ///< ||r|| <= tol * force scale
   double energy_tolerance = 1e-16;  ///< |du . r| <= tol * the increment's first |du . r|
   bool line_search = false;         ///< energy line search (off: see docs/theory.md)
-  /// A Newton solve that does not converge where a cut-back would go below min_step is tried
-  /// again at the same step with the line search (kept on for the rest of the increment).
+  /// A Newton solve that does not converge where a cut-back would go below
+  /// max(min_step, line_search_step) is tried again at the same step with the line search
+  /// (kept on for the rest of the increment, or of the path: keep_line_search).
   bool line_search_on_failure = true;
+  /// See line_search_on_failure: a load-factor step short enough for the stabilization to
+  /// hold an instability back (its viscous force grows as 1 / step), so that a line search
+  /// does not jump across it; the steps that the contacts cut back over and over without end
+  /// stay above min_step.
+  double line_search_step = 1e-5;
   /// Once line_search_on_failure was needed, the line search stays on for the rest of the path
   /// (false: for that increment only). Where the contacts first make Newton cycle whatever the
   /// step, a denser contact state follows that does the same at every increment.

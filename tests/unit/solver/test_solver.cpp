@@ -314,5 +314,31 @@ TEST(IncrementalSolver, KeptLineSearchStaysOnForTheRestOfThePath) {
   }
 }
 
+// loading.line_search_step: the line search comes in where a cut-back would go below it
+// (not only below min_step), so the steps stay above it (but for the path's last one).
+TEST(IncrementalSolver, LineSearchStepBoundsTheCutBacks) {
+  double shortest[2] = {1.0, 1.0};
+  int cutbacks[2] = {0, 0};
+  for (const int with : {0, 1}) {
+    JumpingProblem problem;
+    auto linear = make_direct_solver();
+    VecX u = VecX::Zero(1);
+    SolverSettings s;
+    s.increments = 4;
+    s.min_step = 0.001;
+    s.line_search_step = with ? 0.1 : 0.0;
+    double last_t = 0.0;
+    solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+      if (r.load_factor < 1.0) shortest[with] = std::min(shortest[with], r.load_factor - last_t);
+      last_t = r.load_factor;
+      cutbacks[with] = r.total_cutbacks;
+    });
+    EXPECT_EQ(last_t, 1.0);
+  }
+  EXPECT_LT(shortest[0], 0.01); // cut back to near min_step before the line search
+  EXPECT_GE(shortest[1], 0.1);  // the line search at 0.125 rather than a cut to 0.0625
+  EXPECT_LT(cutbacks[1], cutbacks[0]);
+}
+
 } // namespace
 } // namespace entangle::solver
