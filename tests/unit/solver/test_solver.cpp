@@ -248,6 +248,14 @@ private:
   SparseMatrix tangent_;
 };
 
+/// Settings for JumpingProblem: 4 initial increments, the given min_step.
+SolverSettings jumping_settings(double min_step) {
+  SolverSettings s;
+  s.increments = 4;
+  s.min_step = min_step;
+  return s;
+}
+
 // Where Newton fails whatever the step, the step is cut back to min_step and then solved
 // with the line search, which converges; without it the run stops there.
 TEST(IncrementalSolver, LineSearchIsTheLastResortBeforeMinStep) {
@@ -255,9 +263,7 @@ TEST(IncrementalSolver, LineSearchIsTheLastResortBeforeMinStep) {
     JumpingProblem problem;
     auto linear = make_direct_solver();
     VecX u = VecX::Zero(1);
-    SolverSettings s;
-    s.increments = 4;
-    s.min_step = 0.05;
+    SolverSettings s = jumping_settings(0.05);
     s.line_search_on_failure = rescue;
     double last_t = 0.0;
     int cutbacks = 0;
@@ -286,9 +292,7 @@ TEST(IncrementalSolver, KeptLineSearchStaysOnForTheRestOfThePath) {
   for (const bool keep : {true, false}) {
     JumpingProblem problem;
     auto linear = make_direct_solver();
-    SolverSettings s;
-    s.increments = 4;
-    s.min_step = 0.05;
+    SolverSettings s = jumping_settings(0.05);
     s.keep_line_search = keep;
     SolverState state = SolverState::start(VecX::Zero(1));
     std::vector<int> cutbacks; // per increment
@@ -323,9 +327,7 @@ TEST(IncrementalSolver, LineSearchStepBoundsTheCutBacks) {
     JumpingProblem problem;
     auto linear = make_direct_solver();
     VecX u = VecX::Zero(1);
-    SolverSettings s;
-    s.increments = 4;
-    s.min_step = 0.001;
+    SolverSettings s = jumping_settings(0.001);
     s.line_search_step = with ? 0.1 : 0.0;
     double last_t = 0.0;
     solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
