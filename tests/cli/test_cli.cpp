@@ -599,32 +599,55 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   const std::vector<std::string> timings = lines_of(read_file(out / "timings.csv"));
   ASSERT_EQ(timings.size(), history.size());
   EXPECT_EQ(timings[0], "increment,newton_iterations,detection,pattern,beam_assembly,"
-                        "contact_assembly,analysis,factorization,solve,other,total,"
+                        "contact_assembly,analysis,factorization,solve,krylov,other,total,"
                         "peak_memory_mib");
   double factorization = 0.0;
   for (std::size_t k = 1; k < timings.size(); ++k) {
     const std::vector<std::string> t = cells_of(timings[k]);
     const std::vector<std::string> h = cells_of(history[k]);
-    ASSERT_EQ(t.size(), 12u);
+    ASSERT_EQ(t.size(), 13u);
     EXPECT_EQ(t[0], h[0]);
     EXPECT_EQ(t[1], h[12]) << "newton_iterations";
     double parts = 0.0;
-    for (std::size_t c = 2; c <= 9; ++c) {
+    for (std::size_t c = 2; c <= 10; ++c) {
       EXPECT_GE(std::stod(t[c]), 0.0) << timings[k];
       parts += std::stod(t[c]);
     }
-    EXPECT_NEAR(parts, std::stod(t[10]), 1e-5) << timings[k];
-    EXPECT_GT(std::stod(t[11]), 1.0) << "peak memory, MiB";
+    EXPECT_EQ(std::stod(t[9]), 0.0) << "no Krylov solves with the direct solver";
+    EXPECT_NEAR(parts, std::stod(t[11]), 1e-5) << timings[k];
+    EXPECT_GT(std::stod(t[12]), 1.0) << "peak memory, MiB";
     factorization += std::stod(t[7]);
   }
   EXPECT_GT(factorization, 0.0);
   const nlohmann::json meta = nlohmann::json::parse(read_file(out / "metadata.json"));
   ASSERT_TRUE(meta.contains("time_split_s"));
   for (const char* key : {"detection", "pattern", "beam_assembly", "contact_assembly", "analysis",
-                          "factorization", "solve", "other", "total"})
+                          "factorization", "solve", "krylov", "other", "total"})
     EXPECT_GE(meta["time_split_s"].value(key, -1.0), 0.0) << key;
   EXPECT_GT(meta["linear_solver_calls"].value("factorizations", 0), 0);
   EXPECT_GT(meta.value("peak_memory_mib", 0.0), 1.0);
+}
+
+// loading.linear_solver: reuse solves the tangents by GMRES around an earlier factorization
+// where that converges: the run reaches the same end as with the direct solver, to the
+// Krylov tolerance, with fewer factorizations.
+TEST_F(CliTest, CompressionWithTheReusingSolver) {
+  write("case.yaml", kCompressionCase);
+  ASSERT_EQ(run("run case.yaml -o direct --threads 1 -q").exit_code, 0);
+  const Result r = run("run case.yaml -o reuse --threads 1 -q --set loading.linear_solver=reuse");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  const auto direct = nlohmann::json::parse(read_file(path("direct") / "metadata.json"));
+  const auto reuse = nlohmann::json::parse(read_file(path("reuse") / "metadata.json"));
+  EXPECT_GT(reuse["linear_solver_calls"].value("reuses", 0), 0);
+  EXPECT_LT(reuse["linear_solver_calls"].value("factorizations", 0),
+            direct["linear_solver_calls"].value("factorizations", 0));
+  const auto a = cells_of(lines_of(read_file(path("direct") / "history.csv")).back());
+  const auto b = cells_of(lines_of(read_file(path("reuse") / "history.csv")).back());
+  EXPECT_EQ(a[2], b[2]) << "the same strain reached";
+  EXPECT_NEAR(std::stod(b[6]), std::stod(a[6]), 1e-6 * std::abs(std::stod(a[6]))) << "force";
+  EXPECT_NE(read_file(path("reuse") / "case.resolved.yaml").find("linear_solver: reuse"),
+            std::string::npos);
+  EXPECT_EQ(run("run case.yaml -o bad --set loading.linear_solver=iterative").exit_code, 2);
 }
 
 // lateral: free is accepted and written back; the run writes the lateral lengths, which move,

@@ -73,19 +73,19 @@ double peak_memory_mib() {
 
 constexpr const char* kTimingsHeader =
     "increment,newton_iterations,detection,pattern,beam_assembly,contact_assembly,analysis,"
-    "factorization,solve,other,total,peak_memory_mib\n";
+    "factorization,solve,krylov,other,total,peak_memory_mib\n";
 
 /// Where the time went, accumulated: the problem's and the linear solver's shares.
 struct TimeSplit {
   double detection = 0.0, pattern = 0.0, beam = 0.0, contact = 0.0;
-  double analysis = 0.0, factorization = 0.0, solve = 0.0;
+  double analysis = 0.0, factorization = 0.0, solve = 0.0, krylov = 0.0;
   double measured() const {
-    return detection + pattern + beam + contact + analysis + factorization + solve;
+    return detection + pattern + beam + contact + analysis + factorization + solve + krylov;
   }
   static TimeSplit of(const model::ProblemTimings& p, const solver::LinearSolverStats& l) {
     return {p.detection,        p.pattern,          p.beam_assembly,
             p.contact_assembly, l.analysis_seconds, l.factorization_seconds,
-            l.solve_seconds};
+            l.solve_seconds,    l.krylov_seconds};
   }
 };
 
@@ -485,7 +485,9 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     }
   };
 
-  auto linear = solver::make_direct_solver();
+  std::unique_ptr<solver::LinearSolver> linear = solver::make_direct_solver();
+  if (spec.loading.linear_solver == "reuse")
+    linear = solver::make_reusing_solver(std::move(linear));
   // timings.csv: where each increment's wall time went (a measurement: not reproducible, and
   // not in the checkpoints; a restart keeps the rows up to its checkpoint).
   io::write_text_atomically((out_dir / "timings.csv").string(),
@@ -503,13 +505,13 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
       const TimeSplit& b = split_before;
       const double total = now - elapsed_before;
       const double measured = split.measured() - b.measured();
-      timings << fmt::format("{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},"
-                             "{:.1f}\n",
-                             r.increment, r.iterations, split.detection - b.detection,
-                             split.pattern - b.pattern, split.beam - b.beam,
-                             split.contact - b.contact, split.analysis - b.analysis,
-                             split.factorization - b.factorization, split.solve - b.solve,
-                             std::max(0.0, total - measured), total, peak_memory_mib());
+      timings << fmt::format(
+          "{},{},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},{:.6f},"
+          "{:.6f},{:.1f}\n",
+          r.increment, r.iterations, split.detection - b.detection, split.pattern - b.pattern,
+          split.beam - b.beam, split.contact - b.contact, split.analysis - b.analysis,
+          split.factorization - b.factorization, split.solve - b.solve, split.krylov - b.krylov,
+          std::max(0.0, total - measured), total, peak_memory_mib());
       timings.flush();
     }
     summary.increments = r.increment;
@@ -636,14 +638,21 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     const TimeSplit t = TimeSplit::of(problem.timings(), linear->stats());
     const double session = elapsed() - wall_time_before;
     const solver::LinearSolverStats l = linear->stats();
-    meta["time_split_s"] = {
-        {"detection", t.detection}, {"pattern", t.pattern},
-        {"beam_assembly", t.beam},  {"contact_assembly", t.contact},
-        {"analysis", t.analysis},   {"factorization", t.factorization},
-        {"solve", t.solve},         {"other", std::max(0.0, session - t.measured())},
-        {"total", session}};
-    meta["linear_solver_calls"] = {
-        {"analyses", l.analyses}, {"factorizations", l.factorizations}, {"solves", l.solves}};
+    meta["time_split_s"] = {{"detection", t.detection},
+                            {"pattern", t.pattern},
+                            {"beam_assembly", t.beam},
+                            {"contact_assembly", t.contact},
+                            {"analysis", t.analysis},
+                            {"factorization", t.factorization},
+                            {"solve", t.solve},
+                            {"krylov", t.krylov},
+                            {"other", std::max(0.0, session - t.measured())},
+                            {"total", session}};
+    meta["linear_solver_calls"] = {{"analyses", l.analyses},
+                                   {"factorizations", l.factorizations},
+                                   {"solves", l.solves},
+                                   {"reuses", l.reuses},
+                                   {"krylov_iterations", l.krylov_iterations}};
     meta["peak_memory_mib"] = peak_memory_mib();
   }
   meta["fibres"] = model.fibres().size();

@@ -80,6 +80,44 @@ TEST(DirectSolver, CholeskyForPositiveDefiniteLuOtherwise) {
   EXPECT_EQ(solver->last_method(), "cholmod-supernodal");
 }
 
+// The reusing solver: a matrix near the factorized one is solved by GMRES to its tolerance
+// without a factorization; one far from it (GMRES not converging in its iterations) is
+// factorized, and a later near one solved against that.
+TEST(ReusingSolver, GmresAroundTheLastFactorizationOrAFreshOne) {
+  auto solver = make_reusing_solver(make_direct_solver(), ReuseSettings{10, 1e-10});
+  const int n = 200;
+  const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
+  ASSERT_TRUE(solver->factorize(tridiagonal(n, 2.5)));
+  EXPECT_LT((tridiagonal(n, 2.5) * solver->solve(b) - b).norm(), 1e-12 * b.norm());
+  EXPECT_EQ(solver->stats().factorizations, 1);
+  // 0.2% off: reused, in a few iterations.
+  const SparseMatrix near = tridiagonal(n, 2.505);
+  ASSERT_TRUE(solver->factorize(near));
+  const VecX x = solver->solve(b);
+  EXPECT_LT((near * x - b).norm(), 1e-10 * b.norm());
+  LinearSolverStats s = solver->stats();
+  EXPECT_EQ(s.factorizations, 1);
+  EXPECT_EQ(s.reuses, 1);
+  EXPECT_GT(s.krylov_iterations, 1);
+  EXPECT_LE(s.krylov_iterations, 5);
+  EXPECT_EQ(solver->last_method(), "cholmod-supernodal+gmres");
+  // Far off (another operator): GMRES gives up, the matrix is factorized, still solved.
+  SparseMatrix far = tridiagonal(n, 2.5); // positive definite, diagonally dominant
+  for (int i = 0; i < n; ++i) far.coeffRef(i, i) = 2.1 + 30.0 * ((i * 37) % 11) / 11.0;
+  ASSERT_TRUE(solver->factorize(far));
+  EXPECT_LT((far * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+  s = solver->stats();
+  EXPECT_EQ(s.factorizations, 2);
+  EXPECT_EQ(s.krylov_failures, 1);
+  // Near the far one: reused against its factorization.
+  SparseMatrix near_far = far;
+  near_far.coeffRef(0, 0) = 50.5;
+  ASSERT_TRUE(solver->factorize(near_far));
+  EXPECT_LT((near_far * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+  EXPECT_EQ(solver->stats().factorizations, 2);
+  EXPECT_EQ(solver->stats().reuses, 2);
+}
+
 /// Independent hardening springs: r_i = k_i u_i + c u_i^3 - t f_i. Optionally refuses
 /// (non-finite residual) any state with t > `wall` or any increment longer than `max_jump`.
 class SpringProblem final : public IncrementalProblem {
