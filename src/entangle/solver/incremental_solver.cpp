@@ -154,8 +154,9 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   double t_previous = state.previous_load_factor; // its load factor; < 0 while there is none
   std::string method;
   double step_unclamped = step; // before the step was shortened to end at 1
-  // Where the step would be cut back below min_step, the same step is tried again with the
-  // line search (settings.line_search_on_failure); it stays on for the rest of the increment.
+  // Where the step would be cut back below min_step (or line_search_step), the same step is
+  // tried again with the line search (settings.line_search_on_failure); it stays on for the
+  // rest of the increment, and with keep_line_search for the rest of the path.
   SolverSettings with_line_search = settings;
   with_line_search.line_search = true;
   bool kept = state.line_search_kept;
@@ -207,8 +208,8 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     if (!outcome.converged && !searching && settings.line_search_on_failure &&
         0.5 * step < std::max(settings.min_step, settings.line_search_step)) {
       // Newton cycling between contact states whatever the step: the same step again, with
-      // the line search (not earlier: through an instability the line search converges at a
-      // long step, where a short one lets the stabilization take the energy the fibres
+      // the line search (not at long steps: through an instability the line search converges
+      // at a long step, where a short one lets the stabilization take the energy the fibres
       // release; a random sample's work balance then lost 2.5 to 4%).
       spdlog::debug("    again with the line search: {}", outcome.why);
       u = u_committed;
