@@ -29,6 +29,9 @@ nominal compressive strain eps = 1 - H / H0):
   contacts_elements, contacts_zones
                   n = C phi^m over [eps_on,n, end] (active contact elements,
                   contact zones)
+  contacts_elements_high, contacts_zones_high
+                  the same over [contacts-split, end] (default 0.5: phi at
+                  least 2 phi0), once the contact network is formed
 eps_on (the load fits' lower bound) is the first strain at which the load
 reaches --onset times its largest value up to `split` (or --from-strain);
 eps_on,n is the first strain at which the count reaches --onset times its
@@ -97,9 +100,15 @@ PAPER = {
                           "text": "n_ct proportional to phi^(2/3) (eq. 21)"},
     "contacts_zones": {"exponent": 2.0 / 3.0,
                        "text": "n_ct proportional to phi^(2/3) (eq. 21), counted by zones"},
+    "contacts_elements_high": {"exponent": 2.0 / 3.0,
+                               "text": "n_ct proportional to phi^(2/3) (eq. 21; the paper "
+                                       "states no range)"},
+    "contacts_zones_high": {"exponent": 2.0 / 3.0,
+                            "text": "n_ct proportional to phi^(2/3) (eq. 21), by zones"},
 }
 FIT_KEYS = ("power_law_low", "power_law_high", "van_wyk", "baudequin_fixed",
-            "baudequin_free", "contacts_elements", "contacts_zones")
+            "baudequin_free", "contacts_elements", "contacts_zones", "contacts_elements_high",
+            "contacts_zones_high")
 LAWS = {
     "power_law_low": "F = A ((phi - phi0)/phi0)^n",
     "power_law_high": "F = A ((phi - phi0)/phi0)^n",
@@ -108,7 +117,13 @@ LAWS = {
     "baudequin_free": "F = B (eps* - eps)^(-p)",
     "contacts_elements": "n_elements = C phi^m",
     "contacts_zones": "n_zones = C phi^m",
+    "contacts_elements_high": "n_elements = C phi^m",
+    "contacts_zones_high": "n_zones = C phi^m",
 }
+# The count columns of history.csv behind the contact fits.
+CONTACT_COLUMNS = {"contacts_elements": "active_contacts", "contacts_zones": "contact_zones",
+                   "contacts_elements_high": "active_contacts",
+                   "contacts_zones_high": "contact_zones"}
 REQUIRED_COLUMNS = ("strain", "volume_fraction", "force")
 # Search interval of eps* beyond the last strain fitted.
 EPS_STAR_MAX = 5.0
@@ -725,11 +740,23 @@ def analyze_run(run, settings):
         else:
             fits[key], used[key] = baudequin_fit(key, eps, F, bfrom, end, s["min_points"],
                                                  free, notes=bnotes)
-    for key, col in (("contacts_elements", "active_contacts"),
-                     ("contacts_zones", "contact_zones")):
+    csplit = s["contacts_split_strain"]
+    for key in ("contacts_elements", "contacts_zones", "contacts_elements_high",
+                "contacts_zones_high"):
+        col = CONTACT_COLUMNS[key]
         n = run.column(col)
         if n is None:
             fits[key] = _null_fit(key, f"history.csv has no {col} column")
+            continue
+        if key.endswith("_high"):
+            if end <= csplit:
+                fits[key] = _null_fit(key, f"the run ends at strain {end:.4g}, not beyond "
+                                           f"{csplit:g}", requested_strain=[csplit, None])
+                continue
+            fits[key], used[key] = loglog_fit(
+                key, run.phi, n, eps, csplit, end, s["min_points"], "phi", col,
+                PAPER[key]["exponent"], requested=[csplit, end],
+                notes=[f"from strain {csplit:g} (--contacts-split), the network formed"])
             continue
         on = onset_strain(eps, n, s["onset_fraction"])
         if on is None:
@@ -1335,6 +1362,10 @@ def build_report(result, runs, figures):
         ["contacts_elements", LAWS["contacts_elements"] + " (`active_contacts`)",
          "[eps_on,n, end]"],
         ["contacts_zones", LAWS["contacts_zones"] + " (`contact_zones`)", "[eps_on,n, end]"],
+        ["contacts_elements_high", LAWS["contacts_elements_high"] + " (`active_contacts`)",
+         f"[{s['contacts_split_strain']:g}, end]"],
+        ["contacts_zones_high", LAWS["contacts_zones_high"] + " (`contact_zones`)",
+         f"[{s['contacts_split_strain']:g}, end]"],
     ]))
     B.append(("p", f"eps_on is {lb}: before it the load is small and, before the contacts "
                    "percolate, mostly viscous (docs/theory.md section 6). eps_on,n is the first "
@@ -1359,7 +1390,8 @@ def build_report(result, runs, figures):
             pooled_t = _measured(pooled)
         else:
             paper = {"power_law_low": "3/2", "power_law_high": "about 5", "van_wyk": "1",
-                     "contacts_elements": "2/3", "contacts_zones": "2/3"}[key]
+                     "contacts_elements": "2/3", "contacts_zones": "2/3",
+                     "contacts_elements_high": "2/3", "contacts_zones_high": "2/3"}[key]
             mean = _pm(e.get("exponent_mean"), e.get("exponent_std"))
             pooled_t = _measured(pooled)
         rows.append([key, LAWS[key], paper, f"{mean} ({e['fitted']}/{e['samples']})",
@@ -1634,7 +1666,8 @@ def analyze(outdir, reportdir=None, settings=None, configurations=True, log=prin
 
 
 DEFAULT_SETTINGS = {"onset_fraction": 0.01, "from_strain": None, "split_strain": 0.85,
-                    "baudequin_from_strain": 0.5, "min_points": 5}
+                    "baudequin_from_strain": 0.5, "contacts_split_strain": 0.5,
+                    "min_points": 5}
 
 
 def parse_args(argv):
@@ -1654,6 +1687,9 @@ def parse_args(argv):
     p.add_argument("--baudequin-from", type=float,
                    default=DEFAULT_SETTINGS["baudequin_from_strain"],
                    help="lower strain bound of the Baudequin fits (default 0.5)")
+    p.add_argument("--contacts-split", type=float,
+                   default=DEFAULT_SETTINGS["contacts_split_strain"],
+                   help="lower strain bound of the contacts_*_high fits (default 0.5)")
     p.add_argument("--min-points", type=int, default=DEFAULT_SETTINGS["min_points"],
                    help="fewest points of a two-parameter fit (default 5, at least 3)")
     p.add_argument("--no-configurations", action="store_true",
@@ -1666,6 +1702,8 @@ def parse_args(argv):
         p.error("--split must be in (0, 1)")
     if not 0.0 <= a.baudequin_from < 1.0:
         p.error("--baudequin-from must be in [0, 1)")
+    if not 0.0 <= a.contacts_split < 1.0:
+        p.error("--contacts-split must be in [0, 1)")
     if a.from_strain is not None and not 0.0 <= a.from_strain < a.split:
         p.error("--from-strain must be in [0, split)")
     if a.min_points < 3:
@@ -1677,7 +1715,7 @@ def main(argv=None):
     a = parse_args(sys.argv[1:] if argv is None else argv)
     settings = {"onset_fraction": a.onset, "from_strain": a.from_strain,
                 "split_strain": a.split, "baudequin_from_strain": a.baudequin_from,
-                "min_points": a.min_points}
+                "contacts_split_strain": a.contacts_split, "min_points": a.min_points}
     log = (lambda m: None) if a.quiet else (lambda m: print(f"analyze: {m}"))
     try:
         analyze(a.outdir, a.output, settings, not a.no_configurations, log)

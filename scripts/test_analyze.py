@@ -111,10 +111,16 @@ def law_van_wyk(eps, k=3.0):
     return k * (phi ** 3 - PHI0 ** 3)
 
 
-def contacts(eps, rng, c=2.0e4, m=2.0 / 3.0, start=0.05, sigma=0.01):
-    """C phi^m, zero before `start`, rounded to integers."""
+def contacts(eps, rng, c=2.0e4, m=2.0 / 3.0, start=0.05, sigma=0.01, knee=None, m_low=None):
+    """C phi^m, zero before `start`, rounded to integers.  With `knee` (a
+    strain), the count grows as phi^m_low before it and joins C phi^m there:
+    the network forming, then densifying."""
     phi = PHI0 / (1.0 - eps)
-    n = np.round(c * phi ** m * noise(rng, len(eps), sigma))
+    law = c * phi ** m
+    if knee is not None:
+        phi_k = PHI0 / (1.0 - knee)
+        law = np.where(eps < knee, c * phi_k ** m * (phi / phi_k) ** m_low, law)
+    n = np.round(law * noise(rng, len(eps), sigma))
     return np.where(eps < start, 0.0, n)
 
 
@@ -131,13 +137,17 @@ def helix(centre, axis, radius, pitch, turns, n):
 
 
 def write_run(folder, eps, force, rng, crimp=90, seed=1, target=0.9, exit_status=0,
-              zones_exponent=0.8, with_geometry=True):
+              zones_exponent=0.8, with_geometry=True, contacts_knee=None):
     """A run folder as `entangle run` writes it (the files the analysis reads)."""
     os.makedirs(folder, exist_ok=True)
     n = len(eps)
     phi = PHI0 / (1.0 - eps)
-    active = contacts(eps, rng)
-    zones = contacts(eps, rng, c=5.0e3, m=zones_exponent)
+    if contacts_knee is None:
+        active = contacts(eps, rng)
+        zones = contacts(eps, rng, c=5.0e3, m=zones_exponent)
+    else:
+        active = contacts(eps, rng, knee=contacts_knee, m_low=2.5)
+        zones = contacts(eps, rng, c=5.0e3, m=zones_exponent, knee=contacts_knee, m_low=2.0)
     work = np.cumsum(np.abs(force)) * 1e-3
     with open(os.path.join(folder, "history.csv"), "w") as f:
         f.write(HEADER + "\n")
@@ -212,6 +222,10 @@ class Fits(unittest.TestCase):
         cls.baud = analyze.analyze(os.path.join(cls.tmp, "baud"),
                                    os.path.join(cls.tmp, "baud_out"), SETTINGS, False, quiet,
                                     draw=False)
+        write_run(os.path.join(cls.tmp, "knee"), eps, force, rng, contacts_knee=0.5)
+        cls.knee = analyze.analyze(os.path.join(cls.tmp, "knee"),
+                                   os.path.join(cls.tmp, "knee_out"), SETTINGS, False, quiet,
+                                   draw=False)
         write_run(os.path.join(cls.tmp, "vw"), eps,
                   law_van_wyk(eps) * noise(rng, len(eps), 0.02), rng)
         cls.vw = analyze.analyze(os.path.join(cls.tmp, "vw"),
@@ -291,6 +305,21 @@ class Fits(unittest.TestCase):
         # the zeros before strain 0.05 are before the onset, not in the range
         self.assertGreaterEqual(fits["contacts_elements"]["range"]["strain"][0], 0.05)
         self.assertEqual(fits["contacts_elements"]["excluded_nonpositive"], 0)
+        # one law throughout: the fit from strain 0.5 finds it too
+        self.assert_recovered(fits["contacts_elements_high"], 2.0 / 3.0, max_stderr=0.02)
+        self.assert_recovered(fits["contacts_zones_high"], 0.8, max_stderr=0.02)
+
+    def test_contacts_of_a_network_forming_then_densifying(self):
+        # phi^2.5 (zones phi^2) up to strain 0.5, phi^(2/3) (zones phi^0.8) beyond
+        fits = self.knee["samples"][0]["fits"]
+        for key, dense in (("contacts_elements", 2.0 / 3.0), ("contacts_zones", 0.8)):
+            high = fits[key + "_high"]
+            self.assert_recovered(high, dense, max_stderr=0.02)
+            self.assertAlmostEqual(high["range"]["strain"][0],
+                                   self.eps[self.eps >= 0.5].min(), places=12)
+            self.assertEqual(high["points"], int((self.eps >= 0.5).sum()))
+            # the fit from the onset mixes the two laws and is steeper
+            self.assertGreater(fits[key]["exponent"], dense + 0.3)
 
     def test_single_run_summaries(self):
         self.assertEqual(self.power["kind"], "run")

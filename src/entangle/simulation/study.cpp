@@ -556,6 +556,8 @@ std::string exponent_table(const nlohmann::json& fits) {
       {"baudequin_free", "eps_star", "Baudequin eps* (p free)"},
       {"contacts_elements", "exponent", "contact elements ~ phi^m, m"},
       {"contacts_zones", "exponent", "contact zones ~ phi^m, m"},
+      {"contacts_elements_high", "exponent", "contact elements ~ phi^m, m (from 50%)"},
+      {"contacts_zones_high", "exponent", "contact zones ~ phi^m, m (from 50%)"},
   };
   const auto number = [](const nlohmann::json& v) -> std::string {
     return v.is_number() ? fmt::format("{:.3g}", v.get<double>()) : std::string("-");
