@@ -1106,12 +1106,15 @@ def plot_contacts(runs, order, colours, fits, path):
             kw = _style(r, colours, order[r.name])
             pos = n > 0
             ax.loglog(r.phi[pos], n[pos], label=_label(r), **kw)
-            f = fits[r.name][key]
-            if f.get("exponent") is not None and f.get("prefactor") is not None:
+            for fit_key, ls in ((key, "--"), (key + "_high", ":")):
+                f = fits[r.name].get(fit_key, {})
+                if f.get("exponent") is None or f.get("prefactor") is None:
+                    continue
                 ps = np.array(f["range"]["x"])
                 ax.loglog(ps, f["prefactor"] * ps ** f["exponent"], color="k", lw=0.6,
-                          ls="--", alpha=0.7)
-                if anchor is None:
+                          ls=ls, alpha=0.7)
+                # the paper's 2/3 drawn under the densification range, where it compares
+                if fit_key.endswith("_high") and anchor is None:
                     anchor = (ps[0], ps[1], f["prefactor"] * ps[0] ** f["exponent"] * 0.5)
         if anchor is not None:
             _ref_line(ax, anchor[0], anchor[1], anchor[2], 2.0 / 3.0, "slope 2/3 (paper)")
@@ -1119,7 +1122,7 @@ def plot_contacts(runs, order, colours, fits, path):
         ax.set_ylabel(title)
         ax.set_title(title, fontsize=10)
     _finish(fig, axes, "Number of contacts against volume fraction (seed Fig. 10); "
-                       "dashed: fits")
+                       "dashed: fits from the onset, dotted: from the split strain")
     _save(fig, path)
 
 

@@ -613,7 +613,6 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
       EXPECT_GE(std::stod(t[c]), 0.0) << timings[k];
       parts += std::stod(t[c]);
     }
-    EXPECT_EQ(std::stod(t[9]), 0.0) << "no Krylov solves with the direct solver";
     EXPECT_NEAR(parts, std::stod(t[11]), 1e-5) << timings[k];
     EXPECT_GT(std::stod(t[12]), 1.0) << "peak memory, MiB";
     factorization += std::stod(t[7]);
@@ -628,23 +627,37 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   EXPECT_GT(meta.value("peak_memory_mib", 0.0), 1.0);
 }
 
-// loading.linear_solver: reuse solves the tangents by GMRES around an earlier factorization
-// where that converges: the run reaches the same end as with the direct solver, to the
-// Krylov tolerance, with fewer factorizations.
-TEST_F(CliTest, CompressionWithTheReusingSolver) {
+// The three linear solvers reach the same end, to the Krylov tolerance: `direct` (every
+// tangent factorized, LU with friction), the default `symmetric_part` (the friction tangents
+// solved by GMRES around the Cholesky factorization of their symmetric part) and `reuse`
+// (GMRES around an earlier factorization, with fewer factorizations).
+TEST_F(CliTest, CompressionWithEachLinearSolver) {
   write("case.yaml", kCompressionCase);
-  ASSERT_EQ(run("run case.yaml -o direct --threads 1 -q").exit_code, 0);
+  ASSERT_EQ(run("run case.yaml -o direct --threads 1 -q --set loading.linear_solver=direct")
+                .exit_code,
+            0);
+  ASSERT_EQ(run("run case.yaml -o default --threads 1 -q").exit_code, 0);
   const Result r = run("run case.yaml -o reuse --threads 1 -q --set loading.linear_solver=reuse");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const auto direct = nlohmann::json::parse(read_file(path("direct") / "metadata.json"));
+  const auto split = nlohmann::json::parse(read_file(path("default") / "metadata.json"));
   const auto reuse = nlohmann::json::parse(read_file(path("reuse") / "metadata.json"));
+  EXPECT_EQ(direct["linear_solver_calls"].value("krylov_iterations", -1), 0);
+  EXPECT_GT(split["linear_solver_calls"].value("reuses", 0), 0) << "GMRES solves";
+  EXPECT_GT(split["linear_solver_calls"].value("krylov_iterations", 0),
+            split["linear_solver_calls"].value("reuses", 0));
   EXPECT_GT(reuse["linear_solver_calls"].value("reuses", 0), 0);
   EXPECT_LT(reuse["linear_solver_calls"].value("factorizations", 0),
             direct["linear_solver_calls"].value("factorizations", 0));
   const auto a = cells_of(lines_of(read_file(path("direct") / "history.csv")).back());
-  const auto b = cells_of(lines_of(read_file(path("reuse") / "history.csv")).back());
-  EXPECT_EQ(a[2], b[2]) << "the same strain reached";
-  EXPECT_NEAR(std::stod(b[6]), std::stod(a[6]), 1e-6 * std::abs(std::stod(a[6]))) << "force";
+  for (const char* other : {"default", "reuse"}) {
+    const auto b = cells_of(lines_of(read_file(path(other) / "history.csv")).back());
+    EXPECT_EQ(a[2], b[2]) << other << ": the same strain reached";
+    EXPECT_NEAR(std::stod(b[6]), std::stod(a[6]), 1e-6 * std::abs(std::stod(a[6])))
+        << other << ": force";
+  }
+  EXPECT_NE(read_file(path("default") / "case.resolved.yaml").find("linear_solver: symmetric_part"),
+            std::string::npos);
   EXPECT_NE(read_file(path("reuse") / "case.resolved.yaml").find("linear_solver: reuse"),
             std::string::npos);
   EXPECT_EQ(run("run case.yaml -o bad --set loading.linear_solver=iterative").exit_code, 2);

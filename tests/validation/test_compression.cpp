@@ -133,8 +133,8 @@ TEST(Compression, SameHistoryWhateverTheThreads) {
 
 // The work of the load (trapezoid rule on the load against the height) against stored
 // energy plus friction and stabilization dissipation, within 1%, on a random sample
-// compressed by 60% in 60 increments (measured: 0.9956, 374 increments, the line search kept
-// on from load factor 0.96; with the stabilization 0.8% of the work). Before the contacts percolate
+// compressed by 60% in 60 increments (measured: 0.9990, 382 increments, 32 cut-backs, the
+// stabilization 0.8% of the work; 0.9956 with the LU solver). Before the contacts percolate
 // the load is almost all viscous and the sums are tiny (at 30% the same sample balances within 3%,
 // the trapezoid rule's first step, from a load of 0 to the viscous one, weighing in).
 TEST(Compression, RandomSampleWorkBalance) {

@@ -199,6 +199,7 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
     c.scalars["contact_dissipation"] = p.contact->dissipation;
   }
 
+  if (!run.linear_solver.empty()) c.reals["linear_solver"] = run.linear_solver;
   // The run's own accumulators and outputs.
   if (run.compression) c.reals["compression"] = *run.compression;
   put_pvd(c, "fibres", run.fibres_pvd);
@@ -215,6 +216,8 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   run.history_csv = c.text("history_csv");
   run.wall_time = c.scalar("wall_time");
   run.restarts = to_int(c, integers(c, "restarts", 1)[0], "integers/restarts");
+  if (const auto it = c.reals.find("linear_solver"); it != c.reals.end())
+    run.linear_solver = it->second;
 
   solver::SolverState& s = run.solver;
   s.origin = c.scalar("solver_origin");

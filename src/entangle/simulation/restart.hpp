@@ -33,6 +33,9 @@ struct RunCheckpoint {
   /// then the previous lateral lengths and forces (absent in earlier versions: 3 values).
   std::optional<std::vector<double>> compression;
   std::string history_csv; ///< history.csv as written up to this increment (header included)
+  /// The linear solver's adaptive state (LinearSolver::adaptive_state; empty in checkpoints
+  /// of versions without one).
+  std::vector<double> linear_solver;
   double wall_time = 0.0;  ///< seconds of computation up to this increment, restarts included
   int restarts = 0;        ///< restarts before this run (0: the run that wrote it started afresh)
   PvdEntries fibres_pvd, contacts_pvd, box_pvd;

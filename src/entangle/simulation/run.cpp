@@ -461,6 +461,13 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     write_vtk(0, 0.0);
   }
 
+  std::unique_ptr<solver::LinearSolver> linear = solver::make_direct_solver(
+      spec.loading.linear_solver == "symmetric_part" ? solver::UnsymmetricMethod::symmetric_part
+                                                     : solver::UnsymmetricMethod::lu);
+  if (spec.loading.linear_solver == "reuse")
+    linear = solver::make_reusing_solver(std::move(linear));
+  if (restart) linear->restore_adaptive_state(restart->linear_solver);
+
   const int restarts = restart ? restart->restarts + 1 : 0;
   auto save_checkpoint = [&] {
     RunCheckpoint c;
@@ -469,6 +476,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     c.git_commit = git_commit();
     c.solver = solver_state;
     c.problem = problem.committed_state();
+    c.linear_solver = linear->adaptive_state();
     if (compression) c.compression = compression->accumulators();
     c.history_csv = history_text;
     c.wall_time = elapsed();
@@ -485,9 +493,6 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     }
   };
 
-  std::unique_ptr<solver::LinearSolver> linear = solver::make_direct_solver();
-  if (spec.loading.linear_solver == "reuse")
-    linear = solver::make_reusing_solver(std::move(linear));
   // timings.csv: where each increment's wall time went (a measurement: not reproducible, and
   // not in the checkpoints; a restart keeps the rows up to its checkpoint).
   io::write_text_atomically((out_dir / "timings.csv").string(),
@@ -652,7 +657,9 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                                    {"factorizations", l.factorizations},
                                    {"solves", l.solves},
                                    {"reuses", l.reuses},
-                                   {"krylov_iterations", l.krylov_iterations}};
+                                   {"krylov_iterations", l.krylov_iterations},
+                                   {"krylov_failures", l.krylov_failures},
+                                   {"diagonal_shifts", l.shifts}};
     meta["peak_memory_mib"] = peak_memory_mib();
   }
   meta["fibres"] = model.fibres().size();

@@ -96,10 +96,13 @@ struct SolverSettings {
   /// cut-back is tried longer again even where each increment costs a few iterations at any
   /// step (the problem's parameters rebuilt at every increment's start: contact elements).
   int steady_increments = 10;
-  /// The linear solver the caller makes for this path: "direct" (every tangent factorized) or
-  /// "reuse" (make_reusing_solver around the direct one: a tangent is solved by GMRES with
-  /// the last factorization as preconditioner while that converges fast).
-  std::string linear_solver = "direct";
+  /// The linear solver the caller makes for this path: "symmetric_part" (make_direct_solver
+  /// with UnsymmetricMethod::symmetric_part: symmetric tangents factorized, unsymmetric ones
+  /// solved by GMRES around the Cholesky factorization of their symmetric part), "direct"
+  /// (every tangent factorized, the unsymmetric ones by LU) or "reuse" (make_reusing_solver
+  /// around "direct": a tangent is solved by GMRES with the last factorization as
+  /// preconditioner while that converges fast).
+  std::string linear_solver = "symmetric_part";
 };
 
 /// What the driver reports after each converged increment.

@@ -3,6 +3,7 @@
 #include <Eigen/CholmodSupport>
 #include <Eigen/UmfPackSupport>
 
+#include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
@@ -25,67 +26,6 @@ std::uint64_t pattern_signature(const SparseMatrix& a) {
     mix(static_cast<std::uint64_t>(a.innerIndexPtr()[k]));
   return h;
 }
-
-class DirectSolver final : public LinearSolver {
-public:
-  DirectSolver() {
-    // Quiet: a non-positive-definite matrix is an expected event handled by the fallback.
-    cholesky_.cholmod().print = 0;
-  }
-
-  bool factorize(const SparseMatrix& a, bool symmetric) override {
-    const std::uint64_t signature = pattern_signature(a);
-    if (!symmetric) return factorize_lu(a, signature);
-    if (signature != cholesky_pattern_) {
-      const ScopedTimer timer(stats_.analysis_seconds);
-      ++stats_.analyses;
-      cholesky_.analyzePattern(a);
-      cholesky_pattern_ = signature;
-    }
-    {
-      const ScopedTimer timer(stats_.factorization_seconds);
-      ++stats_.factorizations;
-      cholesky_.factorize(a);
-    }
-    if (cholesky_.info() == Eigen::Success) {
-      use_lu_ = false;
-      return true;
-    }
-    return factorize_lu(a, signature);
-  }
-
-  bool factorize_lu(const SparseMatrix& a, std::uint64_t signature) {
-    if (signature != lu_pattern_) {
-      const ScopedTimer timer(stats_.analysis_seconds);
-      ++stats_.analyses;
-      lu_.analyzePattern(a);
-      lu_pattern_ = signature;
-    }
-    const ScopedTimer timer(stats_.factorization_seconds);
-    ++stats_.factorizations;
-    lu_.factorize(a);
-    use_lu_ = true;
-    return lu_.info() == Eigen::Success;
-  }
-
-  VecX solve(const VecX& b) override {
-    const ScopedTimer timer(stats_.solve_seconds);
-    ++stats_.solves;
-    return use_lu_ ? VecX(lu_.solve(b)) : VecX(cholesky_.solve(b));
-  }
-
-  LinearSolverStats stats() const override { return stats_; }
-
-  std::string last_method() const override { return use_lu_ ? "umfpack-lu" : "cholmod-supernodal"; }
-
-private:
-  Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> cholesky_;
-  Eigen::UmfPackLU<SparseMatrix> lu_;
-  std::uint64_t cholesky_pattern_ = 0;
-  std::uint64_t lu_pattern_ = 0;
-  bool use_lu_ = false;
-  LinearSolverStats stats_;
-};
 
 /// Flexible GMRES (Saad 1993) for A x = b with the right preconditioner M^-1 = `precondition`,
 /// from x = 0, at most `max_iterations` iterations (no restart): modified Gram-Schmidt Arnoldi,
@@ -144,6 +84,245 @@ int fgmres(const SparseMatrix& a, const VecX& b, const Precondition& preconditio
   return -1;
 }
 
+/// Where entry k of a compressed column-major matrix has its transpose: index of (j, i) for
+/// the entry (i, j), or empty when the pattern is not structurally symmetric (or a column's
+/// indices are not sorted).
+std::vector<Eigen::Index> transpose_map(const SparseMatrix& a) {
+  const auto* outer = a.outerIndexPtr();
+  const auto* inner = a.innerIndexPtr();
+  for (Eigen::Index j = 0; j < a.outerSize(); ++j)
+    if (!std::is_sorted(inner + outer[j], inner + outer[j + 1])) return {};
+  std::vector<Eigen::Index> map(static_cast<std::size_t>(a.nonZeros()));
+  for (Eigen::Index j = 0; j < a.outerSize(); ++j) {
+    for (auto k = outer[j]; k < outer[j + 1]; ++k) {
+      const auto i = inner[k];
+      const auto* first = inner + outer[i];
+      const auto* last = inner + outer[i + 1];
+      const auto* hit = std::lower_bound(first, last, static_cast<int>(j));
+      if (hit == last || *hit != j) return {};
+      map[static_cast<std::size_t>(k)] = hit - inner;
+    }
+  }
+  return map;
+}
+
+class DirectSolver final : public LinearSolver {
+public:
+  explicit DirectSolver(UnsymmetricMethod unsymmetric) : unsymmetric_(unsymmetric) {
+    // Quiet: a non-positive-definite matrix is an expected event handled by the fallback.
+    cholesky_.cholmod().print = 0;
+  }
+
+  bool factorize(const SparseMatrix& a, bool symmetric) override {
+    const std::uint64_t signature = pattern_signature(a);
+    mode_ = Mode::cholesky;
+    if (!symmetric) {
+      if (unsymmetric_ == UnsymmetricMethod::symmetric_part && lu_only_for_ == 0 &&
+          factorize_split(a, signature))
+        return true;
+      if (lu_only_for_ > 0) --lu_only_for_;
+      return factorize_lu(a, signature);
+    }
+    if (factorize_cholesky(a, signature)) return true;
+    return factorize_lu(a, signature);
+  }
+
+  VecX solve(const VecX& b) override {
+    if (mode_ == Mode::split) {
+      VecX x;
+      int iterations = -1;
+      {
+        const double solves_before = stats_.solve_seconds;
+        const Stopwatch clock;
+        iterations = fgmres(
+            matrix_, b,
+            [this](const VecX& r) {
+              const ScopedTimer timer(stats_.solve_seconds);
+              ++stats_.solves;
+              return VecX(cholesky_.solve(r));
+            },
+            kSplitIterations, kSplitTolerance, x);
+        stats_.krylov_seconds += clock.seconds() - (stats_.solve_seconds - solves_before);
+      }
+      if (iterations >= 0) {
+        ++stats_.reuses;
+        stats_.krylov_iterations += iterations;
+        if (split_cost(iterations) > kLuCost * cholesky_.cholmod().fl)
+          back_off();
+        else
+          backoff_ = kBackoff;
+        return x;
+      }
+      // The symmetric part is too far from the matrix: LU, now and for a while.
+      ++stats_.krylov_failures;
+      back_off();
+      if (!factorize_lu(matrix_, split_pattern_))
+        return VecX::Constant(b.size(), std::numeric_limits<double>::quiet_NaN());
+    }
+    const ScopedTimer timer(stats_.solve_seconds);
+    ++stats_.solves;
+    return mode_ == Mode::lu ? VecX(lu_.solve(b)) : VecX(cholesky_.solve(b));
+  }
+
+  LinearSolverStats stats() const override { return stats_; }
+
+  std::vector<double> adaptive_state() const override {
+    if (unsymmetric_ != UnsymmetricMethod::symmetric_part) return {};
+    return {kStateTag, shift_, static_cast<double>(since_shift_change_),
+            static_cast<double>(lu_only_for_), static_cast<double>(backoff_)};
+  }
+
+  void restore_adaptive_state(const std::vector<double>& state) override {
+    if (unsymmetric_ != UnsymmetricMethod::symmetric_part || state.size() != 5 ||
+        state[0] != kStateTag)
+      return;
+    shift_ = state[1];
+    since_shift_change_ = static_cast<int>(state[2]);
+    lu_only_for_ = static_cast<int>(state[3]);
+    backoff_ = static_cast<int>(state[4]);
+  }
+
+  std::string last_method() const override {
+    switch (mode_) {
+    case Mode::lu: return "umfpack-lu";
+    case Mode::split: return "cholmod-symmetric-part+gmres";
+    default: return "cholmod-supernodal";
+    }
+  }
+
+private:
+  enum class Mode { cholesky, lu, split };
+  static constexpr double kStateTag = 1.0; ///< the first entry of adaptive_state()
+  static constexpr int kSplitIterations = 100;
+  static constexpr double kSplitTolerance = 1e-10;
+  /// Unsymmetric factorizations that go to the LU after the symmetric part did not pay:
+  /// kBackoff, doubled at each such event in a row up to kMaxBackoff.
+  static constexpr int kBackoff = 4;
+  static constexpr int kMaxBackoff = 256;
+  /// The LU's cost in units of the Cholesky factorization's floating-point operations
+  /// (measured on the paper's sample: UMFPACK does 1.4 times CHOLMOD's operations, at about
+  /// half the rate).
+  static constexpr double kLuCost = 3.0;
+  /// How much faster the operations of the GMRES iterations run than those of a factorization
+  /// (measured there: triangular solves, products and orthogonalization at about 2.8 GFlop/s,
+  /// the supernodal factorization at about 1).
+  static constexpr double kIterationSpeed = 3.0;
+  static constexpr double kMinShift = 1e-6; ///< relative to |diagonal|
+  static constexpr double kMaxShift = 1e-3;
+  static constexpr int kShiftRelax = 20; ///< factorizations before the shift is lowered
+
+  /// The operations of a solve by the symmetric part: its factorization attempts and the
+  /// GMRES iterations (a triangular solve pair, a product with A, the orthogonalization).
+  /// Counted, not timed, so that the choice of method is the same on every run.
+  double split_cost(int iterations) { // not const: Eigen gives cholmod() only so
+    const auto& c = cholesky_.cholmod();
+    const double n = static_cast<double>(matrix_.rows());
+    const double per_iteration = 4.0 * c.lnz + 2.0 * static_cast<double>(matrix_.nonZeros()) +
+                                 2.0 * iterations * n;
+    return split_attempts_ * c.fl + iterations * per_iteration / kIterationSpeed;
+  }
+
+  void back_off() {
+    lu_only_for_ = backoff_;
+    backoff_ = std::min(2 * backoff_, kMaxBackoff);
+  }
+
+  /// The symbolic analysis of `a` by `factorization` when its pattern is not `analysed`'s
+  /// (then it is), and the numeric factorization; whether that succeeded.
+  template <class Factorization>
+  bool analyse_and_factorize(Factorization& factorization, std::uint64_t& analysed,
+                             const SparseMatrix& a, std::uint64_t signature) {
+    if (signature != analysed) {
+      const ScopedTimer timer(stats_.analysis_seconds);
+      ++stats_.analyses;
+      factorization.analyzePattern(a);
+      analysed = signature;
+    }
+    const ScopedTimer timer(stats_.factorization_seconds);
+    ++stats_.factorizations;
+    factorization.factorize(a);
+    return factorization.info() == Eigen::Success;
+  }
+
+  bool factorize_cholesky(const SparseMatrix& a, std::uint64_t signature) {
+    if (!analyse_and_factorize(cholesky_, cholesky_pattern_, a, signature)) return false;
+    mode_ = Mode::cholesky;
+    return true;
+  }
+
+  /// The Cholesky factorization of the symmetric part (A + A^T) / 2, as the preconditioner
+  /// of GMRES on A; false (and LU for a while) where that part is not positive definite.
+  bool factorize_split(const SparseMatrix& a, std::uint64_t signature) {
+    {
+      const ScopedTimer timer(stats_.factorization_seconds);
+      if (signature != split_pattern_) {
+        transpose_ = transpose_map(a);
+        split_pattern_ = signature;
+      }
+      if (transpose_.empty()) return false; // not structurally symmetric: LU
+      matrix_ = a;
+    }
+    // From the shift that made the last one positive definite (lowered tenfold after
+    // kShiftRelax successes with it), raised tenfold while the factorization fails; a symmetric
+    // part that fails at the largest shift leaves it there, so that the next try costs one
+    // factorization.
+    if (shift_ > 0.0 && since_shift_change_ >= kShiftRelax) {
+      shift_ = shift_ > kMinShift ? 0.1 * shift_ : 0.0;
+      since_shift_change_ = 0;
+    }
+    split_attempts_ = 0;
+    for (;;) {
+      shifted_symmetric_part(a, shift_);
+      ++split_attempts_;
+      if (factorize_cholesky(symmetric_part_, signature)) break;
+      since_shift_change_ = 0;
+      if (shift_ >= kMaxShift) {
+        back_off();
+        return false;
+      }
+      shift_ = shift_ > 0.0 ? 10.0 * shift_ : kMinShift;
+      ++stats_.shifts;
+    }
+    ++since_shift_change_;
+    mode_ = Mode::split;
+    return true;
+  }
+
+  /// symmetric_part_ = (A + A^T) / 2 + shift |diag| on a's pattern (structurally symmetric).
+  void shifted_symmetric_part(const SparseMatrix& a, double shift) {
+    const ScopedTimer timer(stats_.factorization_seconds);
+    symmetric_part_ = a;
+    const double* v = a.valuePtr();
+    double* sv = symmetric_part_.valuePtr();
+    for (std::size_t k = 0; k < transpose_.size(); ++k) {
+      const auto t = static_cast<std::size_t>(transpose_[k]);
+      sv[k] = t == k ? v[k] * (1.0 + shift * (v[k] < 0.0 ? -1.0 : 1.0)) : 0.5 * (v[k] + v[t]);
+    }
+  }
+
+  bool factorize_lu(const SparseMatrix& a, std::uint64_t signature) {
+    mode_ = Mode::lu;
+    return analyse_and_factorize(lu_, lu_pattern_, a, signature);
+  }
+
+  UnsymmetricMethod unsymmetric_;
+  Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> cholesky_;
+  Eigen::UmfPackLU<SparseMatrix> lu_;
+  std::uint64_t cholesky_pattern_ = 0;
+  std::uint64_t lu_pattern_ = 0;
+  std::uint64_t split_pattern_ = 0;
+  std::vector<Eigen::Index> transpose_; ///< of split_pattern_
+  SparseMatrix matrix_;                 ///< the unsymmetric matrix GMRES solves
+  SparseMatrix symmetric_part_;
+  int lu_only_for_ = 0; ///< unsymmetric factorizations left that go to LU directly
+  int backoff_ = kBackoff;
+  int split_attempts_ = 0; ///< Cholesky factorizations of the last symmetric part
+  double shift_ = 0.0;  ///< of the symmetric part's diagonal, relative
+  int since_shift_change_ = 0;
+  Mode mode_ = Mode::cholesky;
+  LinearSolverStats stats_;
+};
+
 class ReusingSolver final : public LinearSolver {
 public:
   ReusingSolver(std::unique_ptr<LinearSolver> inner, ReuseSettings settings)
@@ -190,6 +369,11 @@ public:
     return inner_->last_method() + (reusing_ ? "+gmres" : "");
   }
 
+  std::vector<double> adaptive_state() const override { return inner_->adaptive_state(); }
+  void restore_adaptive_state(const std::vector<double>& state) override {
+    inner_->restore_adaptive_state(state);
+  }
+
   LinearSolverStats stats() const override {
     LinearSolverStats s = inner_->stats();
     s.krylov_seconds += krylov_seconds_;
@@ -228,8 +412,8 @@ private:
 
 } // namespace
 
-std::unique_ptr<LinearSolver> make_direct_solver() {
-  return std::make_unique<DirectSolver>();
+std::unique_ptr<LinearSolver> make_direct_solver(UnsymmetricMethod unsymmetric) {
+  return std::make_unique<DirectSolver>(unsymmetric);
 }
 
 std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> inner,

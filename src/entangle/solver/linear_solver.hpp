@@ -4,6 +4,7 @@
 
 #include <memory>
 #include <string>
+#include <vector>
 
 #include "entangle/core/types.hpp"
 #include "entangle/solver/sparse_assembler.hpp"
@@ -23,6 +24,7 @@ struct LinearSolverStats {
   long reuses = 0;            ///< solves with an earlier matrix's factorization as preconditioner
   long krylov_iterations = 0; ///< over those
   long krylov_failures = 0;   ///< Krylov solves that did not converge (the matrix factorized)
+  long shifts = 0; ///< diagonal shifts raised to make a symmetric part positive definite
 };
 
 /// Factorizes and solves A x = b for a sparse A whose pattern may be reused across calls.
@@ -38,13 +40,40 @@ public:
   virtual std::string last_method() const = 0;
   /// Time spent so far (all zero for a solver that does not measure it).
   virtual LinearSolverStats stats() const { return {}; }
+  /// What the solver learnt along the path that decides its later choices (empty: nothing),
+  /// for a checkpoint: restored, a restarted run makes the choices of one that did not stop.
+  virtual std::vector<double> adaptive_state() const { return {}; }
+  /// Back to an adaptive_state() (empty, or of another kind of solver: ignored).
+  virtual void restore_adaptive_state(const std::vector<double>& state) { (void)state; }
+};
+
+/// How a direct solver takes an unsymmetric matrix (make_direct_solver).
+enum class UnsymmetricMethod {
+  lu,            ///< UMFPACK LU
+  symmetric_part ///< GMRES preconditioned by the Cholesky factorization of (A + A^T) / 2
 };
 
 /// Symmetric tangents: CHOLMOD supernodal Cholesky (AMD/METIS ordering chosen by CHOLMOD);
 /// when the matrix is not positive definite (buckling, a Newton iterate off equilibrium)
-/// the factorization falls back to UMFPACK LU for that call. Unsymmetric tangents (friction)
-/// go to UMFPACK LU directly.
-std::unique_ptr<LinearSolver> make_direct_solver();
+/// the factorization falls back to UMFPACK LU for that call.
+///
+/// Unsymmetric tangents (friction): UMFPACK LU, or with `symmetric_part` GMRES (flexible,
+/// without restart) to a relative residual of 1e-10 in at most 60 iterations, preconditioned
+/// by the CHOLMOD factorization of the symmetric part (A + A^T) / 2. Friction makes a tangent
+/// unsymmetric only in the blocks of the sliding contacts, so the symmetric part is close to
+/// it; its Cholesky factorization costs about a third of UMFPACK's LU of the same pattern and
+/// its solves a tenth of LU's (measured on the paper's sample at 53% strain: 25-30 GMRES
+/// iterations to 1e-10, docs/performance.md). Where the symmetric part is not positive
+/// definite (compressed fibres: their geometric stiffness), its diagonal is raised by a
+/// relative shift (1e-6, tenfold up to 1e-3; the shift that worked is kept and lowered tenfold
+/// after 20 factorizations with it): GMRES takes the difference too. Where even that fails,
+/// GMRES does not converge, or the solve cost more operations (factorization attempts and
+/// GMRES iterations, counted, not timed: the same choices on every run) than an LU would, the
+/// next 4 unsymmetric matrices get the LU, 8 after a second such event in a row, and so on up
+/// to 256. A pattern that is not structurally symmetric always gets the LU. Exact to the
+/// tolerance.
+std::unique_ptr<LinearSolver> make_direct_solver(
+    UnsymmetricMethod unsymmetric = UnsymmetricMethod::lu);
 
 /// When to reuse a factorization (make_reusing_solver).
 struct ReuseSettings {

@@ -80,6 +80,64 @@ TEST(DirectSolver, CholeskyForPositiveDefiniteLuOtherwise) {
   EXPECT_EQ(solver->last_method(), "cholmod-supernodal");
 }
 
+/// tridiagonal(n, diagonal) with antisymmetric parts +-skew on the off-diagonals every third
+/// row (like friction: unsymmetric in a few blocks only).
+SparseMatrix skewed(int n, double diagonal, double skew) {
+  SparseMatrix a = tridiagonal(n, diagonal);
+  for (int i = 0; i + 1 < n; i += 3) {
+    a.coeffRef(i, i + 1) += skew;
+    a.coeffRef(i + 1, i) -= skew;
+  }
+  return a;
+}
+
+// Unsymmetric matrices with the symmetric-part method: GMRES around the Cholesky factorization
+// of (A + A^T) / 2 solves them to 1e-10; where that part is indefinite a diagonal shift makes
+// it factorizable and GMRES still converges; far from positive definite the LU takes over.
+TEST(DirectSolver, SymmetricPartPreconditionsUnsymmetricMatrices) {
+  auto solver = make_direct_solver(UnsymmetricMethod::symmetric_part);
+  const int n = 300;
+  const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
+  const SparseMatrix a = skewed(n, 2.5, 0.4);
+  ASSERT_TRUE(solver->factorize(a, false));
+  EXPECT_EQ(solver->last_method(), "cholmod-symmetric-part+gmres");
+  EXPECT_LT((a * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+  LinearSolverStats s = solver->stats();
+  EXPECT_EQ(s.reuses, 1);
+  EXPECT_GT(s.krylov_iterations, 1);
+  EXPECT_EQ(s.shifts, 0);
+  // Symmetric part with a few slightly negative eigenvalues (diagonal 1.9995 < 2): shifted.
+  // (A fresh solver: on matrices this small GMRES costs more than an LU, so the first one
+  // backs off to the LU for the next few.)
+  solver = make_direct_solver(UnsymmetricMethod::symmetric_part);
+  const SparseMatrix indefinite = skewed(n, 1.9995, 0.4);
+  ASSERT_TRUE(solver->factorize(indefinite, false));
+  EXPECT_EQ(solver->last_method(), "cholmod-symmetric-part+gmres");
+  EXPECT_LT((indefinite * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+  s = solver->stats();
+  EXPECT_GT(s.shifts, 0);
+  EXPECT_EQ(s.krylov_failures, 0);
+  // Far from positive definite: LU.
+  solver = make_direct_solver(UnsymmetricMethod::symmetric_part);
+  const SparseMatrix far = skewed(n, -3.0, 0.4); // negative definite symmetric part
+  ASSERT_TRUE(solver->factorize(far, false));
+  EXPECT_EQ(solver->last_method(), "umfpack-lu");
+  EXPECT_LT((far * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+  // After a solve that did not pay, the next unsymmetric matrices go to the LU.
+  solver = make_direct_solver(UnsymmetricMethod::symmetric_part);
+  ASSERT_TRUE(solver->factorize(a, false));
+  EXPECT_EQ(solver->last_method(), "cholmod-symmetric-part+gmres");
+  solver->solve(b); // ~20 GMRES iterations on a tridiagonal matrix: dearer than its LU
+  ASSERT_TRUE(solver->factorize(a, false));
+  EXPECT_EQ(solver->last_method(), "umfpack-lu");
+  EXPECT_LT((a * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+  // The default method takes unsymmetric matrices to the LU directly.
+  auto lu = make_direct_solver();
+  ASSERT_TRUE(lu->factorize(a, false));
+  EXPECT_EQ(lu->last_method(), "umfpack-lu");
+  EXPECT_LT((a * lu->solve(b) - b).norm(), 1e-10 * b.norm());
+}
+
 // The reusing solver: a matrix near the factorized one is solved by GMRES to its tolerance
 // without a factorization; one far from it (GMRES not converging in its iterations) is
 // factorized, and a later near one solved against that.

@@ -57,7 +57,8 @@ inline CompressionRun compress(const sample::Sample& sample, const beam::Materia
   solver::SolverSettings settings;
   settings.increments = increments;
   settings.max_iterations = 30;
-  auto linear = solver::make_direct_solver();
+  // The run's default (loading.linear_solver: symmetric_part).
+  auto linear = solver::make_direct_solver(solver::UnsymmetricMethod::symmetric_part);
   VecX u = problem.initial_unknowns();
   CompressionRun run;
   run.height0 = h0;

@@ -30,7 +30,8 @@ inline ContactRun run_with_contact(const model::FibreModel& model,
                                    std::optional<geometry::PeriodicBox> box = std::nullopt) {
   const model::BoundaryConditions boundary(model, conditions);
   model::FibreProblem problem(model, boundary, parameters, box);
-  auto linear = solver::make_direct_solver();
+  // The run's default (loading.linear_solver: symmetric_part).
+  auto linear = solver::make_direct_solver(solver::UnsymmetricMethod::symmetric_part);
   VecX u = problem.initial_unknowns();
   ContactRun run;
   solver::solve_incrementally(problem, u, settings, *linear, [&](const solver::IncrementReport& r) {
