@@ -27,14 +27,6 @@ find_package(PkgConfig REQUIRED)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 find_package(SuiteSparseLibs REQUIRED)
 
-# Version and git commit, recorded in every output folder.
-execute_process(COMMAND git rev-parse --short=12 HEAD
-  WORKING_DIRECTORY ${CMAKE_CURRENT_SOURCE_DIR}
-  OUTPUT_VARIABLE ENTANGLE_GIT_COMMIT OUTPUT_STRIP_TRAILING_WHITESPACE ERROR_QUIET)
-if(NOT ENTANGLE_GIT_COMMIT)
-  set(ENTANGLE_GIT_COMMIT "unknown")
-endif()
-
 add_library(entangle_warnings INTERFACE)
 target_compile_options(entangle_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow
   -Wnon-virtual-dtor -Wold-style-cast -Wcast-align -Woverloaded-virtual)
