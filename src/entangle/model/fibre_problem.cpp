@@ -151,6 +151,7 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   pass.contact_out = &outputs;
   assemble(x, t, f_int, pass);
   bool again = contact_->adapt(outputs);
+  if (again) spdlog::debug("    redo: penalty raised where a zone's penetration exceeds the limit");
   // Elements that the fibres have slid far past are built again from the converged state.
   bool followed = false;
   {
@@ -158,6 +159,7 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
     followed = contact_->follow(model_, x, box(t), outputs);
   }
   if (followed) {
+    spdlog::debug("    redo: contact elements built again, fibres slid past one of them");
     build_assembler();
     again = true;
   }
@@ -182,6 +184,7 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
     const bool helped = redetections_ == 0 || missed->overlap < last_missed_overlap_ - 0.1 * limit;
     last_missed_overlap_ = missed->overlap;
     if (helped && redetections_ < kMaxRedetections) {
+      spdlog::debug("    redo: contact elements built again, {}", missed->description);
       ++redetections_;
       {
         const ScopedTimer timer(timings_.detection);
