@@ -1,0 +1,61 @@
+# entangle 0.1.0: the case as run, every default filled in
+material:
+  young_modulus: 10000
+  poisson_ratio: 0.3
+sample:
+  box: [1, 1, 1]
+  radius: 0.015
+  volume_fraction: 0.02
+  segment_length: [0.05, 0.15]
+  torsion_angle_deg: [0, 360]
+  bending_angle_deg: [0, 60]
+  seed: 2
+  clearance: 0.1
+  min_curvature_radius: 1
+  min_fibre_length: 3
+  max_attempts: 30
+  element_length: 3
+  near_distance: 1
+boundary:
+  []
+loading:
+  increments: 200
+  min_step: 1e-06
+  max_iterations: 25
+  residual_tolerance: 1e-08
+  energy_tolerance: 1e-16
+  line_search: false
+  line_search_on_failure: true
+  line_search_step: 1e-05
+  keep_line_search: true
+  easy_iterations: 4
+  growth: 1.5
+  steady_increments: 10
+  linear_solver: direct
+output:
+  directory: .
+  every: 10
+checkpoint:
+  every: 20
+  keep: 2
+compression:
+  axis: z
+  strain: 0.9
+  lateral: confined
+  stabilization: 0.1
+contact:
+  enabled: true
+  friction: 0.2
+  max_penetration: 0.05
+  penalty: 1.5
+  regularization: 0.04
+  reversible_slip: 0.01
+  adapt_penalty: true
+  follow_slip: 0.1
+  proximity: 1
+  point_spacing: 1
+  min_points: 3
+  self_exclusion: 8
+  parallel_angle_deg: 15
+  crossing_angle_deg: 30
+  closest_tolerance: 0.05
