@@ -981,6 +981,25 @@ TEST_F(CliTest, BadRestartExitsWithTwoAndWritesNothing) {
     fs::remove(path("checkpoint.bak"));
     EXPECT_EQ(listing(path("out")), files) << "nothing written";
   }
+  // A checkpoint of an earlier version, whose case lacks a key that this version added: the
+  // key takes its default there (0.3), as in a case that does not give it. Another value
+  // here is a change; the default is none (the run below restarts from this checkpoint).
+  {
+    const std::string file = (path("out") / "checkpoints" / "checkpoint_000001.h5").string();
+    entangle::io::Checkpoint older = entangle::io::read_checkpoint(file);
+    std::string& text = older.texts.at("case_yaml");
+    const std::string line = "  poisson_ratio: 0.3\n";
+    const auto at = text.find(line);
+    ASSERT_NE(at, std::string::npos) << text;
+    text.erase(at, line.size());
+    entangle::io::write_checkpoint(file, older);
+    r = run("run case.yaml --restart out --set material.poisson_ratio=0.2");
+    EXPECT_EQ(r.exit_code, 2);
+    expect_one_line(r.err);
+    EXPECT_NE(r.err.find("material.poisson_ratio: 0.3 in the checkpoint, 0.2 here"),
+              std::string::npos)
+        << r.err;
+  }
   // Loading, output and checkpoint keys may change; the run then ends, with a checkpoint.
   r = run("run case.yaml --restart out --set loading.max_iterations=30 --set output.every=2");
   ASSERT_EQ(r.exit_code, 0) << r.err;

@@ -8,5 +8,6 @@ entangle_add_test(test_geometry unit geometry/test_rotation.cpp)
 entangle_add_test(test_model unit model/test_fibre_problem.cpp)
 entangle_add_test(test_solver unit solver/test_solver.cpp)
 entangle_add_test(test_sample unit sample/test_sample.cpp)
-entangle_add_test(test_contact unit contact/test_contact_element.cpp contact/test_detection.cpp)
+entangle_add_test(test_contact unit contact/test_contact_element.cpp contact/test_detection.cpp
+  contact/test_contact_set.cpp)
 entangle_add_test(test_restart unit simulation/test_restart.cpp)

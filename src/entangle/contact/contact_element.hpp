@@ -63,7 +63,7 @@ struct ContactOutput {
   double energy = 0.0;
   /// x_i - x_j of the frozen material particles (to the image offset): how far they have
   /// moved from each other since detection tells whether the element still describes the
-  /// contact (ContactSet::follow).
+  /// contact (ContactSet::largest_slide).
   Vec3 separation = Vec3::Zero();
 };
 

@@ -136,13 +136,15 @@ bool ContactSet::adapt(const std::vector<ContactOutput>& outputs) {
     w = std::max(w, penetration);
   }
   bool changed = false;
-  for (std::size_t z = 0; z < zones_.size(); ++z) {
-    if (worst[z] > parameters_.max_penetration) {
+  for (std::size_t z = 0; z < zones_.size(); ++z) changed |= worst[z] > parameters_.max_penetration;
+  if (!changed) return false;
+  // The increment is solved again anyway: the zones close to the limit are stiffened with
+  // those beyond it (to about half the limit), rather than one increment later, each with a
+  // solve of its own, as the load grows.
+  for (std::size_t z = 0; z < zones_.size(); ++z)
+    if (worst[z] > kStiffenAlong * parameters_.max_penetration)
       zones_[z].penalty *= std::min(10.0, 2.0 * worst[z] / parameters_.max_penetration);
-      changed = true;
-    }
-  }
-  return changed;
+  return true;
 }
 
 std::optional<ContactSet::MissedContact>
@@ -160,22 +162,16 @@ ContactSet::missed_contact(const model::FibreModel& model, const VecX& state,
                                     std::to_string(overlap) + " radius)"};
 }
 
-bool ContactSet::follow(const model::FibreModel& model, const VecX& state,
-                        const std::optional<geometry::PeriodicBox>& box,
-                        const std::vector<ContactOutput>& outputs) {
-  if (!(parameters_.follow_slip > 0.0)) return false;
-  bool slid = false;
-  for (std::size_t k = 0; k < contacts_.size() && !slid; ++k) {
+double ContactSet::largest_slide(const std::vector<ContactOutput>& outputs) const {
+  double largest = 0.0;
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
     if (!(outputs[k].pressure > 0.0)) continue;
     const Vec3& n = contacts_[k].geometry.normal;
     Vec3 moved = outputs[k].separation - contacts_[k].detected_separation;
     moved -= n.dot(moved) * n;
-    slid = moved.norm() > parameters_.follow_slip * contacts_[k].radius;
+    largest = std::max(largest, moved.norm() / contacts_[k].radius);
   }
-  // Normals, friction histories (those of the last converged increment, carried by the
-  // elements of this attempt) and penalties from the elements of this attempt.
-  if (slid) build(model, state, box);
-  return slid;
+  return largest;
 }
 
 void ContactSet::commit(const std::vector<ContactOutput>& outputs) {

@@ -25,7 +25,8 @@ struct ContactParameters {
   /// Contact elements follow sliding: once an increment has converged, if the material
   /// particles of an element in contact have slid further apart than this (radii) since the
   /// elements were built, they are built again from the converged state and the increment is
-  /// solved again (ContactSet::follow). 0: never.
+  /// solved again (ContactSet::largest_slide, FibreProblem::adapt), while each rebuild
+  /// shortens the slide. 0: never.
   double follow_slip = 0.1;
   DetectionSettings detection;
 };
@@ -81,7 +82,9 @@ public:
   /// Adaptive penalty (seed section 4): after convergence, a zone whose largest penetration
   /// exceeds max_penetration gets a stiffer penalty (k <- k * 2 * p / p_max, at most x 10);
   /// returns whether any did (the increment is then solved again).
+  /// When one does, so do the zones beyond kStiffenAlong times the limit (the same factor).
   bool adapt(const std::vector<ContactOutput>& outputs);
+  static constexpr double kStiffenAlong = 0.75;
   /// A check of the set against the geometry at `state`: a description of the deepest
   /// overlap of two fibres' sections (Detection::deepest_overlap) when it is deeper than
   /// `seen` (the deepest penetration the set's elements see, in radii) by more than
@@ -95,17 +98,14 @@ public:
   std::optional<MissedContact> missed_contact(const model::FibreModel& model, const VecX& state,
                                               const std::optional<geometry::PeriodicBox>& box,
                                               double seen) const;
-  /// After convergence: when the particles of an element in contact have slid apart by more
-  /// than `follow_slip` radii (tangentially to its normal) since it was built, the elements
-  /// are built again from the converged `state` (rebuild: friction histories, penalties and
-  /// normals carried over) and true is returned: the increment is then solved again from the
-  /// same start. Frozen for an increment, an element measures the gap along a normal and
-  /// between particles that no longer face each other once the fibres have slid far: round a
-  /// curved surface of radius R, a slide s tilts the normal by s / R, a tangential force of
-  /// p s / R that acts as extra friction.
-  bool follow(const model::FibreModel& model, const VecX& state,
-              const std::optional<geometry::PeriodicBox>& box,
-              const std::vector<ContactOutput>& outputs);
+  /// The largest slide (radii, tangential to its normal) of the particles of an element in
+  /// contact since the elements were built. Frozen for an increment, an element measures the
+  /// gap along a normal and between particles that no longer face each other once the fibres
+  /// have slid far: round a curved surface of radius R, a slide s tilts the normal by s / R, a
+  /// tangential force of p s / R that acts as extra friction. Beyond `follow_slip` the
+  /// problem builds the elements again (build) and solves the increment again
+  /// (FibreProblem::adapt).
+  double largest_slide(const std::vector<ContactOutput>& outputs) const;
   /// Detection from `state`; penalties, normals and friction histories from the current
   /// elements and zones (within an increment: the elements built again where the fibres are).
   void build(const model::FibreModel& model, const VecX& state,

@@ -134,6 +134,8 @@ void FibreProblem::begin_increment(const VecX& u, double t) {
   lateral_updates_ = 0;
   increment_start_ = full_state(u, t);
   redetections_ = 0;
+  follows_ = 0;
+  last_slide_ = 0.0;
   if (!contact_) return;
   {
     const ScopedTimer timer(timings_.detection);
@@ -153,15 +155,29 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   bool again = contact_->adapt(outputs);
   if (again) spdlog::debug("    redo: penalty raised where a zone's penetration exceeds the limit");
   // Elements that the fibres have slid far past are built again from the converged state.
-  bool followed = false;
-  {
-    const ScopedTimer timer(timings_.detection);
-    followed = contact_->follow(model_, x, box(t), outputs);
-  }
-  if (followed) {
-    spdlog::debug("    redo: contact elements built again, fibres slid past one of them");
-    build_assembler();
-    again = true;
+  // Only while each rebuild shortens the slide: where the equilibrium with the rebuilt
+  // elements slides as far again (fibres rolling over one another through an instability),
+  // a rebuild costs a solve and leaves the elements no closer to the fibres.
+  const double slide = contact_->largest_slide(outputs);
+  const double follow_slip = contact_->parameters().follow_slip;
+  if (follow_slip > 0.0 && slide > follow_slip) {
+    if (follows_ == 0 || slide < kFollowContraction * last_slide_) {
+      {
+        const ScopedTimer timer(timings_.detection);
+        contact_->build(model_, x, box(t));
+      }
+      spdlog::debug("    redo: contact elements built again, fibres slid {:.3g} radius past "
+                    "one of them",
+                    slide);
+      build_assembler();
+      ++follows_;
+      last_slide_ = slide;
+      again = true;
+    } else {
+      spdlog::debug("    contact elements kept: fibres slid {:.3g} radius past one of them, "
+                    "{:.3g} before the last rebuild",
+                    slide, last_slide_);
+    }
   }
   if (again) return Verdict::redo;
   double seen = 0.0;

@@ -74,7 +74,11 @@ public:
                               const solver::EvaluationRequest& request) override;
   void commit(const VecX& u, double t) override;
   void begin_increment(const VecX& u, double t) override;
-  /// Adaptive penalty (redo), and a check against contacts that the increment's frozen
+  /// Adaptive penalty (redo); elements built again where the fibres slid past them by more
+  /// than contact.follow_slip (redo), as long as each rebuild leaves a slide shorter than
+  /// kFollowContraction times the one before (where it does not, the fibres roll on through
+  /// an instability and the rebuilt elements would not stay closer to them); and a check
+  /// against contacts that the increment's frozen
   /// elements missed: where a new detection at the converged state finds fibres
   /// interpenetrating by more than twice the allowed penetration, the elements are built
   /// again there and the increment solved again (redo), up to kMaxRedetections times while
@@ -94,6 +98,9 @@ public:
   /// After a lateral step: u moved by its linearized response to the step.
   VecX rebalanced_start(const VecX& u) const override;
   static constexpr int kMaxRedetections = 3;
+  /// Elements are built again after sliding (contact.follow_slip) while each rebuild leaves a
+  /// slide shorter than this times the one before.
+  static constexpr double kFollowContraction = 0.75;
   static constexpr int kMaxLateralUpdates = 6;
   static constexpr int kLateralCorrections = 8; ///< of u in a lateral stiffness column
   std::string rejection() const override { return rejection_; }
@@ -197,6 +204,8 @@ private:
   double viscosity_ = 0.0;
   std::string rejection_;
   int redetections_ = 0;              ///< in this increment
+  int follows_ = 0;                   ///< rebuilds after sliding in this increment
+  double last_slide_ = 0.0;           ///< the slide (radii) that made the last one
   double first_missed_overlap_ = 0.0; ///< the overlap that started them
   double last_missed_overlap_ = 0.0;  ///< the overlap at the last check
 

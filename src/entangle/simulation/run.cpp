@@ -261,6 +261,18 @@ RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options) {
   } catch (const YAML::Exception& e) {
     throw InputError(plan.file + ": texts/case_yaml: not a YAML case (" + e.what() + ")");
   }
+  // The checkpoint's case resolved again by this version: a key that a later version added
+  // (absent from an older checkpoint) takes its default there, as here, and is no change.
+  // A case this version cannot read (a key it no longer knows) is compared as written.
+  try {
+    auto source = std::make_shared<io::YamlSource>();
+    source->file = spec.file;
+    YAML::Emitter emitter;
+    emitter << io::to_yaml(io::parse_case(before, source));
+    before = YAML::Load(emitter.c_str());
+  } catch (const std::exception&) {
+    // compared as written
+  }
   if (const auto d = case_difference(before, YAML::Load(resolved_yaml)))
     throw InputError(fmt::format(
         "{}: cannot restart from {}: the model differs, {} (a restart may change loading, "

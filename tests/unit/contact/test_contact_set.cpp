@@ -1,0 +1,95 @@
+// The contact set's adaptive penalty (seed section 4) and its measure of how far the
+// particles of an element slid, on elements and outputs set by hand (no detection).
+#include <gtest/gtest.h>
+
+#include <vector>
+
+#include "entangle/contact/contact_set.hpp"
+
+namespace entangle::contact {
+namespace {
+
+/// A set of `penetrations.size()` zones of penalty 100 with one element each (radius 0.5),
+/// and the kernel outputs that give each element its penetration (fraction of the radius).
+struct Fixture {
+  ContactParameters parameters;
+  ContactSetState state;
+  std::vector<ContactOutput> outputs;
+
+  explicit Fixture(const std::vector<double>& penetrations) {
+    parameters.enabled = true;
+    parameters.max_penetration = 0.05;
+    for (std::size_t z = 0; z < penetrations.size(); ++z) {
+      ZoneState zone;
+      zone.zone.fibre_i = 0;
+      zone.zone.fibre_j = static_cast<int>(z) + 1;
+      zone.penalty = 100.0;
+      state.zones.push_back(zone);
+      ActiveContact c;
+      c.geometry.zone = static_cast<int>(z);
+      c.geometry.normal = Vec3(0.0, 0.0, 1.0);
+      c.radius = 0.5;
+      state.contacts.push_back(c);
+      ContactOutput out;
+      out.gap = -penetrations[z] * c.radius;
+      out.pressure = penetrations[z] > 0.0 ? 1.0 : 0.0;
+      outputs.push_back(out);
+    }
+  }
+  ContactSet set() const {
+    ContactSet s(parameters, 1.0);
+    s.restore(state);
+    return s;
+  }
+};
+
+TEST(ContactSet, PenaltyRaisedInZonesBeyondTheLimitAndThoseCloseToIt) {
+  // Beyond the limit (0.06), close to it (0.04 > 0.75 x 0.05), well within it (0.03).
+  const Fixture f({0.06, 0.04, 0.03});
+  ContactSet set = f.set();
+  ASSERT_TRUE(set.adapt(f.outputs));
+  EXPECT_NEAR(set.zones()[0].penalty, 100.0 * 2.0 * 0.06 / 0.05, 1e-9);
+  EXPECT_NEAR(set.zones()[1].penalty, 100.0 * 2.0 * 0.04 / 0.05, 1e-9);
+  EXPECT_EQ(set.zones()[2].penalty, 100.0);
+}
+
+TEST(ContactSet, PenaltyKeptWhileEveryZoneIsWithinTheLimit) {
+  // Close to the limit but not beyond: no solve again, so no zone is stiffened in advance.
+  const Fixture f({0.049, 0.04, 0.0});
+  ContactSet set = f.set();
+  EXPECT_FALSE(set.adapt(f.outputs));
+  for (const auto& zone : set.zones()) EXPECT_EQ(zone.penalty, 100.0);
+}
+
+TEST(ContactSet, PenaltyRaisedTenfoldAtMost) {
+  const Fixture f({0.9});
+  ContactSet set = f.set();
+  ASSERT_TRUE(set.adapt(f.outputs));
+  EXPECT_NEAR(set.zones()[0].penalty, 1000.0, 1e-9);
+}
+
+TEST(ContactSet, PenaltyNeverAdaptedWhenTheCaseSaysSo) {
+  Fixture f({0.2});
+  f.parameters.adapt_penalty = false;
+  ContactSet set = f.set();
+  EXPECT_FALSE(set.adapt(f.outputs));
+  EXPECT_EQ(set.zones()[0].penalty, 100.0);
+}
+
+TEST(ContactSet, LargestSlideIsTangentialInRadiiAndOnlyWhereInContact) {
+  Fixture f({0.01, 0.01, 0.0});
+  f.state.contacts[0].detected_separation = Vec3(0.1, 0.2, 0.3);
+  // Element 0: moved (0.03, 0.04) tangentially and 0.7 along its normal: slide 0.05 / 0.5.
+  f.outputs[0].separation = Vec3(0.13, 0.24, 1.0);
+  // Element 1: along its normal only.
+  f.outputs[1].separation = Vec3(0.0, 0.0, -2.0);
+  // Element 2: slid far, but not in contact.
+  f.outputs[2].separation = Vec3(5.0, 0.0, 0.0);
+  const ContactSet set = f.set();
+  EXPECT_NEAR(set.largest_slide(f.outputs), 0.1, 1e-12);
+  f.outputs[0].pressure = 0.0;
+  EXPECT_EQ(set.largest_slide(f.outputs), 0.0);
+}
+
+} // namespace
+} // namespace entangle::contact
