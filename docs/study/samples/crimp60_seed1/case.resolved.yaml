@@ -31,7 +31,7 @@ loading:
   easy_iterations: 4
   growth: 1.5
   steady_increments: 10
-  linear_solver: direct
+  linear_solver: symmetric_part
 output:
   directory: .
   every: 10
