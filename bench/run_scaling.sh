@@ -6,9 +6,13 @@
 # 90% test (the same strain path for every box), on THREADS threads. The summary per box
 # (fibres, elements, unknowns, strain reached, Newton iterations, seconds per Newton iteration,
 # the time split and its shares, peak memory) and the log-log slopes of the seconds per Newton
-# iteration against fibres and against unknowns go to bench/results/scaling.json.
+# iteration against fibres and against unknowns go to bench/results/scaling_<LINEAR>.json.
 #
-#   BOXES="1 2.05 4.9" INCREMENTS=10 THREADS=1 bench/run_scaling.sh
+#   BOXES="1 2.05 4.9" INCREMENTS=10 THREADS=1 LINEAR=auto bench/run_scaling.sh
+#
+# LINEAR is loading.linear_solver (auto, symmetric_part, direct, iterative); the runs go to
+# bench/results/scaling_<LINEAR>_L<L>. LIMIT (seconds, default 3600) stops a run that takes
+# longer (killed: the summary then says so and leaves its timings out).
 #
 # Run it on an otherwise idle machine; the 1000-fibre box needs about 2 GiB and a few minutes
 # per increment.
@@ -18,28 +22,37 @@ cd "$(dirname "${BASH_SOURCE[0]}")/.."
 boxes=${BOXES:-"1 2.05 4.9"}
 increments=${INCREMENTS:-10}
 threads=${THREADS:-1}
+linear=${LINEAR:-auto}
+limit=${LIMIT:-3600}
 cores=$(nproc 2>/dev/null || echo 2)
 cmake --preset release
 cmake --build build/release -j"$cores" --target entangle
 mkdir -p bench/results
 runs=()
 for L in $boxes; do
-  out="bench/results/scaling_L${L}"
+  out="bench/results/scaling_${linear}_L${L}"
   rm -rf "$out"
-  build/release/apps/entangle/entangle run examples/compression.yaml -o "$out" -q \
-    --threads "$threads" --set "sample.box=[$L,$L,$L]" --set output.every=1000000 \
+  timeout -s KILL "$limit" build/release/apps/entangle/entangle run examples/compression.yaml \
+    -o "$out" -q --threads "$threads" --set "sample.box=[$L,$L,$L]" \
+    --set loading.linear_solver="$linear" --set output.every=1000000 \
     --set checkpoint.every=0 --stop-after "$increments" || true
   runs+=("$out:$L")
 done
-/usr/bin/python3 - "$increments" "$threads" "${runs[@]}" <<'PY'
-import csv, json, platform, sys
+/usr/bin/python3 - "$increments" "$threads" "$linear" "$limit" "${runs[@]}" <<'PY'
+import csv, json, os, platform, sys
 import numpy as np
-increments, threads = int(sys.argv[1]), int(sys.argv[2])
+increments, threads, linear, limit = int(sys.argv[1]), int(sys.argv[2]), sys.argv[3], sys.argv[4]
 summary = {"case": "examples/compression.yaml, sample.box = [L, L, L]",
-           "increments_asked": increments, "threads": threads,
+           "increments_asked": increments, "threads": threads, "linear_solver": linear,
            "machine": platform.processor() or platform.machine(), "runs": []}
-for spec in sys.argv[3:]:
+for spec in sys.argv[5:]:
     folder, L = spec.rsplit(":", 1)
+    if not os.path.exists(f"{folder}/metadata.json"):
+        stats = json.load(open(f"{folder}/sample_stats.json"))
+        summary["runs"].append({"box": float(L), "fibres": stats.get("fibres"),
+                                "elements": stats.get("elements"),
+                                "message": f"killed after LIMIT = {limit} s"})
+        continue
     meta = json.load(open(f"{folder}/metadata.json"))
     rows = list(csv.DictReader(open(f"{folder}/history.csv")))
     timings = list(csv.DictReader(open(f"{folder}/timings.csv")))
@@ -61,15 +74,17 @@ for spec in sys.argv[3:]:
         "seconds_per_newton_iteration": total / its if its else None,
         "time_shares": {k: round(v / total, 4) for k, v in split.items()} if total else None,
         "peak_memory_mib": meta.get("peak_memory_mib"),
+        "linear_solver": meta.get("linear_solver"),
+        "linear_solver_calls": meta.get("linear_solver_calls"),
         "message": meta.get("message"),
     })
-ok = [r for r in summary["runs"] if r["seconds_per_newton_iteration"]]
+ok = [r for r in summary["runs"] if r.get("seconds_per_newton_iteration")]
 for key in ("fibres", "unknowns"):
     if len(ok) >= 2:
         x = np.log([r[key] for r in ok])
         y = np.log([r["seconds_per_newton_iteration"] for r in ok])
         summary[f"slope_against_{key}"] = round(float(np.polyfit(x, y, 1)[0]), 3)
-json.dump(summary, open("bench/results/scaling.json", "w"), indent=2)
+json.dump(summary, open(f"bench/results/scaling_{linear}.json", "w"), indent=2)
 print(json.dumps(summary, indent=2))
 PY
-echo "results written to bench/results/scaling.json"
+echo "results written to bench/results/scaling_${linear}.json"

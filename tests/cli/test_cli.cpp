@@ -633,15 +633,19 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
 // (GMRES around an earlier factorization, with fewer factorizations).
 TEST_F(CliTest, CompressionWithEachLinearSolver) {
   write("case.yaml", kCompressionCase);
-  ASSERT_EQ(run("run case.yaml -o direct --threads 1 -q --set loading.linear_solver=direct")
-                .exit_code,
-            0);
+  ASSERT_EQ(
+      run("run case.yaml -o direct --threads 1 -q --set loading.linear_solver=direct").exit_code,
+      0);
   ASSERT_EQ(run("run case.yaml -o default --threads 1 -q").exit_code, 0);
   const Result r = run("run case.yaml -o reuse --threads 1 -q --set loading.linear_solver=reuse");
   ASSERT_EQ(r.exit_code, 0) << r.err;
+  const Result i =
+      run("run case.yaml -o iterative --threads 1 -q --set loading.linear_solver=iterative");
+  ASSERT_EQ(i.exit_code, 0) << i.err;
   const auto direct = nlohmann::json::parse(read_file(path("direct") / "metadata.json"));
   const auto split = nlohmann::json::parse(read_file(path("default") / "metadata.json"));
   const auto reuse = nlohmann::json::parse(read_file(path("reuse") / "metadata.json"));
+  const auto iterative = nlohmann::json::parse(read_file(path("iterative") / "metadata.json"));
   EXPECT_EQ(direct["linear_solver_calls"].value("krylov_iterations", -1), 0);
   EXPECT_GT(split["linear_solver_calls"].value("reuses", 0), 0) << "GMRES solves";
   EXPECT_GT(split["linear_solver_calls"].value("krylov_iterations", 0),
@@ -649,18 +653,24 @@ TEST_F(CliTest, CompressionWithEachLinearSolver) {
   EXPECT_GT(reuse["linear_solver_calls"].value("reuses", 0), 0);
   EXPECT_LT(reuse["linear_solver_calls"].value("factorizations", 0),
             direct["linear_solver_calls"].value("factorizations", 0));
+  EXPECT_GT(iterative["linear_solver_calls"].value("reuses", 0), 0) << "GMRES solves";
+  // What each resolved to: `auto` (the default) is the direct symmetric-part solver here.
+  EXPECT_EQ(split.value("linear_solver", ""), "symmetric_part");
+  EXPECT_EQ(iterative.value("linear_solver", ""), "iterative");
   const auto a = cells_of(lines_of(read_file(path("direct") / "history.csv")).back());
-  for (const char* other : {"default", "reuse"}) {
+  for (const char* other : {"default", "reuse", "iterative"}) {
     const auto b = cells_of(lines_of(read_file(path(other) / "history.csv")).back());
     EXPECT_EQ(a[2], b[2]) << other << ": the same strain reached";
     EXPECT_NEAR(std::stod(b[6]), std::stod(a[6]), 1e-6 * std::abs(std::stod(a[6])))
         << other << ": force";
   }
-  EXPECT_NE(read_file(path("default") / "case.resolved.yaml").find("linear_solver: symmetric_part"),
+  EXPECT_NE(read_file(path("default") / "case.resolved.yaml").find("linear_solver: auto"),
             std::string::npos);
   EXPECT_NE(read_file(path("reuse") / "case.resolved.yaml").find("linear_solver: reuse"),
             std::string::npos);
-  EXPECT_EQ(run("run case.yaml -o bad --set loading.linear_solver=iterative").exit_code, 2);
+  const Result bad = run("run case.yaml -o bad --set loading.linear_solver=multigrid");
+  EXPECT_EQ(bad.exit_code, 2);
+  EXPECT_NE(bad.err.find("iterative"), std::string::npos) << "the allowed values: " << bad.err;
 }
 
 // lateral: free is accepted and written back; the run writes the lateral lengths, which move,

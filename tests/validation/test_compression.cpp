@@ -131,6 +131,32 @@ TEST(Compression, SameHistoryWhateverTheThreads) {
   EXPECT_EQ(one.state, two.state);
 }
 
+// The iterative solver (loading.linear_solver: iterative: GMRES around the beams' part of
+// the tangent and the fibres' translations) gives the history of the direct one to the
+// tolerances of the solves: the same increments, the load to 1e-6 of its largest value.
+TEST(Compression, IterativeSolverGivesTheDirectHistory) {
+  const sample::Sample s = small_sample();
+  const auto direct = compress(s, beam::Material{1e4, 0.3}, 0.15, 15, 0.2, 1e-3);
+  const auto iterative =
+      compress(s, beam::Material{1e4, 0.3}, 0.15, 15, 0.2, 1e-3, true, false, "iterative");
+  ASSERT_EQ(direct.rows.size(), iterative.rows.size());
+  const double scale = std::abs(direct.rows.back().force);
+  ASSERT_GT(scale, 0.0);
+  for (std::size_t i = 0; i < direct.rows.size(); ++i) {
+    EXPECT_EQ(direct.rows[i].t, iterative.rows[i].t);
+    EXPECT_NEAR(direct.rows[i].force, iterative.rows[i].force, 1e-6 * scale) << "row " << i;
+    EXPECT_NEAR(direct.rows[i].elastic, iterative.rows[i].elastic,
+                1e-6 * direct.rows.back().elastic)
+        << "row " << i;
+  }
+  // It did iterate: most solves by GMRES, none of the whole tangent factorized for them.
+  EXPECT_GT(iterative.linear.reuses, 0);
+  EXPECT_GT(iterative.linear.krylov_iterations, iterative.linear.reuses);
+  std::printf("[ iterative ] %ld GMRES solves, %ld iterations, %ld to the fallback\n",
+              iterative.linear.reuses, iterative.linear.krylov_iterations,
+              iterative.linear.krylov_failures);
+}
+
 // The work of the load (trapezoid rule on the load against the height) against stored
 // energy plus friction and stabilization dissipation, within 1%, on a random sample
 // compressed by 60% in 60 increments (measured: 0.9990, 382 increments, 32 cut-backs, the

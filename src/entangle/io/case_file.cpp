@@ -301,7 +301,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   s.steady_increments = static_cast<int>(
       node.get_int("steady_increments", s.steady_increments, Range::closed(0, 1000000)));
   s.linear_solver =
-      node.get_choice("linear_solver", s.linear_solver, {"symmetric_part", "direct", "reuse"});
+      node.get_choice("linear_solver", s.linear_solver,
+                      {"auto", "symmetric_part", "direct", "reuse", "iterative"});
 }
 
 void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has_increments) {

@@ -105,6 +105,37 @@ void FibreProblem::build_assembler() {
   assembler_ = std::make_unique<solver::SparseAssembler>(boundary_.n_free(), dofs, offsets);
 }
 
+solver::SparseMatrix FibreProblem::beam_pattern() const {
+  const std::vector<int>& free_index = boundary_.free_index();
+  std::vector<int> dofs;
+  dofs.reserve(element_global_dofs_.size());
+  for (int d : element_global_dofs_) dofs.push_back(free_index[static_cast<std::size_t>(d)]);
+  return solver::SparseAssembler(boundary_.n_free(), 18, dofs).matrix();
+}
+
+solver::SparseMatrix FibreProblem::coarse_basis() const {
+  const std::vector<int>& free_index = boundary_.free_index();
+  const std::vector<int>& free_dofs = boundary_.free_dofs();
+  std::vector<Eigen::Triplet<double>> entries;
+  int columns = 0;
+  for (const Fibre& f : model_.fibres())
+    for (int k = 0; k < 3; ++k) {
+      bool any = false;
+      for (int a = 0; a < f.n_nodes; ++a) {
+        const int d = dof_index(f.first_node + a, k);
+        const int i = free_index[static_cast<std::size_t>(d)];
+        // A tied node's unknowns are its partner's: counted with the partner's fibre.
+        if (i < 0 || free_dofs[static_cast<std::size_t>(i)] != d) continue;
+        any = true;
+        entries.emplace_back(i, columns, 1.0);
+      }
+      if (any) ++columns; // no empty column: the coarse matrix would be singular
+    }
+  solver::SparseMatrix basis(boundary_.n_free(), columns);
+  basis.setFromTriplets(entries.begin(), entries.end());
+  return basis;
+}
+
 Vec3 FibreProblem::lengths(double t) const {
   if (const auto& p = boundary_.periodicity()) {
     Vec3 l = p->box.lengths(t);

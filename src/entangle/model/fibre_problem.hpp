@@ -119,6 +119,18 @@ public:
   contact::ContactSet* contact() { return contact_ ? &*contact_ : nullptr; }
   const std::vector<contact::ContactOutput>& contact_outputs() const { return contact_outputs_; }
 
+  /// The couplings of the free unknowns through the beam elements (with the diagonal): the
+  /// strong part of the tangent, whose factorization preconditions the iterative solver
+  /// (solver::make_iterative_solver). Each chain of tied fibres is a band in it; contacts
+  /// between fibres are outside it.
+  solver::SparseMatrix beam_pattern() const;
+
+  /// Coarse modes of the free unknowns for the iterative solver's second level: per fibre, its
+  /// centroids translated along x, y and z (3 columns a fibre; a fibre without free centroids
+  /// has none). (Modes linear along the fibre too, 6 a fibre, made GMRES fail more often on
+  /// the paper's sample: not kept.)
+  solver::SparseMatrix coarse_basis() const;
+
   /// The free unknowns of the reference state (the start of a run).
   VecX initial_unknowns() const;
   /// The full state for free unknowns `u` at load factor `t`.

@@ -25,6 +25,7 @@
 #include "entangle/model/fibre_problem.hpp"
 #include "entangle/sample/sample.hpp"
 #include "entangle/simulation/restart.hpp"
+#include "entangle/solver/iterative_solver.hpp"
 
 namespace entangle::simulation {
 
@@ -473,11 +474,19 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     write_vtk(0, 0.0);
   }
 
-  std::unique_ptr<solver::LinearSolver> linear = solver::make_direct_solver(
-      spec.loading.linear_solver == "symmetric_part" ? solver::UnsymmetricMethod::symmetric_part
-                                                     : solver::UnsymmetricMethod::lu);
-  if (spec.loading.linear_solver == "reuse")
-    linear = solver::make_reusing_solver(std::move(linear));
+  const std::string linear_choice =
+      solver::resolve_linear_solver(spec.loading.linear_solver, problem.size());
+  std::unique_ptr<solver::LinearSolver> linear =
+      solver::make_direct_solver(linear_choice == "direct" || linear_choice == "reuse"
+                                     ? solver::UnsymmetricMethod::lu
+                                     : solver::UnsymmetricMethod::symmetric_part);
+  if (linear_choice == "reuse") linear = solver::make_reusing_solver(std::move(linear));
+  if (linear_choice == "iterative")
+    linear = solver::make_iterative_solver(problem.beam_pattern(), problem.coarse_basis(),
+                                           std::move(linear));
+  if (linear_choice != spec.loading.linear_solver)
+    spdlog::info("linear solver: {} ({} free unknowns, loading.linear_solver: {})", linear_choice,
+                 problem.size(), spec.loading.linear_solver);
   if (restart) linear->restore_adaptive_state(restart->linear_solver);
 
   const int restarts = restart ? restart->restarts + 1 : 0;
@@ -665,6 +674,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                             {"krylov", t.krylov},
                             {"other", std::max(0.0, session - t.measured())},
                             {"total", session}};
+    meta["linear_solver"] = linear_choice;
     meta["linear_solver_calls"] = {{"analyses", l.analyses},
                                    {"factorizations", l.factorizations},
                                    {"solves", l.solves},

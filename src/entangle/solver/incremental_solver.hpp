@@ -101,8 +101,10 @@ struct SolverSettings {
   /// solved by GMRES around the Cholesky factorization of their symmetric part), "direct"
   /// (every tangent factorized, the unsymmetric ones by LU) or "reuse" (make_reusing_solver
   /// around "direct": a tangent is solved by GMRES with the last factorization as
-  /// preconditioner while that converges fast).
-  std::string linear_solver = "symmetric_part";
+  /// preconditioner while that converges fast), "iterative" (make_iterative_solver: GMRES
+  /// around the factorization of the beams' part of the tangent, for large samples) or "auto"
+  /// (resolve_linear_solver: "iterative" for large problems, "symmetric_part" otherwise).
+  std::string linear_solver = "auto";
 };
 
 /// What the driver reports after each converged increment.

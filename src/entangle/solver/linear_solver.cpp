@@ -10,101 +10,11 @@
 #include <vector>
 
 #include "entangle/core/timer.hpp"
+#include "entangle/solver/krylov.hpp"
 
 namespace entangle::solver {
 
 namespace {
-
-/// A cheap fingerprint of a sparsity pattern (sizes and a hash of the indices).
-std::uint64_t pattern_signature(const SparseMatrix& a) {
-  std::uint64_t h = 1469598103934665603ull ^ static_cast<std::uint64_t>(a.rows());
-  auto mix = [&h](std::uint64_t v) { h = (h ^ v) * 1099511628211ull; };
-  mix(static_cast<std::uint64_t>(a.nonZeros()));
-  for (Eigen::Index c = 0; c <= a.outerSize(); ++c)
-    mix(static_cast<std::uint64_t>(a.outerIndexPtr()[c]));
-  for (Eigen::Index k = 0; k < a.nonZeros(); ++k)
-    mix(static_cast<std::uint64_t>(a.innerIndexPtr()[k]));
-  return h;
-}
-
-/// Flexible GMRES (Saad 1993) for A x = b with the right preconditioner M^-1 = `precondition`,
-/// from x = 0, at most `max_iterations` iterations (no restart): modified Gram-Schmidt Arnoldi,
-/// Givens rotations. Returns the iterations taken and sets `x`, or returns -1 when the
-/// relative residual `tolerance` is not reached (x untouched).
-template <class Precondition>
-int fgmres(const SparseMatrix& a, const VecX& b, const Precondition& precondition,
-           int max_iterations, double tolerance, VecX& x) {
-  const double beta = b.norm();
-  if (!(beta > 0.0)) {
-    x = VecX::Zero(b.size());
-    return 0;
-  }
-  const int m = max_iterations;
-  std::vector<VecX> v(static_cast<std::size_t>(m + 1)), z(static_cast<std::size_t>(m));
-  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(m + 1, m);
-  VecX cs = VecX::Zero(m), sn = VecX::Zero(m), g = VecX::Zero(m + 1);
-  g(0) = beta;
-  v[0] = b / beta;
-  for (int j = 0; j < m; ++j) {
-    const auto uj = static_cast<std::size_t>(j);
-    z[uj] = precondition(v[uj]);
-    VecX w = a * z[uj];
-    for (int i = 0; i <= j; ++i) {
-      h(i, j) = w.dot(v[static_cast<std::size_t>(i)]);
-      w -= h(i, j) * v[static_cast<std::size_t>(i)];
-    }
-    const double w_norm = w.norm();
-    h(j + 1, j) = w_norm;
-    if (!std::isfinite(w_norm)) return -1;
-    for (int i = 0; i < j; ++i) {
-      const double t = cs(i) * h(i, j) + sn(i) * h(i + 1, j);
-      h(i + 1, j) = -sn(i) * h(i, j) + cs(i) * h(i + 1, j);
-      h(i, j) = t;
-    }
-    const double r = std::hypot(h(j, j), h(j + 1, j));
-    if (!(r > 0.0)) return -1;
-    cs(j) = h(j, j) / r;
-    sn(j) = h(j + 1, j) / r;
-    h(j, j) = r;
-    h(j + 1, j) = 0.0;
-    g(j + 1) = -sn(j) * g(j);
-    g(j) = cs(j) * g(j);
-    const bool done = std::abs(g(j + 1)) <= tolerance * beta;
-    if (done || j + 1 == m) {
-      if (!done) return -1;
-      const VecX y =
-          h.topLeftCorner(j + 1, j + 1).triangularView<Eigen::Upper>().solve(g.head(j + 1));
-      x = VecX::Zero(b.size());
-      for (int i = 0; i <= j; ++i) x += y(i) * z[static_cast<std::size_t>(i)];
-      return j + 1;
-    }
-    if (!(w_norm > 0.0)) return -1; // breakdown short of the tolerance
-    v[uj + 1] = w / w_norm;
-  }
-  return -1;
-}
-
-/// Where entry k of a compressed column-major matrix has its transpose: index of (j, i) for
-/// the entry (i, j), or empty when the pattern is not structurally symmetric (or a column's
-/// indices are not sorted).
-std::vector<Eigen::Index> transpose_map(const SparseMatrix& a) {
-  const auto* outer = a.outerIndexPtr();
-  const auto* inner = a.innerIndexPtr();
-  for (Eigen::Index j = 0; j < a.outerSize(); ++j)
-    if (!std::is_sorted(inner + outer[j], inner + outer[j + 1])) return {};
-  std::vector<Eigen::Index> map(static_cast<std::size_t>(a.nonZeros()));
-  for (Eigen::Index j = 0; j < a.outerSize(); ++j) {
-    for (auto k = outer[j]; k < outer[j + 1]; ++k) {
-      const auto i = inner[k];
-      const auto* first = inner + outer[i];
-      const auto* last = inner + outer[i + 1];
-      const auto* hit = std::lower_bound(first, last, static_cast<int>(j));
-      if (hit == last || *hit != j) return {};
-      map[static_cast<std::size_t>(k)] = hit - inner;
-    }
-  }
-  return map;
-}
 
 class DirectSolver final : public LinearSolver {
 public:
@@ -114,7 +24,7 @@ public:
   }
 
   bool factorize(const SparseMatrix& a, bool symmetric) override {
-    const std::uint64_t signature = pattern_signature(a);
+    const std::uint64_t signature = detail::pattern_signature(a);
     mode_ = Mode::cholesky;
     if (!symmetric) {
       if (unsymmetric_ == UnsymmetricMethod::symmetric_part && lu_only_for_ == 0 &&
@@ -134,7 +44,7 @@ public:
       {
         const double solves_before = stats_.solve_seconds;
         const Stopwatch clock;
-        iterations = fgmres(
+        iterations = detail::fgmres(
             matrix_, b,
             [this](const VecX& r) {
               const ScopedTimer timer(stats_.solve_seconds);
@@ -184,9 +94,12 @@ public:
 
   std::string last_method() const override {
     switch (mode_) {
-    case Mode::lu: return "umfpack-lu";
-    case Mode::split: return "cholmod-symmetric-part+gmres";
-    default: return "cholmod-supernodal";
+    case Mode::lu:
+      return "umfpack-lu";
+    case Mode::split:
+      return "cholmod-symmetric-part+gmres";
+    default:
+      return "cholmod-supernodal";
     }
   }
 
@@ -217,8 +130,8 @@ private:
   double split_cost(int iterations) { // not const: Eigen gives cholmod() only so
     const auto& c = cholesky_.cholmod();
     const double n = static_cast<double>(matrix_.rows());
-    const double per_iteration = 4.0 * c.lnz + 2.0 * static_cast<double>(matrix_.nonZeros()) +
-                                 2.0 * iterations * n;
+    const double per_iteration =
+        4.0 * c.lnz + 2.0 * static_cast<double>(matrix_.nonZeros()) + 2.0 * iterations * n;
     return split_attempts_ * c.fl + iterations * per_iteration / kIterationSpeed;
   }
 
@@ -227,25 +140,9 @@ private:
     backoff_ = std::min(2 * backoff_, kMaxBackoff);
   }
 
-  /// The symbolic analysis of `a` by `factorization` when its pattern is not `analysed`'s
-  /// (then it is), and the numeric factorization; whether that succeeded.
-  template <class Factorization>
-  bool analyse_and_factorize(Factorization& factorization, std::uint64_t& analysed,
-                             const SparseMatrix& a, std::uint64_t signature) {
-    if (signature != analysed) {
-      const ScopedTimer timer(stats_.analysis_seconds);
-      ++stats_.analyses;
-      factorization.analyzePattern(a);
-      analysed = signature;
-    }
-    const ScopedTimer timer(stats_.factorization_seconds);
-    ++stats_.factorizations;
-    factorization.factorize(a);
-    return factorization.info() == Eigen::Success;
-  }
-
   bool factorize_cholesky(const SparseMatrix& a, std::uint64_t signature) {
-    if (!analyse_and_factorize(cholesky_, cholesky_pattern_, a, signature)) return false;
+    if (!detail::analyse_and_factorize(cholesky_, cholesky_pattern_, a, signature, stats_))
+      return false;
     mode_ = Mode::cholesky;
     return true;
   }
@@ -256,7 +153,7 @@ private:
     {
       const ScopedTimer timer(stats_.factorization_seconds);
       if (signature != split_pattern_) {
-        transpose_ = transpose_map(a);
+        transpose_ = detail::transpose_map(a);
         split_pattern_ = signature;
       }
       if (transpose_.empty()) return false; // not structurally symmetric: LU
@@ -302,7 +199,7 @@ private:
 
   bool factorize_lu(const SparseMatrix& a, std::uint64_t signature) {
     mode_ = Mode::lu;
-    return analyse_and_factorize(lu_, lu_pattern_, a, signature);
+    return detail::analyse_and_factorize(lu_, lu_pattern_, a, signature, stats_);
   }
 
   UnsymmetricMethod unsymmetric_;
@@ -317,7 +214,7 @@ private:
   int lu_only_for_ = 0; ///< unsymmetric factorizations left that go to LU directly
   int backoff_ = kBackoff;
   int split_attempts_ = 0; ///< Cholesky factorizations of the last symmetric part
-  double shift_ = 0.0;  ///< of the symmetric part's diagonal, relative
+  double shift_ = 0.0;     ///< of the symmetric part's diagonal, relative
   int since_shift_change_ = 0;
   Mode mode_ = Mode::cholesky;
   LinearSolverStats stats_;
@@ -346,7 +243,7 @@ public:
       // The preconditioner's solves count as the inner solver's solve time, not here.
       const double solves_before = inner_->stats().solve_seconds;
       const Stopwatch clock;
-      iterations = fgmres(
+      iterations = detail::fgmres(
           matrix_, b, [this](const VecX& r) { return inner_->solve(r); }, settings_.max_iterations,
           settings_.tolerance, x);
       krylov_seconds_ += clock.seconds() - (inner_->stats().solve_seconds - solves_before);
@@ -419,6 +316,11 @@ std::unique_ptr<LinearSolver> make_direct_solver(UnsymmetricMethod unsymmetric) 
 std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> inner,
                                                   ReuseSettings settings) {
   return std::make_unique<ReusingSolver>(std::move(inner), settings);
+}
+
+std::string resolve_linear_solver(const std::string& choice, int unknowns) {
+  if (choice != "auto") return choice;
+  return unknowns >= kIterativeFromUnknowns ? "iterative" : "symmetric_part";
 }
 
 } // namespace entangle::solver

@@ -92,4 +92,13 @@ struct ReuseSettings {
 std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> inner,
                                                   ReuseSettings settings = {});
 
+/// Free unknowns from which `loading.linear_solver: auto` takes the iterative solver
+/// (make_iterative_solver) rather than the direct one (docs/performance.md, "Scale").
+inline constexpr int kIterativeFromUnknowns = 500000;
+
+/// The linear solver that a case's `loading.linear_solver` means for a problem of `unknowns`
+/// free unknowns: `auto` is `iterative` from kIterativeFromUnknowns on, `symmetric_part`
+/// below; the others are themselves.
+std::string resolve_linear_solver(const std::string& choice, int unknowns);
+
 } // namespace entangle::solver

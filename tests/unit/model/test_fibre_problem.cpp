@@ -115,5 +115,51 @@ TEST(FibreProblem, AssemblyIsBitwiseIndependentOfThreads) {
     ASSERT_EQ(tangent_one.valuePtr()[k], two.tangent->valuePtr()[k]) << "entry " << k;
 }
 
+// What the iterative solver is given: the beam pattern is the tangent's pattern without
+// contacts (the diagonal included); the coarse basis has three columns a fibre, each free
+// centroid unknown in exactly one of them (its fibre's, its axis), none on the directors.
+TEST(FibreProblem, BeamPatternAndCoarseBasisForTheIterativeSolver) {
+  std::vector<FibreGeometry> fibres;
+  for (int f = 0; f < 4; ++f)
+    fibres.push_back({{Vec3(0, 0.1 * f, 0), Vec3(1, 0.1 * f, 0.2)}, 6, 0.01});
+  const FibreModel model(fibres, beam::Material{1e4, 0.3});
+  std::vector<NodeCondition> conditions;
+  NodeCondition c; // fibre 0 clamped at its start
+  c.node = model.fibres()[0].first_node;
+  c.prescribed.fill(true);
+  conditions.push_back(c);
+  NodeCondition x_held; // fibre 1: x held all along
+  for (int a = 0; a < model.fibres()[1].n_nodes; ++a) {
+    x_held.node = model.fibres()[1].first_node + a;
+    x_held.prescribed = {};
+    x_held.prescribed[0] = true;
+    conditions.push_back(x_held);
+  }
+  const BoundaryConditions bc(model, conditions);
+  FibreProblem problem(model, bc);
+  const solver::Evaluation ev = problem.evaluate(problem.initial_unknowns(), 1.0, {true, nullptr});
+  const solver::SparseMatrix pattern = problem.beam_pattern();
+  ASSERT_EQ(pattern.rows(), ev.tangent->rows());
+  ASSERT_EQ(pattern.nonZeros(), ev.tangent->nonZeros());
+  for (Eigen::Index j = 0; j < pattern.outerSize(); ++j)
+    for (int k = pattern.outerIndexPtr()[j]; k < pattern.outerIndexPtr()[j + 1]; ++k)
+      ASSERT_EQ(pattern.innerIndexPtr()[k], ev.tangent->innerIndexPtr()[k]) << "column " << j;
+
+  const solver::SparseMatrix basis = problem.coarse_basis();
+  EXPECT_EQ(basis.cols(), 3 + 2 + 3 + 3); // fibre 1 has no free x
+  VecX count = VecX::Zero(basis.rows());
+  for (Eigen::Index j = 0; j < basis.outerSize(); ++j) {
+    EXPECT_GT(basis.outerIndexPtr()[j + 1] - basis.outerIndexPtr()[j], 0) << "column " << j;
+    for (solver::SparseMatrix::InnerIterator it(basis, j); it; ++it) {
+      EXPECT_EQ(it.value(), 1.0);
+      count(it.row()) += 1.0;
+    }
+  }
+  const std::vector<int>& dofs = bc.free_dofs();
+  for (int i = 0; i < basis.rows(); ++i)
+    EXPECT_EQ(count(i), dofs[static_cast<std::size_t>(i)] % kDofsPerNode < 3 ? 1.0 : 0.0)
+        << "free unknown " << i;
+}
+
 } // namespace
 } // namespace entangle::model

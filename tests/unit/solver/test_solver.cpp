@@ -11,6 +11,7 @@
 
 #include "entangle/core/error.hpp"
 #include "entangle/solver/incremental_solver.hpp"
+#include "entangle/solver/iterative_solver.hpp"
 #include "entangle/solver/linear_solver.hpp"
 #include "entangle/solver/sparse_assembler.hpp"
 
@@ -174,6 +175,119 @@ TEST(ReusingSolver, GmresAroundTheLastFactorizationOrAFreshOne) {
   EXPECT_LT((near_far * solver->solve(b) - b).norm(), 1e-10 * b.norm());
   EXPECT_EQ(solver->stats().factorizations, 2);
   EXPECT_EQ(solver->stats().reuses, 2);
+}
+
+/// `chains` chains of `length` unknowns, each tridiagonal (diagonal `diagonal`, off -1), and
+/// couplings -`coupling` (+`skew` above, -`skew` below: unsymmetric like friction) between
+/// unknown i of chain c and unknown i of chain c + 1 at every fifth i, their diagonals raised
+/// by `coupling`: like fibres (the chains) in contact. `strong` gets the chains' pattern.
+SparseMatrix coupled_chains(int chains, int length, double diagonal, double coupling, double skew,
+                            SparseMatrix* strong = nullptr) {
+  const int n = chains * length;
+  std::vector<Eigen::Triplet<double>> t, s;
+  for (int c = 0; c < chains; ++c)
+    for (int i = 0; i < length; ++i) {
+      const int k = c * length + i;
+      const bool coupled = i % 5 == 0;
+      const double contacts = coupled ? (c > 0) + (c + 1 < chains) : 0;
+      t.emplace_back(k, k, diagonal + coupling * contacts);
+      s.emplace_back(k, k, 1.0);
+      if (i + 1 < length) {
+        for (auto [r, q] : {std::pair{k, k + 1}, std::pair{k + 1, k}}) {
+          t.emplace_back(r, q, -1.0);
+          s.emplace_back(r, q, 1.0);
+        }
+      }
+      if (coupled && c + 1 < chains) {
+        t.emplace_back(k, k + length, -coupling + skew);
+        t.emplace_back(k + length, k, -coupling - skew);
+      }
+    }
+  SparseMatrix a(n, n);
+  a.setFromTriplets(t.begin(), t.end());
+  if (strong) {
+    strong->resize(n, n);
+    strong->setFromTriplets(s.begin(), s.end());
+  }
+  return a;
+}
+
+// The iterative solver: GMRES around the factorization of the chains (the strong part) solves
+// a matrix coupled between chains to the tolerance, symmetric or not, without factorizing the
+// whole; where the couplings are too strong for the iterations allowed, the fallback solves
+// it, and the next matrix too (and a solver restored from the adaptive state does the same).
+TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
+  SparseMatrix strong;
+  const SparseMatrix weak = coupled_chains(8, 40, 2.2, 0.3, 0.0, &strong);
+  const int n = static_cast<int>(weak.rows());
+  const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
+  auto solver =
+      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), {20, 60, 1e-10});
+  ASSERT_TRUE(solver->factorize(weak, true));
+  EXPECT_EQ(solver->last_method(), "gmres+strong-part-cholmod");
+  EXPECT_LT((weak * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+  LinearSolverStats s = solver->stats();
+  EXPECT_EQ(s.factorizations, 1); // the strong part only
+  EXPECT_EQ(s.shifts, 0);
+  EXPECT_EQ(s.reuses, 1);
+  EXPECT_GT(s.krylov_iterations, 2);  // the couplings are not in the preconditioner
+  EXPECT_LE(s.krylov_iterations, 40); // restarted once at most
+  EXPECT_EQ(s.krylov_failures, 0);
+
+  // Unsymmetric couplings (the preconditioner is symmetric): solved all the same.
+  const SparseMatrix skewed_couplings = coupled_chains(8, 40, 2.2, 0.3, 0.1);
+  ASSERT_TRUE(solver->factorize(skewed_couplings, false));
+  EXPECT_LT((skewed_couplings * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+  EXPECT_EQ(solver->stats().factorizations, 2);
+  EXPECT_EQ(solver->stats().krylov_failures, 0);
+
+  // Chains with an indefinite strong part (diagonal 1.9 < 2; the whole is indefinite too, its
+  // smallest eigenvalue -0.094): the strong part's Cholesky fails, its LU preconditions.
+  const SparseMatrix indefinite_chains = coupled_chains(8, 40, 1.9, 0.3, 0.0);
+  auto shifted =
+      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), {60, 600, 1e-10});
+  // (shifts: the strong parts that went to the LU)
+  ASSERT_TRUE(shifted->factorize(indefinite_chains, true));
+  EXPECT_EQ(shifted->last_method(), "gmres+strong-part-umfpack-lu");
+  EXPECT_LT((indefinite_chains * shifted->solve(b) - b).norm(), 1e-10 * b.norm());
+  EXPECT_GT(shifted->stats().shifts, 0);
+  EXPECT_EQ(shifted->stats().krylov_failures, 0);
+  EXPECT_EQ(shifted->stats().factorizations, 1 + shifted->stats().shifts);
+
+  // Couplings as stiff as the chains, nearly singular chains: GMRES does not get there in 4
+  // iterations; the fallback factorizes the matrix and solves it exactly.
+  auto tight = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), {2, 4, 1e-10});
+  const SparseMatrix strong_couplings = coupled_chains(8, 40, 2.0001, 5.0, 0.0);
+  ASSERT_TRUE(tight->factorize(strong_couplings, true));
+  EXPECT_EQ(tight->last_method(), "gmres+strong-part-cholmod");
+  EXPECT_LT((strong_couplings * tight->solve(b) - b).norm(), 1e-10 * b.norm());
+  s = tight->stats();
+  EXPECT_EQ(s.krylov_failures, 1);
+  EXPECT_EQ(s.krylov_iterations, 4);
+  EXPECT_EQ(s.factorizations, 2); // the strong part, then the whole matrix
+  // The next matrices go to the fallback directly, even an easy one.
+  ASSERT_TRUE(tight->factorize(weak, true));
+  EXPECT_EQ(tight->last_method(), "cholmod-supernodal");
+  EXPECT_LT((weak * tight->solve(b) - b).norm(), 1e-12 * b.norm());
+  // Restored from its adaptive state, a fresh solver makes the same choice.
+  auto restored =
+      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), {2, 4, 1e-10});
+  restored->restore_adaptive_state(tight->adaptive_state());
+  ASSERT_TRUE(restored->factorize(weak, true));
+  EXPECT_EQ(restored->last_method(), "cholmod-supernodal");
+  EXPECT_EQ(restored->stats().krylov_iterations, 0);
+  // After the back-off (4 matrices in all), the iterations again.
+  for (int k = 0; k < 3; ++k) ASSERT_TRUE(tight->factorize(weak, true));
+  EXPECT_EQ(tight->last_method(), "cholmod-supernodal");
+  ASSERT_TRUE(tight->factorize(weak, true));
+  EXPECT_EQ(tight->last_method(), "gmres+strong-part-cholmod");
+
+  // A matrix that does not fit the strong pattern is a programming error.
+  EXPECT_THROW(solver->factorize(tridiagonal(10, 2.5), true), std::invalid_argument);
+  // `auto`: the iterative solver for large problems only.
+  EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns), "iterative");
+  EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns - 1), "symmetric_part");
+  EXPECT_EQ(resolve_linear_solver("direct", 10 * kIterativeFromUnknowns), "direct");
 }
 
 /// Independent hardening springs: r_i = k_i u_i + c u_i^3 - t f_i. Optionally refuses

@@ -4,12 +4,15 @@
 #include <algorithm>
 #include <cmath>
 #include <limits>
+#include <memory>
 #include <numbers>
+#include <string>
 #include <vector>
 
 #include "entangle/model/fibre_problem.hpp"
 #include "entangle/sample/sample.hpp"
 #include "entangle/solver/incremental_solver.hpp"
+#include "entangle/solver/iterative_solver.hpp"
 #include "entangle/solver/linear_solver.hpp"
 
 namespace entangle::validation {
@@ -29,14 +32,18 @@ struct CompressionRun {
   int tie_violations = 0;  ///< increments where a tie did not hold to round-off
   int lateral_updates = 0; ///< lateral Newton steps (free lateral sides)
   int cutbacks = 0;
+  solver::LinearSolverStats linear; ///< the linear solver's calls
 };
 
 /// Compresses `sample` along z by `strain` in `increments`, with contact (friction `mu`) and
 /// the stabilization factor `stabilization` (in E I / H0^4, as the case key); the lateral
-/// sides held, or free with `lateral_free`. The external work counts the lateral box forces'.
+/// sides held, or free with `lateral_free`; `linear_solver` as the case key
+/// loading.linear_solver ("symmetric_part", the default for these sizes, or "iterative"). The
+/// external work counts the lateral box forces'.
 inline CompressionRun compress(const sample::Sample& sample, const beam::Material& material,
                                double strain, int increments, double mu, double stabilization,
-                               bool contact = true, bool lateral_free = false) {
+                               bool contact = true, bool lateral_free = false,
+                               const std::string& linear_solver = "symmetric_part") {
   const model::FibreModel model(sample::fibre_geometries(sample), material,
                                 sample::fibre_links(sample));
   model::Periodicity periodicity = sample::periodic_conditions(sample, model, 2, strain);
@@ -57,8 +64,12 @@ inline CompressionRun compress(const sample::Sample& sample, const beam::Materia
   solver::SolverSettings settings;
   settings.increments = increments;
   settings.max_iterations = 30;
-  // The run's default (loading.linear_solver: symmetric_part).
-  auto linear = solver::make_direct_solver(solver::UnsymmetricMethod::symmetric_part);
+  // As the run makes them (simulation/run.cpp).
+  std::unique_ptr<solver::LinearSolver> linear =
+      solver::make_direct_solver(solver::UnsymmetricMethod::symmetric_part);
+  if (linear_solver == "iterative")
+    linear = solver::make_iterative_solver(problem.beam_pattern(), problem.coarse_basis(),
+                                           std::move(linear));
   VecX u = problem.initial_unknowns();
   CompressionRun run;
   run.height0 = h0;
@@ -107,6 +118,7 @@ inline CompressionRun compress(const sample::Sample& sample, const beam::Materia
       });
   run.state = problem.state();
   run.lateral_updates = problem.lateral_updates();
+  run.linear = linear->stats();
   return run;
 }
 

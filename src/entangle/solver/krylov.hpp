@@ -1,0 +1,130 @@
+#pragma once
+/// @file
+/// Flexible GMRES and pattern and factorization helpers, shared by the linear solvers (an
+/// implementation detail of solver/).
+
+#include <Eigen/Dense>
+
+#include <algorithm>
+#include <cmath>
+#include <cstdint>
+#include <vector>
+
+#include "entangle/core/timer.hpp"
+#include "entangle/core/types.hpp"
+#include "entangle/solver/linear_solver.hpp"
+#include "entangle/solver/sparse_assembler.hpp"
+
+namespace entangle::solver::detail {
+
+/// A cheap fingerprint of a sparsity pattern (sizes and a hash of the indices).
+inline std::uint64_t pattern_signature(const SparseMatrix& a) {
+  std::uint64_t h = 1469598103934665603ull ^ static_cast<std::uint64_t>(a.rows());
+  auto mix = [&h](std::uint64_t v) { h = (h ^ v) * 1099511628211ull; };
+  mix(static_cast<std::uint64_t>(a.nonZeros()));
+  for (Eigen::Index c = 0; c <= a.outerSize(); ++c)
+    mix(static_cast<std::uint64_t>(a.outerIndexPtr()[c]));
+  for (Eigen::Index k = 0; k < a.nonZeros(); ++k)
+    mix(static_cast<std::uint64_t>(a.innerIndexPtr()[k]));
+  return h;
+}
+
+/// Flexible GMRES (Saad 1993) for A x = b with the right preconditioner M^-1 = `precondition`,
+/// from x = 0, at most `max_iterations` iterations (no restart): modified Gram-Schmidt Arnoldi,
+/// Givens rotations. Returns the iterations taken and sets `x`, or returns -1 when the
+/// relative residual `tolerance` is not reached (x untouched; with `keep_partial`, x is then
+/// the iterate of least residual after `max_iterations`, for a restart).
+template <class Precondition>
+int fgmres(const SparseMatrix& a, const VecX& b, const Precondition& precondition,
+           int max_iterations, double tolerance, VecX& x, bool keep_partial = false) {
+  const double beta = b.norm();
+  if (!(beta > 0.0)) {
+    x = VecX::Zero(b.size());
+    return 0;
+  }
+  const int m = max_iterations;
+  std::vector<VecX> v(static_cast<std::size_t>(m + 1)), z(static_cast<std::size_t>(m));
+  Eigen::MatrixXd h = Eigen::MatrixXd::Zero(m + 1, m);
+  VecX cs = VecX::Zero(m), sn = VecX::Zero(m), g = VecX::Zero(m + 1);
+  g(0) = beta;
+  v[0] = b / beta;
+  for (int j = 0; j < m; ++j) {
+    const auto uj = static_cast<std::size_t>(j);
+    z[uj] = precondition(v[uj]);
+    VecX w = a * z[uj];
+    for (int i = 0; i <= j; ++i) {
+      h(i, j) = w.dot(v[static_cast<std::size_t>(i)]);
+      w -= h(i, j) * v[static_cast<std::size_t>(i)];
+    }
+    const double w_norm = w.norm();
+    h(j + 1, j) = w_norm;
+    if (!std::isfinite(w_norm)) return -1;
+    for (int i = 0; i < j; ++i) {
+      const double t = cs(i) * h(i, j) + sn(i) * h(i + 1, j);
+      h(i + 1, j) = -sn(i) * h(i, j) + cs(i) * h(i + 1, j);
+      h(i, j) = t;
+    }
+    const double r = std::hypot(h(j, j), h(j + 1, j));
+    if (!(r > 0.0)) return -1;
+    cs(j) = h(j, j) / r;
+    sn(j) = h(j + 1, j) / r;
+    h(j, j) = r;
+    h(j + 1, j) = 0.0;
+    g(j + 1) = -sn(j) * g(j);
+    g(j) = cs(j) * g(j);
+    const bool done = std::abs(g(j + 1)) <= tolerance * beta;
+    if (done || j + 1 == m) {
+      if (!done && !keep_partial) return -1;
+      const VecX y =
+          h.topLeftCorner(j + 1, j + 1).triangularView<Eigen::Upper>().solve(g.head(j + 1));
+      x = VecX::Zero(b.size());
+      for (int i = 0; i <= j; ++i) x += y(i) * z[static_cast<std::size_t>(i)];
+      return done ? j + 1 : -1;
+    }
+    if (!(w_norm > 0.0)) return -1; // breakdown short of the tolerance
+    v[uj + 1] = w / w_norm;
+  }
+  return -1;
+}
+
+/// Where entry k of a compressed column-major matrix has its transpose: index of (j, i) for
+/// the entry (i, j), or empty when the pattern is not structurally symmetric (or a column's
+/// indices are not sorted).
+inline std::vector<Eigen::Index> transpose_map(const SparseMatrix& a) {
+  const auto* outer = a.outerIndexPtr();
+  const auto* inner = a.innerIndexPtr();
+  for (Eigen::Index j = 0; j < a.outerSize(); ++j)
+    if (!std::is_sorted(inner + outer[j], inner + outer[j + 1])) return {};
+  std::vector<Eigen::Index> map(static_cast<std::size_t>(a.nonZeros()));
+  for (Eigen::Index j = 0; j < a.outerSize(); ++j) {
+    for (auto k = outer[j]; k < outer[j + 1]; ++k) {
+      const auto i = inner[k];
+      const auto* first = inner + outer[i];
+      const auto* last = inner + outer[i + 1];
+      const auto* hit = std::lower_bound(first, last, static_cast<int>(j));
+      if (hit == last || *hit != j) return {};
+      map[static_cast<std::size_t>(k)] = hit - inner;
+    }
+  }
+  return map;
+}
+
+/// The symbolic analysis of `a` by `factorization` when its pattern is not `analysed`'s (then
+/// it is), and the numeric factorization, timed and counted in `stats`; whether it succeeded.
+template <class Factorization>
+bool analyse_and_factorize(Factorization& factorization, std::uint64_t& analysed,
+                           const SparseMatrix& a, std::uint64_t signature,
+                           LinearSolverStats& stats) {
+  if (signature != analysed) {
+    const ScopedTimer timer(stats.analysis_seconds);
+    ++stats.analyses;
+    factorization.analyzePattern(a);
+    analysed = signature;
+  }
+  const ScopedTimer timer(stats.factorization_seconds);
+  ++stats.factorizations;
+  factorization.factorize(a);
+  return factorization.info() == Eigen::Success;
+}
+
+} // namespace entangle::solver::detail
