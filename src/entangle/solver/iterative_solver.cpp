@@ -1,6 +1,7 @@
 #include "entangle/solver/iterative_solver.hpp"
 
 #include <Eigen/CholmodSupport>
+#include <Eigen/IterativeLinearSolvers>
 #include <Eigen/UmfPackSupport>
 #include <spdlog/spdlog.h>
 
@@ -42,7 +43,7 @@ public:
       --fallback_for_;
       return use_fallback();
     }
-    {
+    if (settings_.first_level == IterativeSettings::FirstLevel::strong_part) {
       const ScopedTimer timer(krylov_seconds_);
       const std::uint64_t signature = detail::pattern_signature(matrix_);
       if (signature != pattern_) {
@@ -106,6 +107,7 @@ public:
 
   std::string last_method() const override {
     if (mode_ == Mode::fallback) return fallback_->last_method();
+    if (settings_.first_level == IterativeSettings::FirstLevel::ilut) return "gmres+ilut";
     return strong_lu_ ? "gmres+strong-part-umfpack-lu" : "gmres+strong-part-cholmod";
   }
 
@@ -155,6 +157,14 @@ private:
   /// none). Each pattern is analysed once per strong pattern. (A shifted Cholesky instead of
   /// the LU made GMRES fail on the paper's material: docs/performance.md, "Scale".)
   bool factorize_strong_part() {
+    if (settings_.first_level == IterativeSettings::FirstLevel::ilut) {
+      const ScopedTimer timer(strong_stats_.factorization_seconds);
+      ++strong_stats_.factorizations;
+      ilut_.setFillfactor(settings_.ilut_fill);
+      ilut_.setDroptol(settings_.ilut_drop_tolerance);
+      ilut_.compute(matrix_);
+      return ilut_.info() == Eigen::Success;
+    }
     fill_strong_part();
     if (detail::analyse_and_factorize(cholesky_, cholesky_analysed_, strong_,
                                       strong_pattern_signature_, strong_stats_)) {
@@ -170,6 +180,7 @@ private:
   VecX strong_solve(const VecX& r) {
     const ScopedTimer timer(strong_stats_.solve_seconds);
     ++strong_stats_.solves;
+    if (settings_.first_level == IterativeSettings::FirstLevel::ilut) return ilut_.solve(r);
     return strong_lu_ ? VecX(lu_.solve(r)) : VecX(cholesky_.solve(r));
   }
 
@@ -257,6 +268,7 @@ private:
   Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> cholesky_; ///< of the strong part
   Eigen::UmfPackLU<SparseMatrix> lu_; ///< of the strong part, where cholesky_ fails
   bool strong_lu_ = false;            ///< the strong part's factorization is lu_
+  Eigen::IncompleteLUT<double, int> ilut_; ///< the first level with FirstLevel::ilut
   std::uint64_t cholesky_analysed_ = 0;
   std::uint64_t lu_analysed_ = 0;
   std::unique_ptr<LinearSolver> coarse_solver_;

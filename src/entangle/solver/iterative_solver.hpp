@@ -1,9 +1,8 @@
 #pragma once
 /// @file
-/// A Krylov solver for large systems: GMRES preconditioned by the factorization of the
-/// matrix's strong part (for fibres: the beams, each fibre chain a band), whose cost grows
-/// about linearly with the size, where a direct factorization of the whole coupled matrix
-/// grows faster (docs/performance.md, "Scale").
+/// A Krylov solver for large systems: GMRES preconditioned by an incomplete factorization and
+/// a coarse correction, whose cost grows more slowly with the size than a direct
+/// factorization of the whole contact-coupled matrix (docs/performance.md, "Scale").
 
 #include <memory>
 
@@ -16,19 +15,29 @@ struct IterativeSettings {
   int restart = 60;         ///< GMRES iterations between restarts
   int max_iterations = 300; ///< in all, before the matrix goes to the direct fallback
   double tolerance = 1e-9;  ///< relative residual, ||A x - b|| <= tol ||b||
+  /// The first level of the preconditioner: an incomplete LU of the whole matrix with
+  /// threshold dropping (Eigen's IncompleteLUT, Saad's ILUT), or the factorization of the
+  /// strong part (the entries inside the strong pattern).
+  enum class FirstLevel { ilut, strong_part };
+  FirstLevel first_level = FirstLevel::ilut;
+  int ilut_fill = 40;                ///< ILUT: entries kept per row, times the row's own
+  double ilut_drop_tolerance = 1e-7; ///< ILUT: entries below this times the row's norm dropped
 };
 
-/// Solves A x = b by restarted flexible GMRES, right-preconditioned by the factorization of
-/// the strong part of A: its entries inside `strong_pattern` (a pattern of the caller's: for
-/// fibres, the beam elements' couplings; what it leaves out, the contacts between fibres,
-/// GMRES takes), made symmetric, (P + P^T) / 2, where A's pattern is structurally symmetric;
-/// CHOLMOD supernodal Cholesky, or UMFPACK LU where that part is not positive definite
-/// (counted as `shifts` in the stats). The strong part's pattern is the same at every call as
-/// long as the strong pattern holds, so its symbolic
-/// analysis is done once. With a `coarse_basis` B (columns: coarse modes, e.g. each fibre's
-/// translations; zero columns: none) the preconditioner has two levels: after the strong
-/// part's solve z = P^-1 r, the correction z += B (B^T A B)^-1 B^T (r - A z), which takes the
-/// motions of whole fibres held together by contacts that P alone misses.
+/// Solves A x = b by restarted flexible GMRES, right-preconditioned in two levels. The first
+/// is, by default (FirstLevel::ilut), an incomplete LU factorization of A with threshold
+/// dropping (fill and drop tolerance of the settings; its cost grows more slowly with the
+/// matrix than the complete factorization's, whose fronts grow with the separators of the
+/// contact network); or (FirstLevel::strong_part) the factorization of the strong part of A:
+/// its entries inside `strong_pattern` (a pattern of the caller's: for fibres, the beam
+/// elements' couplings; what it leaves out, the contacts between fibres, GMRES takes), made
+/// symmetric, (P + P^T) / 2, where A's pattern is structurally symmetric, by CHOLMOD
+/// supernodal Cholesky, or UMFPACK LU where that part is not positive definite (counted as
+/// `shifts` in the stats); its pattern is the same at every call as long as the strong pattern
+/// holds, so its symbolic analysis is done once. With a `coarse_basis` B (columns: coarse
+/// modes, e.g. each fibre's translations; zero columns: none) the second level follows the
+/// first's solve z = M^-1 r: the correction z += B (B^T A B)^-1 B^T (r - A z), for the motions
+/// of whole fibres that the first level leaves.
 ///
 /// Where GMRES does not reach the tolerance in `max_iterations`, or the strong part cannot be
 /// factorized, the matrix is solved by `fallback` (factorized then), and so are the next 4

@@ -94,7 +94,7 @@ std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> 
 
 /// Free unknowns from which `loading.linear_solver: auto` takes the iterative solver
 /// (make_iterative_solver) rather than the direct one (docs/performance.md, "Scale").
-inline constexpr int kIterativeFromUnknowns = 500000;
+inline constexpr int kIterativeFromUnknowns = 100000;
 
 /// The linear solver that a case's `loading.linear_solver` means for a problem of `unknowns`
 /// free unknowns: `auto` is `iterative` from kIterativeFromUnknowns on, `symmetric_part`

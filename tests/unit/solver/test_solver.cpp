@@ -212,6 +212,12 @@ SparseMatrix coupled_chains(int chains, int length, double diagonal, double coup
   return a;
 }
 
+IterativeSettings strong_part_settings(int restart, int max_iterations, double tolerance) {
+  IterativeSettings s{restart, max_iterations, tolerance};
+  s.first_level = IterativeSettings::FirstLevel::strong_part;
+  return s;
+}
+
 // The iterative solver: GMRES around the factorization of the chains (the strong part) solves
 // a matrix coupled between chains to the tolerance, symmetric or not, without factorizing the
 // whole; where the couplings are too strong for the iterations allowed, the fallback solves
@@ -222,7 +228,8 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
   const int n = static_cast<int>(weak.rows());
   const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
   auto solver =
-      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), {20, 60, 1e-10});
+      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
+                                      strong_part_settings(20, 60, 1e-10));
   ASSERT_TRUE(solver->factorize(weak, true));
   EXPECT_EQ(solver->last_method(), "gmres+strong-part-cholmod");
   EXPECT_LT((weak * solver->solve(b) - b).norm(), 1e-10 * b.norm());
@@ -245,7 +252,8 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
   // smallest eigenvalue -0.094): the strong part's Cholesky fails, its LU preconditions.
   const SparseMatrix indefinite_chains = coupled_chains(8, 40, 1.9, 0.3, 0.0);
   auto shifted =
-      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), {60, 600, 1e-10});
+      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
+                            strong_part_settings(60, 600, 1e-10));
   // (shifts: the strong parts that went to the LU)
   ASSERT_TRUE(shifted->factorize(indefinite_chains, true));
   EXPECT_EQ(shifted->last_method(), "gmres+strong-part-umfpack-lu");
@@ -256,7 +264,8 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
 
   // Couplings as stiff as the chains, nearly singular chains: GMRES does not get there in 4
   // iterations; the fallback factorizes the matrix and solves it exactly.
-  auto tight = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), {2, 4, 1e-10});
+  auto tight = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
+                                     strong_part_settings(2, 4, 1e-10));
   const SparseMatrix strong_couplings = coupled_chains(8, 40, 2.0001, 5.0, 0.0);
   ASSERT_TRUE(tight->factorize(strong_couplings, true));
   EXPECT_EQ(tight->last_method(), "gmres+strong-part-cholmod");
@@ -271,7 +280,8 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
   EXPECT_LT((weak * tight->solve(b) - b).norm(), 1e-12 * b.norm());
   // Restored from its adaptive state, a fresh solver makes the same choice.
   auto restored =
-      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), {2, 4, 1e-10});
+      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
+                                     strong_part_settings(2, 4, 1e-10));
   restored->restore_adaptive_state(tight->adaptive_state());
   ASSERT_TRUE(restored->factorize(weak, true));
   EXPECT_EQ(restored->last_method(), "cholmod-supernodal");
@@ -288,6 +298,37 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
   EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns), "iterative");
   EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns - 1), "symmetric_part");
   EXPECT_EQ(resolve_linear_solver("direct", 10 * kIterativeFromUnknowns), "direct");
+}
+
+// The default first level, an incomplete LU of the whole matrix (threshold dropping), holds
+// the couplings between chains too: the coupled chains, symmetric or not, and stiffly coupled
+// ones that the strong part could not precondition, in a few GMRES iterations, with the
+// fibres' translations (here: each chain's unknowns) as the coarse level or without.
+TEST(IterativeSolver, IncompleteLuFirstLevelHoldsTheCouplings) {
+  SparseMatrix strong;
+  const SparseMatrix weak = coupled_chains(8, 40, 2.2, 0.3, 0.0, &strong);
+  const int n = static_cast<int>(weak.rows());
+  const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
+  SparseMatrix chains(n, 8); // a column per chain
+  std::vector<Eigen::Triplet<double>> t;
+  for (int k = 0; k < n; ++k) t.emplace_back(k, k / 40, 1.0);
+  chains.setFromTriplets(t.begin(), t.end());
+  for (const SparseMatrix* coarse : {static_cast<const SparseMatrix*>(&chains),
+                                     static_cast<const SparseMatrix*>(nullptr)}) {
+    auto solver = make_iterative_solver(strong, coarse ? *coarse : SparseMatrix(),
+                                        make_direct_solver(), IterativeSettings{20, 60, 1e-10});
+    for (const SparseMatrix& a : {weak, coupled_chains(8, 40, 2.2, 0.3, 0.1),
+                                  coupled_chains(8, 40, 2.0001, 5.0, 0.0)}) {
+      const LinearSolverStats before = solver->stats();
+      ASSERT_TRUE(solver->factorize(a, a.isApprox(SparseMatrix(a.transpose()))));
+      EXPECT_EQ(solver->last_method(), "gmres+ilut");
+      EXPECT_LT((a * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+      const LinearSolverStats after = solver->stats();
+      EXPECT_EQ(after.reuses - before.reuses, 1);
+      EXPECT_LE(after.krylov_iterations - before.krylov_iterations, 10);
+      EXPECT_EQ(after.krylov_failures, 0);
+    }
+  }
 }
 
 /// Independent hardening springs: r_i = k_i u_i + c u_i^3 - t f_i. Optionally refuses
