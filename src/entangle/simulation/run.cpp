@@ -482,8 +482,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                                      : solver::UnsymmetricMethod::symmetric_part);
   if (linear_choice == "reuse") linear = solver::make_reusing_solver(std::move(linear));
   if (linear_choice == "iterative")
-    linear = solver::make_iterative_solver(problem.beam_pattern(), problem.coarse_basis(),
-                                           std::move(linear));
+    linear = solver::make_iterative_solver(solver::SparseMatrix(), problem.coarse_basis(),
+                                           std::move(linear)); // the ILUT level: no pattern
   if (linear_choice != spec.loading.linear_solver)
     spdlog::info("linear solver: {} ({} free unknowns, loading.linear_solver: {})", linear_choice,
                  problem.size(), spec.loading.linear_solver);

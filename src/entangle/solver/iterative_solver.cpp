@@ -28,22 +28,23 @@ public:
     cholesky_.cholmod().print = 0; // a failed factorization is expected: the LU then
     lu_.umfpackControl()(UMFPACK_IRSTEP) = 0;
     strong_pattern_.makeCompressed();
-    if (coarse_basis_.cols() > 0 && coarse_basis_.rows() != strong_pattern_.rows())
-      throw std::invalid_argument("iterative solver: the coarse basis does not fit the pattern");
     coarse_basis_.makeCompressed();
     coarse_basis_t_ = coarse_basis_.transpose();
   }
 
   bool factorize(const SparseMatrix& a, bool symmetric) override {
-    if (a.rows() != strong_pattern_.rows() || a.cols() != strong_pattern_.cols())
+    const bool strong_level = settings_.first_level == IterativeSettings::FirstLevel::strong_part;
+    if (strong_level && (a.rows() != strong_pattern_.rows() || a.cols() != strong_pattern_.cols()))
       throw std::invalid_argument("iterative solver: the matrix does not fit the strong pattern");
+    if (coarse_basis_.cols() > 0 && coarse_basis_.rows() != a.rows())
+      throw std::invalid_argument("iterative solver: the matrix does not fit the coarse basis");
     matrix_ = a;
     symmetric_ = symmetric;
     if (fallback_for_ > 0) {
       --fallback_for_;
       return use_fallback();
     }
-    if (settings_.first_level == IterativeSettings::FirstLevel::strong_part) {
+    if (strong_level) {
       const ScopedTimer timer(krylov_seconds_);
       const std::uint64_t signature = detail::pattern_signature(matrix_);
       if (signature != pattern_) {
@@ -266,8 +267,8 @@ private:
   SparseMatrix coarse_basis_t_; ///< B^T
   std::unique_ptr<LinearSolver> fallback_;
   Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> cholesky_; ///< of the strong part
-  Eigen::UmfPackLU<SparseMatrix> lu_; ///< of the strong part, where cholesky_ fails
-  bool strong_lu_ = false;            ///< the strong part's factorization is lu_
+  Eigen::UmfPackLU<SparseMatrix> lu_;      ///< of the strong part, where cholesky_ fails
+  bool strong_lu_ = false;                 ///< the strong part's factorization is lu_
   Eigen::IncompleteLUT<double, int> ilut_; ///< the first level with FirstLevel::ilut
   std::uint64_t cholesky_analysed_ = 0;
   std::uint64_t lu_analysed_ = 0;

@@ -28,7 +28,8 @@ struct IterativeSettings {
 /// is, by default (FirstLevel::ilut), an incomplete LU factorization of A with threshold
 /// dropping (fill and drop tolerance of the settings; its cost grows more slowly with the
 /// matrix than the complete factorization's, whose fronts grow with the separators of the
-/// contact network); or (FirstLevel::strong_part) the factorization of the strong part of A:
+/// contact network; `strong_pattern` is not used then and may be empty); or
+/// (FirstLevel::strong_part) the factorization of the strong part of A:
 /// its entries inside `strong_pattern` (a pattern of the caller's: for fibres, the beam
 /// elements' couplings; what it leaves out, the contacts between fibres, GMRES takes), made
 /// symmetric, (P + P^T) / 2, where A's pattern is structurally symmetric, by CHOLMOD
@@ -42,7 +43,9 @@ struct IterativeSettings {
 /// Where GMRES does not reach the tolerance in `max_iterations`, or the strong part cannot be
 /// factorized, the matrix is solved by `fallback` (factorized then), and so are the next 4
 /// matrices, 8 after a second such event in a row, and so on up to 256: the choice depends on
-/// iteration counts only, so it is the same on every run. Exact to the tolerance.
+/// iteration counts only, so it is the same on every run. Exact to the tolerance. A matrix
+/// that does not fit the strong pattern (strong_part) or the coarse basis is a programming
+/// error: std::invalid_argument.
 std::unique_ptr<LinearSolver> make_iterative_solver(SparseMatrix strong_pattern,
                                                     SparseMatrix coarse_basis,
                                                     std::unique_ptr<LinearSolver> fallback,

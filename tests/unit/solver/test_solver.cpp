@@ -227,8 +227,7 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
   const SparseMatrix weak = coupled_chains(8, 40, 2.2, 0.3, 0.0, &strong);
   const int n = static_cast<int>(weak.rows());
   const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
-  auto solver =
-      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
+  auto solver = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
                                       strong_part_settings(20, 60, 1e-10));
   ASSERT_TRUE(solver->factorize(weak, true));
   EXPECT_EQ(solver->last_method(), "gmres+strong-part-cholmod");
@@ -251,9 +250,8 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
   // Chains with an indefinite strong part (diagonal 1.9 < 2; the whole is indefinite too, its
   // smallest eigenvalue -0.094): the strong part's Cholesky fails, its LU preconditions.
   const SparseMatrix indefinite_chains = coupled_chains(8, 40, 1.9, 0.3, 0.0);
-  auto shifted =
-      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
-                            strong_part_settings(60, 600, 1e-10));
+  auto shifted = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
+                                       strong_part_settings(60, 600, 1e-10));
   // (shifts: the strong parts that went to the LU)
   ASSERT_TRUE(shifted->factorize(indefinite_chains, true));
   EXPECT_EQ(shifted->last_method(), "gmres+strong-part-umfpack-lu");
@@ -279,9 +277,8 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
   EXPECT_EQ(tight->last_method(), "cholmod-supernodal");
   EXPECT_LT((weak * tight->solve(b) - b).norm(), 1e-12 * b.norm());
   // Restored from its adaptive state, a fresh solver makes the same choice.
-  auto restored =
-      make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
-                                     strong_part_settings(2, 4, 1e-10));
+  auto restored = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(),
+                                        strong_part_settings(2, 4, 1e-10));
   restored->restore_adaptive_state(tight->adaptive_state());
   ASSERT_TRUE(restored->factorize(weak, true));
   EXPECT_EQ(restored->last_method(), "cholmod-supernodal");
@@ -294,6 +291,13 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
 
   // A matrix that does not fit the strong pattern is a programming error.
   EXPECT_THROW(solver->factorize(tridiagonal(10, 2.5), true), std::invalid_argument);
+  // The ILUT level needs no pattern, but the coarse basis must fit.
+  SparseMatrix basis(n, 1);
+  basis.insert(0, 0) = 1.0;
+  auto ilut = make_iterative_solver(SparseMatrix(), basis, make_direct_solver());
+  ASSERT_TRUE(ilut->factorize(weak, true));
+  EXPECT_LT((weak * ilut->solve(b) - b).norm(), 1e-9 * b.norm());
+  EXPECT_THROW(ilut->factorize(tridiagonal(10, 2.5), true), std::invalid_argument);
   // `auto`: the iterative solver for large problems only.
   EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns), "iterative");
   EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns - 1), "symmetric_part");
@@ -313,12 +317,12 @@ TEST(IterativeSolver, IncompleteLuFirstLevelHoldsTheCouplings) {
   std::vector<Eigen::Triplet<double>> t;
   for (int k = 0; k < n; ++k) t.emplace_back(k, k / 40, 1.0);
   chains.setFromTriplets(t.begin(), t.end());
-  for (const SparseMatrix* coarse : {static_cast<const SparseMatrix*>(&chains),
-                                     static_cast<const SparseMatrix*>(nullptr)}) {
+  for (const SparseMatrix* coarse :
+       {static_cast<const SparseMatrix*>(&chains), static_cast<const SparseMatrix*>(nullptr)}) {
     auto solver = make_iterative_solver(strong, coarse ? *coarse : SparseMatrix(),
                                         make_direct_solver(), IterativeSettings{20, 60, 1e-10});
-    for (const SparseMatrix& a : {weak, coupled_chains(8, 40, 2.2, 0.3, 0.1),
-                                  coupled_chains(8, 40, 2.0001, 5.0, 0.0)}) {
+    for (const SparseMatrix& a :
+         {weak, coupled_chains(8, 40, 2.2, 0.3, 0.1), coupled_chains(8, 40, 2.0001, 5.0, 0.0)}) {
       const LinearSolverStats before = solver->stats();
       ASSERT_TRUE(solver->factorize(a, a.isApprox(SparseMatrix(a.transpose()))));
       EXPECT_EQ(solver->last_method(), "gmres+ilut");

@@ -68,7 +68,7 @@ inline CompressionRun compress(const sample::Sample& sample, const beam::Materia
   std::unique_ptr<solver::LinearSolver> linear =
       solver::make_direct_solver(solver::UnsymmetricMethod::symmetric_part);
   if (linear_solver == "iterative")
-    linear = solver::make_iterative_solver(problem.beam_pattern(), problem.coarse_basis(),
+    linear = solver::make_iterative_solver(solver::SparseMatrix(), problem.coarse_basis(),
                                            std::move(linear));
   VecX u = problem.initial_unknowns();
   CompressionRun run;
