@@ -68,7 +68,8 @@ public:
     int total = 0;
     bool converged = false;
     {
-      const double solves_before = strong_stats_.solve_seconds;
+      // The preconditioner's solves count as solve time (stats()), not here.
+      const double solves_before = preconditioner_solve_seconds();
       const Stopwatch clock;
       VecX r = b;
       for (;;) {
@@ -89,7 +90,7 @@ public:
         total += taken >= 0 ? taken : cycle;
         r = b - matrix_ * x; // the true residual, not GMRES's estimate
       }
-      krylov_seconds_ += clock.seconds() - (strong_stats_.solve_seconds - solves_before);
+      krylov_seconds_ += clock.seconds() - (preconditioner_solve_seconds() - solves_before);
     }
     krylov_iterations_ += total;
     spdlog::debug("      gmres: {} iterations, {}", total,
@@ -99,7 +100,7 @@ public:
       backoff_ = kBackoff;
       return x;
     }
-    // The strong part is too far from the matrix: the direct solver, now and for a while.
+    // The preconditioner is too far from the matrix: the direct solver, now and for a while.
     ++failures_;
     back_off();
     if (!use_fallback()) return VecX::Constant(b.size(), std::numeric_limits<double>::quiet_NaN());
@@ -204,6 +205,10 @@ private:
       coarse_.makeCompressed();
     }
     return coarse_solver_->factorize(coarse_, symmetric_);
+  }
+
+  double preconditioner_solve_seconds() const {
+    return strong_stats_.solve_seconds + coarse_solver_->stats().solve_seconds;
   }
 
   bool use_fallback() {

@@ -319,8 +319,13 @@ TEST(IterativeSolver, IncompleteLuFirstLevelHoldsTheCouplings) {
   chains.setFromTriplets(t.begin(), t.end());
   for (const SparseMatrix* coarse :
        {static_cast<const SparseMatrix*>(&chains), static_cast<const SparseMatrix*>(nullptr)}) {
+    // A coarse ILUT (at most 5 times a row's own entries, drop 1e-4): incomplete on these matrices,
+    // so GMRES has work to do (with the default fill the factorization would be complete).
+    IterativeSettings settings{20, 60, 1e-10};
+    settings.ilut_fill = 5;
+    settings.ilut_drop_tolerance = 1e-4;
     auto solver = make_iterative_solver(strong, coarse ? *coarse : SparseMatrix(),
-                                        make_direct_solver(), IterativeSettings{20, 60, 1e-10});
+                                        make_direct_solver(), settings);
     for (const SparseMatrix& a :
          {weak, coupled_chains(8, 40, 2.2, 0.3, 0.1), coupled_chains(8, 40, 2.0001, 5.0, 0.0)}) {
       const LinearSolverStats before = solver->stats();
@@ -329,7 +334,8 @@ TEST(IterativeSolver, IncompleteLuFirstLevelHoldsTheCouplings) {
       EXPECT_LT((a * solver->solve(b) - b).norm(), 1e-10 * b.norm());
       const LinearSolverStats after = solver->stats();
       EXPECT_EQ(after.reuses - before.reuses, 1);
-      EXPECT_LE(after.krylov_iterations - before.krylov_iterations, 10);
+      EXPECT_GT(after.krylov_iterations - before.krylov_iterations, 1);
+      EXPECT_LE(after.krylov_iterations - before.krylov_iterations, 12); // measured: 8 to 10
       EXPECT_EQ(after.krylov_failures, 0);
     }
   }
