@@ -8,6 +8,7 @@
 #include <cmath>
 #include <cstdio>
 #include <numbers>
+#include <random>
 
 #include "support/compression_run.hpp"
 
@@ -114,6 +115,62 @@ TEST(Compression, RandomSampleTiesVirialAndLoad) {
   EXPECT_GT(run.rows.back().active_contacts, 0);
 }
 
+// The assembled tangent of the periodic problem (beams, ties across the box, contact elements
+// on periodic images with friction, the stabilization) is the derivative of its residual: the
+// random sample compressed by 40%, then a next increment begun and evaluated away from
+// equilibrium, its tangent against central differences of the residual along random
+// directions (the kernels' own tests check each kernel; this checks how they are put together).
+TEST(Compression, AssembledTangentMatchesFiniteDifferences) {
+  int checked = 0;
+  const auto run = compress(
+      small_sample(), beam::Material{1e4, 0.3}, 0.4, 40, 0.2, 1e-3, true, false, "symmetric_part",
+      [&](model::FibreProblem& problem, const VecX& u) {
+        const double t = problem.load_factor();
+        const double t_new = t + 0.02;
+        problem.begin_increment(u, t, nullptr, t_new);
+        std::mt19937 rng(7);
+        std::normal_distribution<double> normal(0.0, 1.0);
+        auto random_vector = [&] {
+          VecX v(u.size());
+          for (int i = 0; i < v.size(); ++i) v(i) = normal(rng);
+          return VecX(v / v.cwiseAbs().maxCoeff());
+        };
+        // Off equilibrium, by a hundredth of the radius at most, so that contacts slide.
+        const VecX x = u + 1.5e-4 * random_vector();
+        const solver::Evaluation ev = problem.evaluate(x, t_new, {true, nullptr});
+        ASSERT_NE(ev.tangent, nullptr);
+        const solver::SparseMatrix tangent = *ev.tangent;
+        ASSERT_GT(problem.contact()->contacts().size(), 10u);
+        std::printf("[ tangent ] %zu contact elements\n", problem.contact()->contacts().size());
+        // Random directions, and random translations of the fibres as wholes: those leave
+        // the beams unstrained but where fibres are joined, so that the contacts' and the
+        // stabilization's parts of the tangent are not lost under the beams' stiffness.
+        const solver::SparseMatrix translations = problem.coarse_basis();
+        for (int trial = 0; trial < 4; ++trial) {
+          VecX v = random_vector();
+          if (trial >= 2) {
+            VecX a(translations.cols());
+            for (int i = 0; i < a.size(); ++i) a(i) = normal(rng);
+            v = translations * a;
+            v /= v.cwiseAbs().maxCoeff();
+          }
+          const double h = 1e-6;
+          const VecX plus = problem.evaluate(x + h * v, t_new, {}).residual;
+          const VecX minus = problem.evaluate(x - h * v, t_new, {}).residual;
+          const VecX fd = (plus - minus) / (2.0 * h);
+          const VecX kv = tangent * v;
+          EXPECT_LT((fd - kv).norm(), 1e-6 * kv.norm()) << "direction " << trial;
+          std::printf("[ tangent ] direction %d: |fd - K v| / |K v| = %.2e\n", trial,
+                      (fd - kv).norm() / kv.norm());
+          ++checked;
+        }
+      });
+  ASSERT_FALSE(run.rows.empty());
+  EXPECT_GT(run.rows.back().active_contacts, 0);
+  EXPECT_GT(run.rows.back().friction, 0.0);
+  EXPECT_EQ(checked, 4);
+}
+
 // The same sample and seed give the same history, bit for bit, on one thread or two.
 TEST(Compression, SameHistoryWhateverTheThreads) {
   const sample::Sample s = small_sample();
@@ -159,8 +216,9 @@ TEST(Compression, IterativeSolverGivesTheDirectHistory) {
 
 // The work of the load (trapezoid rule on the load against the height) against stored
 // energy plus friction and stabilization dissipation, within 1%, on a random sample
-// compressed by 60% in 60 increments (measured: 0.9990, 382 increments, 32 cut-backs, the
-// stabilization 0.8% of the work; 0.9956 with the LU solver). Before the contacts percolate
+// compressed by 60% in 60 increments (measured: 1.0055, 307 increments, 39 cut-backs, the
+// stabilization 0.7% of the work; before the contact elements were built at the predicted
+// state: 0.9990, 382 increments, 32 cut-backs, 0.8%). Before the contacts percolate
 // the load is almost all viscous and the sums are tiny (at 30% the same sample balances within 3%,
 // the trapezoid rule's first step, from a load of 0 to the viscous one, weighing in).
 TEST(Compression, RandomSampleWorkBalance) {
@@ -181,8 +239,9 @@ TEST(Compression, RandomSampleWorkBalance) {
 // increments. At every converged increment the lateral box forces vanish to the lateral
 // tolerance (1e-5 of the axial one), the ties hold in the box of the current lateral lengths,
 // the virial equals L_k dW/dL_k on every axis (so about 0 laterally), and the work of the load
-// balances the stored and dissipated energy as the confined sample's does at 30% (within 3%,
-// the trapezoid rule's first step weighing in; measured: free 1.032, confined 1.029).
+// balances the stored and dissipated energy as the confined sample's does at 30% (within 4%,
+// the trapezoid rule's first step weighing in; measured: free 1.020; 1.032 before the contact
+// elements were built at the predicted state).
 void expect_free_lateral_sides(double strain, int increments, double balance) {
   const auto run =
       compress(small_sample(), beam::Material{1e4, 0.3}, strain, increments, 0.2, 1e-3, true, true);
@@ -217,9 +276,9 @@ TEST(Compression, FreeLateralSidesCarryNoLateralLoad) {
   expect_free_lateral_sides(0.3, 30, 0.04);
 }
 
-// Not yet: at 60% (60 increments) the free sample cuts back 18 times (444 increments, 33 s in
-// the release build) and balances within 2.4% (0.976), against 0.1% confined
-// (RandomSampleWorkBalance).
+// Not yet: at 60% (60 increments) the free sample cuts back 18 times (323 increments, 94 s in
+// the developer build) and balances within 7.6% (0.924; 0.976 before the contact elements
+// were built at the predicted state), against 0.6% confined (RandomSampleWorkBalance).
 TEST(Compression, DISABLED_FreeLateralSidesWorkBalanceAt60) {
   expect_free_lateral_sides(0.6, 60, 1e-2);
 }

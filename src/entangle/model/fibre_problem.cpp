@@ -157,7 +157,7 @@ std::optional<geometry::PeriodicBox> FibreProblem::box(double t) const {
   return box_;
 }
 
-void FibreProblem::begin_increment(const VecX& u, double t) {
+void FibreProblem::begin_increment(const VecX& u, double t, const VecX* predicted, double t_new) {
   // Every attempt starts from the committed lateral lengths, at the last increment's rate.
   t_start_ = t;
   box_start_ = committed_box_;
@@ -170,7 +170,10 @@ void FibreProblem::begin_increment(const VecX& u, double t) {
   if (!contact_) return;
   {
     const ScopedTimer timer(timings_.detection);
-    contact_->rebuild(model_, increment_start_, box(t));
+    if (predicted)
+      contact_->rebuild(model_, full_state(*predicted, t_new), box(t_new));
+    else
+      contact_->rebuild(model_, increment_start_, box(t));
   }
   build_assembler();
 }

@@ -167,11 +167,15 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     step = std::min(step, 1.0 - t);
     const double t_new = (1.0 - t - step < 1e-12) ? 1.0 : t + step;
     VecX secant;
+    VecX predicted;
     // Not from the start state: it need not be in equilibrium (a contact set up with a small
     // penetration), and the first increment then holds a jump that must not be extrapolated.
     const bool use_secant = t_previous > start && cutbacks_here == 0;
-    if (use_secant) secant = (u_committed - u_previous) * ((t_new - t) / (t - t_previous));
-    problem.begin_increment(u_committed, t);
+    if (use_secant) {
+      secant = (u_committed - u_previous) * ((t_new - t) / (t - t_previous));
+      predicted = u_committed + secant;
+    }
+    problem.begin_increment(u_committed, t, use_secant ? &predicted : nullptr, t_new);
     NewtonOutcome outcome = newton_increment(problem, u, t, t_new, use_secant ? &secant : nullptr,
                                              now, linear_solver, method);
     // How hard the step was: the first solve's iterations (the repeats re-balance the same

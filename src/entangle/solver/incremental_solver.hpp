@@ -40,8 +40,12 @@ public:
   virtual int size() const = 0;
   virtual Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) = 0;
   /// Called before every attempt of an increment, from the last converged state (u, t): the
-  /// place to rebuild what depends on the configuration, such as contact elements.
-  virtual void begin_increment(const VecX& /*u*/, double /*t*/) {}
+  /// place to rebuild what depends on the configuration, such as contact elements. When the
+  /// driver extrapolates the path (its secant predictor), `predicted` is where that puts the
+  /// free unknowns at the increment's end `t_new` (null otherwise): configuration-dependent
+  /// parts may be built there, closer to where the increment will converge.
+  virtual void begin_increment(const VecX& /*u*/, double /*t*/, const VecX* /*predicted*/,
+                               double /*t_new*/) {}
   /// What the problem makes of a converged increment.
   enum class Verdict {
     accept, ///< commit it

@@ -487,7 +487,7 @@ TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
 class JumpingProblem final : public IncrementalProblem {
 public:
   int size() const override { return 1; }
-  void begin_increment(const VecX&, double) override { d_ = -d_; }
+  void begin_increment(const VecX&, double, const VecX*, double) override { d_ = -d_; }
   Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
     Evaluation ev;
     const double x = u(0) - t - d_;

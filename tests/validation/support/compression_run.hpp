@@ -3,6 +3,7 @@
 // the library's API, with the measures of every converged increment.
 #include <algorithm>
 #include <cmath>
+#include <functional>
 #include <limits>
 #include <memory>
 #include <numbers>
@@ -39,11 +40,13 @@ struct CompressionRun {
 /// the stabilization factor `stabilization` (in E I / H0^4, as the case key); the lateral
 /// sides held, or free with `lateral_free`; `linear_solver` as the case key
 /// loading.linear_solver ("symmetric_part", the default for these sizes, or "iterative"). The
-/// external work counts the lateral box forces'.
-inline CompressionRun compress(const sample::Sample& sample, const beam::Material& material,
-                               double strain, int increments, double mu, double stabilization,
-                               bool contact = true, bool lateral_free = false,
-                               const std::string& linear_solver = "symmetric_part") {
+/// external work counts the lateral box forces'. `at_end`, if given, is handed the problem
+/// and the free unknowns of the last converged increment.
+inline CompressionRun
+compress(const sample::Sample& sample, const beam::Material& material, double strain,
+         int increments, double mu, double stabilization, bool contact = true,
+         bool lateral_free = false, const std::string& linear_solver = "symmetric_part",
+         const std::function<void(model::FibreProblem&, const VecX&)>& at_end = {}) {
   const model::FibreModel model(sample::fibre_geometries(sample), material,
                                 sample::fibre_links(sample));
   model::Periodicity periodicity = sample::periodic_conditions(sample, model, 2, strain);
@@ -117,6 +120,7 @@ inline CompressionRun compress(const sample::Sample& sample, const beam::Materia
         run.rows.push_back(row);
       });
   run.state = problem.state();
+  if (at_end) at_end(problem, u);
   run.lateral_updates = problem.lateral_updates();
   run.linear = linear->stats();
   return run;
