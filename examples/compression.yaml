@@ -7,10 +7,10 @@
 #        by the `radius` array); history.csv for the load and contacts per increment.
 # Stop:  Ctrl-C or SIGTERM (a checkpoint of the last converged increment is written);
 #        go on with  entangle run examples/compression.yaml --restart out/compression
-# The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run takes about
-# 20 minutes: measured on one core with another run on the second, 50% strain in 9 minutes,
-# 70% in 12, 90% in 23 (970 increments, work balance 1.028, stabilization 1.0% of the work;
-# docs/performance.md, "Session 11").
+# The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run takes half
+# an hour: measured on one core (as the study's sample crimp90_seed1, with other work on the
+# machine), 46% strain in 4 minutes, 72% in 23, 90% in 29 (1938 increments, work balance
+# 0.9995, stabilization 1.3% of the work; docs/performance.md, "Whole runs").
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
   box: [1, 1, 1]

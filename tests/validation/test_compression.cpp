@@ -171,6 +171,32 @@ TEST(Compression, AssembledTangentMatchesFiniteDifferences) {
   EXPECT_EQ(checked, 4);
 }
 
+// Elements built at the predicted end of each increment (contact.predict_elements): the same
+// checks as above hold (ties, virial, a growing load), and the load follows the one of
+// elements built at the committed state (measured at 30%: 83 increments
+// against 77, the load 2.8% lower, the work balance 1.022 against 1.020).
+TEST(Compression, PredictedElementsGiveTheSameLoadPath) {
+  const auto committed = compress(small_sample(), beam::Material{1e4, 0.3}, 0.3, 30, 0.2, 1e-3);
+  const auto predicted = compress(small_sample(), beam::Material{1e4, 0.3}, 0.3, 30, 0.2, 1e-3,
+                                  true, false, "symmetric_part", {}, true);
+  ASSERT_FALSE(predicted.rows.empty());
+  ASSERT_NEAR(predicted.rows.back().t, 1.0, 1e-12);
+  EXPECT_EQ(predicted.tie_violations, 0);
+  for (const auto& row : predicted.rows)
+    EXPECT_NEAR(row.virial.z(), row.height * row.box_force.z(),
+                1e-6 * std::abs(row.height * row.box_force.z()) + 1e-12)
+        << "t " << row.t;
+  const auto& a = committed.rows.back();
+  const auto& b = predicted.rows.back();
+  std::printf("[ predicted ] %zu increments against %zu, load %.5e against %.5e, balance %.5f "
+              "against %.5f\n",
+              predicted.rows.size(), committed.rows.size(), b.force, a.force,
+              (b.elastic + b.friction + b.stabilization) / b.work,
+              (a.elastic + a.friction + a.stabilization) / a.work);
+  EXPECT_GT(b.force, predicted.rows[predicted.rows.size() / 3].force);
+  EXPECT_NEAR(b.force / a.force, 1.0, 0.05);
+}
+
 // The same sample and seed give the same history, bit for bit, on one thread or two.
 TEST(Compression, SameHistoryWhateverTheThreads) {
   const sample::Sample s = small_sample();
@@ -216,9 +242,9 @@ TEST(Compression, IterativeSolverGivesTheDirectHistory) {
 
 // The work of the load (trapezoid rule on the load against the height) against stored
 // energy plus friction and stabilization dissipation, within 1%, on a random sample
-// compressed by 60% in 60 increments (measured: 1.0055, 307 increments, 39 cut-backs, the
-// stabilization 0.7% of the work; before the contact elements were built at the predicted
-// state: 0.9990, 382 increments, 32 cut-backs, 0.8%). Before the contacts percolate
+// compressed by 60% in 60 increments (measured: 0.9962, 358 increments, 28 cut-backs, the
+// stabilization 1.5% of the work; 0.9990, 382, 32 and 0.8% before the contact changes of
+// session 9). Before the contacts percolate
 // the load is almost all viscous and the sums are tiny (at 30% the same sample balances within 3%,
 // the trapezoid rule's first step, from a load of 0 to the viscous one, weighing in).
 TEST(Compression, RandomSampleWorkBalance) {
@@ -239,9 +265,8 @@ TEST(Compression, RandomSampleWorkBalance) {
 // increments. At every converged increment the lateral box forces vanish to the lateral
 // tolerance (1e-5 of the axial one), the ties hold in the box of the current lateral lengths,
 // the virial equals L_k dW/dL_k on every axis (so about 0 laterally), and the work of the load
-// balances the stored and dissipated energy as the confined sample's does at 30% (within 4%,
-// the trapezoid rule's first step weighing in; measured: free 1.020; 1.032 before the contact
-// elements were built at the predicted state).
+// balances the stored and dissipated energy as the confined sample's does at 30% (within 3%,
+// the trapezoid rule's first step weighing in; measured: free 1.032, confined 1.029).
 void expect_free_lateral_sides(double strain, int increments, double balance) {
   const auto run =
       compress(small_sample(), beam::Material{1e4, 0.3}, strain, increments, 0.2, 1e-3, true, true);
@@ -276,9 +301,9 @@ TEST(Compression, FreeLateralSidesCarryNoLateralLoad) {
   expect_free_lateral_sides(0.3, 30, 0.04);
 }
 
-// Not yet: at 60% (60 increments) the free sample cuts back 18 times (323 increments, 94 s in
-// the developer build) and balances within 7.6% (0.924; 0.976 before the contact elements
-// were built at the predicted state), against 0.6% confined (RandomSampleWorkBalance).
+// Not yet: at 60% (60 increments) the free sample cuts back 18 times (444 increments, 33 s in
+// the release build) and balances within 2.4% (0.976), against 0.1% confined
+// (RandomSampleWorkBalance).
 TEST(Compression, DISABLED_FreeLateralSidesWorkBalanceAt60) {
   expect_free_lateral_sides(0.6, 60, 1e-2);
 }

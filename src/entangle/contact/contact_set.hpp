@@ -28,6 +28,10 @@ struct ContactParameters {
   /// solved again (ContactSet::largest_slide, FibreProblem::adapt), while each rebuild
   /// shortens the slide. 0: never.
   double follow_slip = 0.1;
+  /// Each increment's elements built at the state the solver predicts for its end (its secant
+  /// predictor, where it has one) rather than at the committed state: contacts that slide
+  /// with the load then slide little past their elements (FibreProblem::begin_increment).
+  bool predict_elements = false;
   DetectionSettings detection;
 };
 

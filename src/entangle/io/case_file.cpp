@@ -247,9 +247,9 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
 
 void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
   node.expect_keys({"enabled", "friction", "max_penetration", "penalty", "regularization",
-                    "reversible_slip", "adapt_penalty", "follow_slip", "proximity", "point_spacing",
-                    "min_points", "self_exclusion", "parallel_angle_deg", "crossing_angle_deg",
-                    "closest_tolerance"});
+                    "reversible_slip", "adapt_penalty", "follow_slip", "predict_elements",
+                    "proximity", "point_spacing", "min_points", "self_exclusion",
+                    "parallel_angle_deg", "crossing_angle_deg", "closest_tolerance"});
   c.enabled = node.get_bool("enabled", true);
   c.friction = node.get_double("friction", c.friction, Range::non_negative());
   c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
@@ -258,6 +258,7 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
   c.reversible_slip = node.get_double("reversible_slip", c.reversible_slip, Range::positive());
   c.adapt_penalty = node.get_bool("adapt_penalty", c.adapt_penalty);
   c.follow_slip = node.get_double("follow_slip", c.follow_slip, Range::non_negative());
+  c.predict_elements = node.get_bool("predict_elements", c.predict_elements);
   auto& d = c.detection;
   d.proximity = node.get_double("proximity", d.proximity, Range::positive());
   d.point_spacing = node.get_double("point_spacing", d.point_spacing, Range::positive());
@@ -300,9 +301,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   s.growth = node.get_double("growth", s.growth, Range::closed(1.0, 10.0));
   s.steady_increments = static_cast<int>(
       node.get_int("steady_increments", s.steady_increments, Range::closed(0, 1000000)));
-  s.linear_solver =
-      node.get_choice("linear_solver", s.linear_solver,
-                      {"auto", "symmetric_part", "direct", "reuse", "iterative"});
+  s.linear_solver = node.get_choice("linear_solver", s.linear_solver,
+                                    {"auto", "symmetric_part", "direct", "reuse", "iterative"});
 }
 
 void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has_increments) {
@@ -540,6 +540,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["reversible_slip"] = number(c.reversible_slip);
     n["adapt_penalty"] = c.adapt_penalty;
     n["follow_slip"] = number(c.follow_slip);
+    n["predict_elements"] = c.predict_elements;
     n["proximity"] = number(c.detection.proximity);
     n["point_spacing"] = number(c.detection.point_spacing);
     n["min_points"] = c.detection.min_points;

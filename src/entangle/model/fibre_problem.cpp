@@ -170,7 +170,7 @@ void FibreProblem::begin_increment(const VecX& u, double t, const VecX* predicte
   if (!contact_) return;
   {
     const ScopedTimer timer(timings_.detection);
-    if (predicted)
+    if (predicted && contact_->parameters().predict_elements)
       contact_->rebuild(model_, full_state(*predicted, t_new), box(t_new));
     else
       contact_->rebuild(model_, increment_start_, box(t));

@@ -73,10 +73,11 @@ public:
   solver::Evaluation evaluate(const VecX& u, double t,
                               const solver::EvaluationRequest& request) override;
   void commit(const VecX& u, double t) override;
-  /// Contact elements built again for the attempt: at the predicted end state where the driver
-  /// gives one (sliding contacts then slide little past their elements, and the increment
-  /// needs no rebuild after it converged), else at the committed state; friction histories,
-  /// penalties and normals from the committed elements, slips measured from (u, t) as ever.
+  /// Contact elements built again for the attempt: at the committed state, or with
+  /// contact.predict_elements at the predicted end state where the driver gives one (sliding
+  /// contacts then slide little past their elements, and the increment needs no rebuild after
+  /// it converged); friction histories, penalties and normals from the committed elements,
+  /// slips measured from (u, t) as ever.
   void begin_increment(const VecX& u, double t, const VecX* predicted, double t_new) override;
   /// Adaptive penalty (redo); elements built again where the fibres slid past them by more
   /// than contact.follow_slip (redo), as long as each rebuild leaves a slide shorter than

@@ -275,6 +275,19 @@ TEST(CaseFile, OverridesApply) {
   EXPECT_EQ(spec.boundary[1].condition.node, 6);
 }
 
+TEST(CaseFile, ContactElementsAtThePredictedStateIsAnOption) {
+  EXPECT_FALSE(parse(kSmallCase).contact.predict_elements);
+  const CaseSpec spec = parse(kSmallCase, {"contact.predict_elements=true"});
+  EXPECT_TRUE(spec.contact.enabled);
+  EXPECT_TRUE(spec.contact.predict_elements);
+  // The resolved case records it, and reads back the same.
+  const YAML::Node resolved = to_yaml(spec);
+  ASSERT_TRUE(resolved["contact"]["predict_elements"]);
+  EXPECT_TRUE(resolved["contact"]["predict_elements"].as<bool>());
+  EXPECT_EQ(error_of(kSmallCase + "contact: {predict_elements: sometimes}\n"),
+            "case.yaml:11: contact.predict_elements: expected true or false, got 'sometimes'");
+}
+
 // ---- Errors: one line `case.yaml:LINE: key.path: message` ---------------------------------
 
 TEST(CaseFileErrors, MissingFibres) {

@@ -41,12 +41,14 @@ struct CompressionRun {
 /// sides held, or free with `lateral_free`; `linear_solver` as the case key
 /// loading.linear_solver ("symmetric_part", the default for these sizes, or "iterative"). The
 /// external work counts the lateral box forces'. `at_end`, if given, is handed the problem
-/// and the free unknowns of the last converged increment.
+/// and the free unknowns of the last converged increment; `predict_elements` is the case key
+/// contact.predict_elements.
 inline CompressionRun
 compress(const sample::Sample& sample, const beam::Material& material, double strain,
          int increments, double mu, double stabilization, bool contact = true,
          bool lateral_free = false, const std::string& linear_solver = "symmetric_part",
-         const std::function<void(model::FibreProblem&, const VecX&)>& at_end = {}) {
+         const std::function<void(model::FibreProblem&, const VecX&)>& at_end = {},
+         bool predict_elements = false) {
   const model::FibreModel model(sample::fibre_geometries(sample), material,
                                 sample::fibre_links(sample));
   model::Periodicity periodicity = sample::periodic_conditions(sample, model, 2, strain);
@@ -58,6 +60,7 @@ compress(const sample::Sample& sample, const beam::Material& material, double st
   // Elements rebuilt after sliding (ContactParameters::follow_slip) multiply the run time of
   // a random sample by about 20 here: off in these checks of the load's bookkeeping.
   parameters.follow_slip = 0.0;
+  parameters.predict_elements = predict_elements;
   model::FibreProblem problem(model, boundary, parameters);
   double r = std::numeric_limits<double>::infinity(); // the thinnest, as the run does
   for (const auto& f : model.fibres()) r = std::min(r, f.radius);
