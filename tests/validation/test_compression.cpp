@@ -301,8 +301,8 @@ TEST(Compression, FreeLateralSidesCarryNoLateralLoad) {
   expect_free_lateral_sides(0.3, 30, 0.04);
 }
 
-// Not yet: at 60% (60 increments) the free sample cuts back 18 times (444 increments, 33 s in
-// the release build) and balances within 2.4% (0.976), against 0.1% confined
+// Not yet: at 60% (60 increments) the free sample cuts back 21 times (497 increments, about
+// 150 s in the developer build) and balances within 1.1% (0.989), against 0.4% confined
 // (RandomSampleWorkBalance).
 TEST(Compression, DISABLED_FreeLateralSidesWorkBalanceAt60) {
   expect_free_lateral_sides(0.6, 60, 1e-2);
