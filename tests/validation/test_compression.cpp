@@ -135,7 +135,7 @@ TEST(Compression, AssembledTangentMatchesFiniteDifferences) {
           for (int i = 0; i < v.size(); ++i) v(i) = normal(rng);
           return VecX(v / v.cwiseAbs().maxCoeff());
         };
-        // Off equilibrium, by a hundredth of the radius at most, so that contacts slide.
+        // Off equilibrium, by a hundredth of the radius at most.
         const VecX x = u + 1.5e-4 * random_vector();
         const solver::Evaluation ev = problem.evaluate(x, t_new, {true, nullptr});
         ASSERT_NE(ev.tangent, nullptr);
@@ -143,8 +143,11 @@ TEST(Compression, AssembledTangentMatchesFiniteDifferences) {
         ASSERT_GT(problem.contact()->contacts().size(), 10u);
         std::printf("[ tangent ] %zu contact elements\n", problem.contact()->contacts().size());
         // Random directions, and random translations of the fibres as wholes: those leave
-        // the beams unstrained but where fibres are joined, so that the contacts' and the
-        // stabilization's parts of the tangent are not lost under the beams' stiffness.
+        // the beams unstrained but where fibres are joined, so that the contacts' part of the
+        // tangent is not lost under the beams' stiffness (a 1% error put into the contact
+        // tangent gave 8e-4 to 6e-3 here). The stabilization's part is too small at this
+        // step to be seen (doubled, the errors stayed under 2.2e-7): this test does not check
+        // it.
         const solver::SparseMatrix translations = problem.coarse_basis();
         for (int trial = 0; trial < 4; ++trial) {
           VecX v = random_vector();
