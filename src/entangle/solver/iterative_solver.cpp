@@ -13,6 +13,7 @@
 #include <vector>
 
 #include "entangle/core/timer.hpp"
+#include "entangle/solver/allocator.hpp"
 #include "entangle/solver/krylov.hpp"
 
 namespace entangle::solver {
@@ -303,6 +304,7 @@ std::unique_ptr<LinearSolver> make_iterative_solver(SparseMatrix strong_pattern,
                                                     SparseMatrix coarse_basis,
                                                     std::unique_ptr<LinearSolver> fallback,
                                                     IterativeSettings settings) {
+  keep_freed_memory_for_reuse();
   return std::make_unique<IterativeSolver>(std::move(strong_pattern), std::move(coarse_basis),
                                            std::move(fallback), settings);
 }

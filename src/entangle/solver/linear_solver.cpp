@@ -10,6 +10,7 @@
 #include <vector>
 
 #include "entangle/core/timer.hpp"
+#include "entangle/solver/allocator.hpp"
 #include "entangle/solver/krylov.hpp"
 
 namespace entangle::solver {
@@ -21,6 +22,10 @@ public:
   explicit DirectSolver(UnsymmetricMethod unsymmetric) : unsymmetric_(unsymmetric) {
     // Quiet: a non-positive-definite matrix is an expected event handled by the fallback.
     cholesky_.cholmod().print = 0;
+    // No iterative refinement of the LU's solves: Newton's next iteration corrects what is
+    // left of round-off, and UMFPACK's refinement (a residual with A and a solve per step, up
+    // to 2) took about four fifths of the solve time (docs/performance.md, "Session 12").
+    lu_.umfpackControl()(UMFPACK_IRSTEP) = 0;
   }
 
   bool factorize(const SparseMatrix& a, bool symmetric) override {
@@ -310,6 +315,7 @@ private:
 } // namespace
 
 std::unique_ptr<LinearSolver> make_direct_solver(UnsymmetricMethod unsymmetric) {
+  keep_freed_memory_for_reuse();
   return std::make_unique<DirectSolver>(unsymmetric);
 }
 
