@@ -7,6 +7,11 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev
   libsuitesparse-dev libmetis-dev
+  # ATLAS's BLAS (Debian's build for any x86-64, no choice of kernels at run time, so the
+  # same round-off on every machine): the alternatives system puts it behind libblas.so.3 in
+  # place of the reference BLAS; the factorizations at high strain take 36% less time
+  # (docs/performance.md, "Session 12"). Every run records its BLAS in metadata.json.
+  libatlas3-base
   libyaml-cpp-dev
   libcli11-dev
   libspdlog-dev libfmt-dev

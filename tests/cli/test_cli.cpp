@@ -390,6 +390,10 @@ TEST_F(CliTest, ValidRunWritesItsFiles) {
     EXPECT_TRUE(meta.contains(key)) << key;
   EXPECT_EQ(meta.value("version", ""), entangle::version());
   EXPECT_TRUE(meta["git_commit"].is_string());
+  // The BLAS the factorizations ran on: a library file of this process.
+  const std::string blas = meta.value("blas", "");
+  EXPECT_NE(blas.find("blas"), std::string::npos) << blas;
+  EXPECT_TRUE(fs::is_regular_file(blas)) << blas;
   EXPECT_NE(meta.value("command_line", "").find("run case.yaml -o out --threads 1"),
             std::string::npos)
       << meta.value("command_line", "");
@@ -779,8 +783,10 @@ std::string listing(const fs::path& dir) {
   std::vector<std::string> entries;
   for (const auto& e : fs::recursive_directory_iterator(dir)) {
     std::string line = fs::relative(e.path(), dir).string();
-    if (e.is_regular_file())
-      line += " " + std::to_string(std::hash<std::string>{}(read_file(e.path())));
+    if (e.is_regular_file()) {
+      line += ' ';
+      line += std::to_string(std::hash<std::string>{}(read_file(e.path())));
+    }
     entries.push_back(line);
   }
   std::sort(entries.begin(), entries.end());

@@ -10,11 +10,21 @@ namespace entangle::beam {
 
 namespace {
 
-using Mat36 = Eigen::Matrix<double, 3, 6>;
 using Mat6 = Eigen::Matrix<double, 6, 6>;
-using Mat6x18 = Eigen::Matrix<double, 6, 18>;
-using Row18 = Eigen::Matrix<double, 1, 18>;
 using Vec6 = Eigen::Matrix<double, 6, 1>;
+using Mat5 = Eigen::Matrix<double, 5, 5>;
+// The element's strains depend on the nodal unknowns only through five vectors, its *section
+// coordinates* y = (M1, M2, D0, D1, D2): the directors at the Gauss point M1 = (g1a + g1b) / 2,
+// M2 = (g2a + g2b) / 2 and the derivatives along the axis D0 = (x0b - x0a) / l,
+// D1 = (g1b - g1a) / l, D2 = (g2b - g2a) / l. The base at the section point (xi1, xi2) is
+// g_1 = M1, g_2 = M2, g_3 = D0 + xi1 D1 + xi2 D2. The kernel works on those 15 numbers (the
+// mean centroid does not enter: a translation) and maps back to the 18 unknowns at the end.
+constexpr int kY = 15;
+using MatY = Eigen::Matrix<double, 6, kY>;
+using RowY = Eigen::Matrix<double, 1, kY>;
+using VecY = Eigen::Matrix<double, kY, 1>;
+using StiffnessY = Eigen::Matrix<double, kY, kY>;
+enum : int { kM1 = 0, kM2 = 3, kD0 = 6, kD1 = 9, kD2 = 12 };
 
 constexpr int kMaxSectionPoints = 64;
 // Voigt order of the strain: the two section directions 0, 1, then the axis 2, then the
@@ -41,14 +51,40 @@ Mat6 voigt_elasticity(const Eigen::Matrix3d& ginv, double lambda, double mu) {
   return d;
 }
 
-/// Convected base vectors (columns) of the placement: g_i = sum_A C(i, A) v_A.
-Eigen::Matrix3d base_vectors(const Mat36& coeff, const ElementVector& q) {
-  Eigen::Matrix3d g = Eigen::Matrix3d::Zero();
-  for (int a = 0; a < 6; ++a) {
-    const Eigen::Vector3d v = q.segment<3>(3 * a);
-    for (int i = 0; i < 3; ++i) g.col(i) += coeff(i, a) * v;
-  }
+/// The section coordinates of an element state q = (x0a, g1a, g2a, x0b, g1b, g2b).
+VecY section_coordinates(const ElementVector& q, double length) {
+  VecY y;
+  y.segment<3>(kM1) = 0.5 * (q.segment<3>(3) + q.segment<3>(12));
+  y.segment<3>(kM2) = 0.5 * (q.segment<3>(6) + q.segment<3>(15));
+  y.segment<3>(kD0) = (q.segment<3>(9) - q.segment<3>(0)) / length;
+  y.segment<3>(kD1) = (q.segment<3>(12) - q.segment<3>(3)) / length;
+  y.segment<3>(kD2) = (q.segment<3>(15) - q.segment<3>(6)) / length;
+  return y;
+}
+
+/// Convected base vectors (columns) at the section point (xi1, xi2).
+Eigen::Matrix3d base_vectors(const VecY& y, double xi1, double xi2) {
+  Eigen::Matrix3d g;
+  g.col(0) = y.segment<3>(kM1);
+  g.col(1) = y.segment<3>(kM2);
+  g.col(2) = y.segment<3>(kD0) + xi1 * y.segment<3>(kD1) + xi2 * y.segment<3>(kD2);
   return g;
+}
+
+/// How each of the six nodal vectors enters the section coordinates: at most two of them,
+/// (section vector, factor) pairs; the second has factor 0 where there is one.
+struct Entry {
+  int y;
+  double factor;
+};
+std::array<std::array<Entry, 2>, 6> nodal_map(double length) {
+  const double d = 1.0 / length;
+  return {{{{{kD0, -d}, {kD0, 0.0}}},
+           {{{kM1, 0.5}, {kD1, -d}}},
+           {{{kM2, 0.5}, {kD2, -d}}},
+           {{{kD0, d}, {kD0, 0.0}}},
+           {{{kM1, 0.5}, {kD1, d}}},
+           {{{kM2, 0.5}, {kD2, d}}}}};
 }
 
 } // namespace
@@ -63,39 +99,25 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
   const double lambda = material.lame_lambda();
   const double mu = material.shear_modulus();
   const double young = material.young_modulus;
-
   // One Gauss point at the middle of the element (reduced integration along the axis).
-  const double shape_a = 0.5;
-  const double shape_b = 0.5;
-  const double dshape_a = -1.0 / length;
-  const double dshape_b = 1.0 / length;
+  const VecY y_ref = section_coordinates(reference, length);
+  const VecY y_cur = section_coordinates(current, length);
 
-  std::array<Mat36, kMaxSectionPoints> coeff;
   std::array<Vec6, kMaxSectionPoints> strain;
   std::array<double, kMaxSectionPoints> weight;
   std::array<Eigen::Matrix3d, kMaxSectionPoints> ginv;
   std::array<Eigen::Matrix3d, kMaxSectionPoints> base;
+  std::array<double, kMaxSectionPoints> xi1;
+  std::array<double, kMaxSectionPoints> xi2;
 
   double weight_sum = 0.0;
   double axial_mean = 0.0;
   for (int p = 0; p < n_points; ++p) {
-    const double xi1 = radius * rule[p].xi1;
-    const double xi2 = radius * rule[p].xi2;
-    Mat36& c = coeff[p];
-    c.setZero();
-    c(0, 1) = shape_a;
-    c(0, 4) = shape_b;
-    c(1, 2) = shape_a;
-    c(1, 5) = shape_b;
-    c(2, 0) = dshape_a;
-    c(2, 1) = xi1 * dshape_a;
-    c(2, 2) = xi2 * dshape_a;
-    c(2, 3) = dshape_b;
-    c(2, 4) = xi1 * dshape_b;
-    c(2, 5) = xi2 * dshape_b;
-    const Eigen::Matrix3d big_g = base_vectors(c, reference);
+    xi1[p] = radius * rule[p].xi1;
+    xi2[p] = radius * rule[p].xi2;
+    const Eigen::Matrix3d big_g = base_vectors(y_ref, xi1[p], xi2[p]);
     const Eigen::Matrix3d metric_ref = big_g.transpose() * big_g;
-    base[p] = base_vectors(c, current);
+    base[p] = base_vectors(y_cur, xi1[p], xi2[p]);
     const Eigen::Matrix3d metric = base[p].transpose() * base[p];
     const Eigen::Matrix3d green = 0.5 * (metric - metric_ref);
     for (int a = 0; a < 6; ++a) {
@@ -111,11 +133,11 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
   axial_mean /= weight_sum;
 
   ElementOutput out;
-  std::array<Mat6x18, kMaxSectionPoints> bmat;
+  std::array<MatY, kMaxSectionPoints> bmat;
   std::array<Vec6, kMaxSectionPoints> stress;
   std::array<Mat6, kMaxSectionPoints> elasticity;
   std::array<double, kMaxSectionPoints> fluct_modulus;
-  Row18 bmat_axial_mean = Row18::Zero();
+  RowY bmat_axial_mean = RowY::Zero();
   double stress_axial_mean = 0.0;
   double fluct_stress_mean = 0.0;
 
@@ -133,20 +155,27 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
     stress[p] = s;
     stress_axial_mean += weight[p] * s(kAxial);
     fluct_stress_mean += weight[p] * fluct_modulus[p] * fluct;
-    // B: derivative of the engineering strains with respect to the 18 unknowns.
-    const Mat36& c = coeff[p];
-    const Eigen::Matrix3d& g = base[p];
-    Mat6x18& b = bmat[p];
-    for (int a = 0; a < 6; ++a) {
-      const int i = kVoigtPairs[a][0];
-      const int j = kVoigtPairs[a][1];
-      for (int node_vec = 0; node_vec < 6; ++node_vec) {
-        const Eigen::Vector3d row =
-            (i == j) ? Eigen::Vector3d(c(i, node_vec) * g.col(i))
-                     : Eigen::Vector3d(c(i, node_vec) * g.col(j) + c(j, node_vec) * g.col(i));
-        b.block<1, 3>(a, 3 * node_vec) = row.transpose();
-      }
-    }
+    // B: derivative of the engineering strains with respect to the section coordinates.
+    const Eigen::Vector3d g1 = base[p].col(0);
+    const Eigen::Vector3d g2 = base[p].col(1);
+    const Eigen::Vector3d g3 = base[p].col(2);
+    MatY& b = bmat[p];
+    b.setZero();
+    b.block<1, 3>(0, kM1) = g1.transpose();
+    b.block<1, 3>(1, kM2) = g2.transpose();
+    b.block<1, 3>(2, kD0) = g3.transpose();
+    b.block<1, 3>(2, kD1) = xi1[p] * g3.transpose();
+    b.block<1, 3>(2, kD2) = xi2[p] * g3.transpose();
+    b.block<1, 3>(3, kM2) = g3.transpose();
+    b.block<1, 3>(3, kD0) = g2.transpose();
+    b.block<1, 3>(3, kD1) = xi1[p] * g2.transpose();
+    b.block<1, 3>(3, kD2) = xi2[p] * g2.transpose();
+    b.block<1, 3>(4, kM1) = g3.transpose();
+    b.block<1, 3>(4, kD0) = g1.transpose();
+    b.block<1, 3>(4, kD1) = xi1[p] * g1.transpose();
+    b.block<1, 3>(4, kD2) = xi2[p] * g1.transpose();
+    b.block<1, 3>(5, kM1) = g2.transpose();
+    b.block<1, 3>(5, kM2) = g1.transpose();
     bmat_axial_mean += weight[p] * b.row(kAxial);
   }
   if (need == Need::energy) return out;
@@ -154,28 +183,69 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
   stress_axial_mean /= weight_sum;
   fluct_stress_mean /= weight_sum;
 
-  Mat6 geometric = Mat6::Zero();
+  // The material tangent is sum_p w_p (B^_p^T D_p B^_p + f_p b_p^T b_p): stacked as the rows
+  // R (7 per point: B^_p, then b_p) and their products with the point's moduli DR, it is the
+  // single product R^T DR.
+  using Stack =
+      Eigen::Matrix<double, Eigen::Dynamic, kY, Eigen::ColMajor, 7 * kMaxSectionPoints, kY>;
+  Stack rows;
+  Stack scaled_rows;
+  if (need == Need::tangent) {
+    rows.resize(7 * n_points, kY);
+    scaled_rows.resize(7 * n_points, kY);
+  }
+  VecY force_y = VecY::Zero();
+  Mat5 geometric = Mat5::Zero();
   for (int p = 0; p < n_points; ++p) {
     const double fluct = strain[p](kAxial) - axial_mean;
     // Effective stress conjugate to the strain at this point (derivation in docs/theory.md).
     Vec6 s_eff = stress[p];
     s_eff(kAxial) = stress_axial_mean + fluct_modulus[p] * fluct - fluct_stress_mean;
-    out.force.noalias() += weight[p] * bmat[p].transpose() * s_eff;
+    force_y.noalias() += weight[p] * bmat[p].transpose() * s_eff;
     if (need != Need::tangent) continue;
-    Mat6x18 b_hat = bmat[p];
+    auto b_hat = rows.middleRows<6>(7 * p);
+    b_hat = bmat[p];
     b_hat.row(kAxial) = bmat_axial_mean;
-    const Row18 b_fluct = bmat[p].row(kAxial) - bmat_axial_mean;
-    out.stiffness.noalias() += weight[p] * (b_hat.transpose() * (elasticity[p] * b_hat));
-    out.stiffness.noalias() += (weight[p] * fluct_modulus[p]) * (b_fluct.transpose() * b_fluct);
-    Eigen::Matrix3d t;
-    t << s_eff(0), s_eff(5), s_eff(4), s_eff(5), s_eff(1), s_eff(3), s_eff(4), s_eff(3), s_eff(2);
-    geometric.noalias() += weight[p] * (coeff[p].transpose() * t * coeff[p]);
+    rows.row(7 * p + 6) = bmat[p].row(kAxial) - bmat_axial_mean;
+    scaled_rows.middleRows<6>(7 * p).noalias() = (weight[p] * elasticity[p]).lazyProduct(b_hat);
+    scaled_rows.row(7 * p + 6) = (weight[p] * fluct_modulus[p]) * rows.row(7 * p + 6);
+    // Geometric part: the stress times the second derivative of the strains, sum over the
+    // base pairs (i, j) of S^ij dg_i . dg_j, with g_3's weights (1, xi1, xi2) on D0, D1, D2.
+    const std::array<double, 3> along{1.0, xi1[p], xi2[p]};
+    const double w = weight[p];
+    geometric(0, 0) += w * s_eff(0);
+    geometric(1, 1) += w * s_eff(1);
+    geometric(0, 1) += w * s_eff(5);
+    geometric(1, 0) += w * s_eff(5);
+    for (int m = 0; m < 3; ++m) {
+      geometric(0, 2 + m) += w * s_eff(4) * along[m];
+      geometric(2 + m, 0) += w * s_eff(4) * along[m];
+      geometric(1, 2 + m) += w * s_eff(3) * along[m];
+      geometric(2 + m, 1) += w * s_eff(3) * along[m];
+      for (int n = 0; n < 3; ++n) geometric(2 + m, 2 + n) += w * s_eff(2) * along[m] * along[n];
+    }
   }
-  if (need == Need::tangent) {
-    for (int a = 0; a < 6; ++a)
-      for (int b = 0; b < 6; ++b)
-        out.stiffness.block<3, 3>(3 * a, 3 * b).diagonal().array() += geometric(a, b);
-  }
+
+  // Back to the nodal unknowns: q-vector A enters y through nodal_map(A).
+  const auto map = nodal_map(length);
+  for (int a = 0; a < 6; ++a)
+    for (const Entry& e : map[a])
+      if (e.factor != 0.0) out.force.segment<3>(3 * a) += e.factor * force_y.segment<3>(e.y);
+  if (need != Need::tangent) return out;
+
+  StiffnessY k_y;
+  k_y.noalias() = rows.transpose() * scaled_rows;
+  for (int a = 0; a < 5; ++a)
+    for (int b = 0; b < 5; ++b) k_y.block<3, 3>(3 * a, 3 * b).diagonal().array() += geometric(a, b);
+  for (int a = 0; a < 6; ++a)
+    for (int b = 0; b < 6; ++b) {
+      Eigen::Matrix3d block = Eigen::Matrix3d::Zero();
+      for (const Entry& ea : map[a])
+        for (const Entry& eb : map[b])
+          if (ea.factor != 0.0 && eb.factor != 0.0)
+            block.noalias() += (ea.factor * eb.factor) * k_y.block<3, 3>(ea.y, eb.y);
+      out.stiffness.block<3, 3>(3 * a, 3 * b) = block;
+    }
   return out;
 }
 

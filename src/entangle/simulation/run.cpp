@@ -26,6 +26,7 @@
 #include "entangle/sample/sample.hpp"
 #include "entangle/simulation/restart.hpp"
 #include "entangle/solver/iterative_solver.hpp"
+#include "entangle/solver/runtime.hpp"
 
 namespace entangle::simulation {
 
@@ -631,6 +632,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   meta["program"] = "entangle";
   meta["version"] = version();
   meta["git_commit"] = git_commit();
+  meta["blas"] = solver::blas_library();
   meta["command_line"] = options.command_line;
   meta["case_file"] = spec.file;
   meta["threads"] = options.threads;

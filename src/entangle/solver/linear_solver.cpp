@@ -10,7 +10,7 @@
 #include <vector>
 
 #include "entangle/core/timer.hpp"
-#include "entangle/solver/allocator.hpp"
+#include "entangle/solver/runtime.hpp"
 #include "entangle/solver/krylov.hpp"
 
 namespace entangle::solver {

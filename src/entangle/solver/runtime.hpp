@@ -1,6 +1,9 @@
 #pragma once
 /// @file
-/// How the process's allocator treats the factorizations' large, short-lived blocks.
+/// What the factorizations depend on in the process: the allocator's treatment of their
+/// large, short-lived blocks, and the BLAS library they run on.
+
+#include <string>
 
 namespace entangle::solver {
 
@@ -13,5 +16,12 @@ namespace entangle::solver {
 /// Results are unchanged: only where the memory comes from. Called once by the solver
 /// factories; calling it again does nothing.
 void keep_freed_memory_for_reuse();
+
+/// The file of the BLAS library that the factorizations call (`dgemm_` resolved in the
+/// process, its real path: Debian's alternatives choose it, e.g.
+/// /usr/lib/x86_64-linux-gnu/atlas/libblas.so.3.10.3), recorded in every run's metadata.json
+/// because the round-off of the factorizations, and so the path of a compression through its
+/// instabilities, depends on it; "unknown" where it cannot be found.
+std::string blas_library();
 
 } // namespace entangle::solver
