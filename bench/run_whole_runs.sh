@@ -4,7 +4,7 @@
 # all cores, then a summary per run (wall time, increments, Newton iterations, cut-backs,
 # strain, work balance, stabilization share, the time split of metadata.json with the shares
 # of the time, peak memory) in bench/results/whole_runs.json.
-# Run it on an otherwise idle machine. STRAIN=0.9 for the whole test (hours).
+# Run it on an otherwise idle machine. STRAIN=0.9 for the whole test (about 10 minutes a run).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
