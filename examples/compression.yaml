@@ -7,10 +7,10 @@
 #        by the `radius` array); history.csv for the load and contacts per increment.
 # Stop:  Ctrl-C or SIGTERM (a checkpoint of the last converged increment is written);
 #        go on with  entangle run examples/compression.yaml --restart out/compression
-# The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run takes half
-# an hour: measured on one core (as the study's sample crimp90_seed1, with other work on the
-# machine), 46% strain in 4 minutes, 72% in 23, 90% in 29 (1938 increments, work balance
-# 0.9995, stabilization 1.3% of the work; docs/performance.md, "Whole runs").
+# The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run takes about
+# ten minutes on one core: measured in session 12 (other work on the second core at times),
+# 30% strain in 36 s, 50% in 3 minutes, 70% in 8, 90% in 10.4 (1719 increments, work balance
+# 0.9948, stabilization 1.2% of the work; docs/performance.md, "Session 12").
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
   box: [1, 1, 1]
