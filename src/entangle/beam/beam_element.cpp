@@ -183,18 +183,8 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
   stress_axial_mean /= weight_sum;
   fluct_stress_mean /= weight_sum;
 
-  // The material tangent is sum_p w_p (B^_p^T D_p B^_p + f_p b_p^T b_p): stacked as the rows
-  // R (7 per point: B^_p, then b_p) and their products with the point's moduli DR, it is the
-  // single product R^T DR.
-  using Stack =
-      Eigen::Matrix<double, Eigen::Dynamic, kY, Eigen::ColMajor, 7 * kMaxSectionPoints, kY>;
-  Stack rows;
-  Stack scaled_rows;
-  if (need == Need::tangent) {
-    rows.resize(7 * n_points, kY);
-    scaled_rows.resize(7 * n_points, kY);
-  }
   VecY force_y = VecY::Zero();
+  StiffnessY k_y = StiffnessY::Zero();
   Mat5 geometric = Mat5::Zero();
   for (int p = 0; p < n_points; ++p) {
     const double fluct = strain[p](kAxial) - axial_mean;
@@ -203,15 +193,39 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
     s_eff(kAxial) = stress_axial_mean + fluct_modulus[p] * fluct - fluct_stress_mean;
     force_y.noalias() += weight[p] * bmat[p].transpose() * s_eff;
     if (need != Need::tangent) continue;
-    auto b_hat = rows.middleRows<6>(7 * p);
-    b_hat = bmat[p];
-    b_hat.row(kAxial) = bmat_axial_mean;
-    rows.row(7 * p + 6) = bmat[p].row(kAxial) - bmat_axial_mean;
-    scaled_rows.middleRows<6>(7 * p).noalias() = (weight[p] * elasticity[p]).lazyProduct(b_hat);
-    scaled_rows.row(7 * p + 6) = (weight[p] * fluct_modulus[p]) * rows.row(7 * p + 6);
+    // Material part, sum_p w_p (B^_p^T D_p B^_p + f_p b_p^T b_p), with B's zeros skipped:
+    // B^ is B with its axial row replaced by the section mean m of that row (D blocks only),
+    // b = B's axial row - m. By rows of B^: 0 = (g1 | 0 | 0), 1 = (0 | g2 | 0),
+    // 2 = (0 | 0 | m), 3 = (0 | g3 | along (x) g2), 4 = (g3 | 0 | along (x) g1),
+    // 5 = (g2 | g1 | 0), in the blocks (M1 | M2 | D0 D1 D2), along = (1, xi1, xi2).
+    const Eigen::Vector3d& g1 = base[p].col(0);
+    const Eigen::Vector3d& g2 = base[p].col(1);
+    const Eigen::Vector3d& g3 = base[p].col(2);
+    const std::array<double, 3> along{1.0, xi1[p], xi2[p]};
+    const Mat6 wd = weight[p] * elasticity[p];
+    MatY dr; // D B^
+    dr.middleCols<3>(kM1).noalias() =
+        wd.col(0) * g1.transpose() + wd.col(4) * g3.transpose() + wd.col(5) * g2.transpose();
+    dr.middleCols<3>(kM2).noalias() =
+        wd.col(1) * g2.transpose() + wd.col(3) * g3.transpose() + wd.col(5) * g1.transpose();
+    const Eigen::Matrix<double, 6, 3> shear_d =
+        wd.col(3) * g2.transpose() + wd.col(4) * g1.transpose();
+    for (int k = 0; k < 3; ++k)
+      dr.middleCols<3>(kD0 + 3 * k).noalias() =
+          wd.col(2) * bmat_axial_mean.segment<3>(kD0 + 3 * k) + along[k] * shear_d;
+    k_y.middleRows<3>(kM1).noalias() += g1 * dr.row(0) + g3 * dr.row(4) + g2 * dr.row(5);
+    k_y.middleRows<3>(kM2).noalias() += g2 * dr.row(1) + g3 * dr.row(3) + g1 * dr.row(5);
+    const Eigen::Matrix<double, 3, kY> shear_k = g2 * dr.row(3) + g1 * dr.row(4);
+    Eigen::Matrix<double, 9, 1> fluct_row;
+    for (int k = 0; k < 3; ++k) {
+      const Eigen::Vector3d mean_k = bmat_axial_mean.segment<3>(kD0 + 3 * k).transpose();
+      k_y.middleRows<3>(kD0 + 3 * k).noalias() += mean_k * dr.row(2) + along[k] * shear_k;
+      fluct_row.segment<3>(3 * k) = along[k] * g3 - mean_k;
+    }
+    k_y.bottomRightCorner<9, 9>().noalias() +=
+        (weight[p] * fluct_modulus[p]) * (fluct_row * fluct_row.transpose());
     // Geometric part: the stress times the second derivative of the strains, sum over the
     // base pairs (i, j) of S^ij dg_i . dg_j, with g_3's weights (1, xi1, xi2) on D0, D1, D2.
-    const std::array<double, 3> along{1.0, xi1[p], xi2[p]};
     const double w = weight[p];
     geometric(0, 0) += w * s_eff(0);
     geometric(1, 1) += w * s_eff(1);
@@ -233,8 +247,6 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
       if (e.factor != 0.0) out.force.segment<3>(3 * a) += e.factor * force_y.segment<3>(e.y);
   if (need != Need::tangent) return out;
 
-  StiffnessY k_y;
-  k_y.noalias() = rows.transpose() * scaled_rows;
   for (int a = 0; a < 5; ++a)
     for (int b = 0; b < 5; ++b) k_y.block<3, 3>(3 * a, 3 * b).diagonal().array() += geometric(a, b);
   for (int a = 0; a < 6; ++a)
