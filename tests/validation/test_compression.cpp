@@ -245,9 +245,11 @@ TEST(Compression, IterativeSolverGivesTheDirectHistory) {
 
 // The work of the load (trapezoid rule on the load against the height) against stored
 // energy plus friction and stabilization dissipation, within 1%, on a random sample
-// compressed by 60% in 60 increments (measured: 0.9962, 358 increments, 28 cut-backs, the
-// stabilization 1.5% of the work; 0.9990, 382, 32 and 0.8% before the contact changes of
-// session 9). Before the contacts percolate
+// compressed by 60% in 60 increments (measured in session 12: 1.0053, 462 increments, 81
+// cut-backs, the stabilization 0.9% of the work; the path through the instabilities follows the
+// round-off: 0.9960, 356, 35 with the beam kernel one commit earlier, and 0.9825 with the
+// kernel before that and ATLAS's BLAS, a path on which the line search came in at 86% of the
+// load; session 11: 0.9962, 358, 28 and 1.5%). Before the contacts percolate
 // the load is almost all viscous and the sums are tiny (at 30% the same sample balances within 3%,
 // the trapezoid rule's first step, from a load of 0 to the viscous one, weighing in).
 TEST(Compression, RandomSampleWorkBalance) {
