@@ -683,7 +683,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                                    {"reuses", l.reuses},
                                    {"krylov_iterations", l.krylov_iterations},
                                    {"krylov_failures", l.krylov_failures},
-                                   {"diagonal_shifts", l.shifts}};
+                                   {"diagonal_shifts", l.shifts},
+                                   {"preconditioner_reuses", l.preconditioner_reuses}};
     meta["peak_memory_mib"] = peak_memory_mib();
   }
   meta["fibres"] = model.fibres().size();
