@@ -683,8 +683,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                                    {"reuses", l.reuses},
                                    {"krylov_iterations", l.krylov_iterations},
                                    {"krylov_failures", l.krylov_failures},
-                                   {"diagonal_shifts", l.shifts},
-                                   {"preconditioner_reuses", l.preconditioner_reuses}};
+                                   {"diagonal_shifts", l.shifts}};
     meta["peak_memory_mib"] = peak_memory_mib();
   }
   meta["fibres"] = model.fibres().size();

@@ -13,8 +13,8 @@
 #include <vector>
 
 #include "entangle/core/timer.hpp"
-#include "entangle/solver/krylov.hpp"
 #include "entangle/solver/runtime.hpp"
+#include "entangle/solver/krylov.hpp"
 
 namespace entangle::solver {
 
@@ -53,18 +53,6 @@ public:
         pattern_ = signature;
       }
     }
-    const bool ilut = settings_.first_level == IterativeSettings::FirstLevel::ilut;
-    if (ilut && ilut_ready_ && !refresh_ && ilut_uses_ < settings_.ilut_reuses &&
-        ilut_rows_ == matrix_.rows()) {
-      ++ilut_uses_; // the last incomplete factorization serves this matrix too
-      ++preconditioner_reuses_;
-      if (factorize_coarse()) {
-        mode_ = Mode::iterative;
-        return true;
-      }
-      back_off();
-      return use_fallback();
-    }
     if (!factorize_strong_part() || !factorize_coarse()) {
       back_off();
       return use_fallback();
@@ -76,18 +64,34 @@ public:
   VecX solve(const VecX& b) override {
     if (mode_ == Mode::fallback) return fallback_->solve(b);
     VecX x = VecX::Zero(b.size());
-    if (!(b.norm() > 0.0)) return x;
+    const double b_norm = b.norm();
+    if (!(b_norm > 0.0)) return x;
     int total = 0;
-    bool converged = gmres(b, x, total);
-    if (!converged && ilut_uses_ > 0) {
-      // A reused incomplete factorization that no longer does: this matrix's own, and again.
-      spdlog::debug("      gmres: {} iterations with a reused ILUT, again with a fresh one", total);
-      if (factorize_strong_part()) {
-        x.setZero();
-        int again = 0;
-        converged = gmres(b, x, again);
-        total += again;
+    bool converged = false;
+    {
+      // The preconditioner's solves count as solve time (stats()), not here.
+      const double solves_before = preconditioner_solve_seconds();
+      const Stopwatch clock;
+      VecX r = b;
+      for (;;) {
+        const double r_norm = r.norm();
+        if (!std::isfinite(r_norm)) break;
+        if (r_norm <= settings_.tolerance * b_norm) {
+          converged = true;
+          break;
+        }
+        if (total >= settings_.max_iterations) break;
+        const int cycle = std::min(settings_.restart, settings_.max_iterations - total);
+        VecX dx;
+        const int taken = detail::fgmres(
+            matrix_, r, [this](const VecX& v) { return precondition(v); }, cycle,
+            settings_.tolerance * b_norm / r_norm, dx, true);
+        if (dx.size() != b.size() || !dx.allFinite()) break; // breakdown
+        x += dx;
+        total += taken >= 0 ? taken : cycle;
+        r = b - matrix_ * x; // the true residual, not GMRES's estimate
       }
+      krylov_seconds_ += clock.seconds() - (preconditioner_solve_seconds() - solves_before);
     }
     krylov_iterations_ += total;
     spdlog::debug("      gmres: {} iterations, {}", total,
@@ -99,15 +103,9 @@ public:
     }
     // The preconditioner is too far from the matrix: the direct solver, now and for a while.
     ++failures_;
-    ilut_ready_ = false;
     back_off();
     if (!use_fallback()) return VecX::Constant(b.size(), std::numeric_limits<double>::quiet_NaN());
     return fallback_->solve(b);
-  }
-
-  void begin_increment() override {
-    ilut_ready_ = false;
-    fallback_->begin_increment();
   }
 
   std::string last_method() const override {
@@ -132,7 +130,6 @@ public:
     s.reuses += reuses_;
     s.krylov_iterations += krylov_iterations_;
     s.krylov_failures += failures_;
-    s.preconditioner_reuses += preconditioner_reuses_;
     return s;
   }
 
@@ -157,51 +154,6 @@ private:
   static constexpr int kBackoff = 4;
   static constexpr int kMaxBackoff = 256;
   static constexpr std::size_t kOwnState = 3; ///< entries of adaptive_state() before the fallback's
-  static constexpr int kReuseSlack = 5; ///< GMRES iterations a reused ILUT may add beyond growth
-
-  /// Restarted flexible GMRES on matrix_ from x to the tolerance; false where it does not get
-  /// there in max_iterations (its iterations added to `total`). With the ILUT level, notes how
-  /// many a fresh factorization needed, and asks for a fresh one for the next matrix where a
-  /// reused one needed more than reuse_growth times that (plus 5).
-  bool gmres(const VecX& b, VecX& x, int& total) {
-    const double b_norm = b.norm();
-    const int before = total;
-    bool converged = false;
-    {
-      // The preconditioner's solves count as solve time (stats()), not here.
-      const double solves_before = preconditioner_solve_seconds();
-      const Stopwatch clock;
-      VecX r = b - matrix_ * x;
-      for (;;) {
-        const double r_norm = r.norm();
-        if (!std::isfinite(r_norm)) break;
-        if (r_norm <= settings_.tolerance * b_norm) {
-          converged = true;
-          break;
-        }
-        if (total - before >= settings_.max_iterations) break;
-        const int cycle = std::min(settings_.restart, settings_.max_iterations - (total - before));
-        VecX dx;
-        const int taken = detail::fgmres(
-            matrix_, r, [this](const VecX& v) { return precondition(v); }, cycle,
-            settings_.tolerance * b_norm / r_norm, dx, true);
-        if (dx.size() != b.size() || !dx.allFinite()) break; // breakdown
-        x += dx;
-        total += taken >= 0 ? taken : cycle;
-        r = b - matrix_ * x; // the true residual, not GMRES's estimate
-      }
-      krylov_seconds_ += clock.seconds() - (preconditioner_solve_seconds() - solves_before);
-    }
-    if (converged && settings_.first_level == IterativeSettings::FirstLevel::ilut) {
-      const int taken = total - before;
-      if (ilut_uses_ == 0) {
-        fresh_iterations_ = taken;
-      } else if (taken > settings_.reuse_growth * fresh_iterations_ + kReuseSlack) {
-        refresh_ = true;
-      }
-    }
-    return converged;
-  }
 
   /// The strong part's factorization: CHOLMOD supernodal Cholesky, or where the strong part is
   /// not positive definite UMFPACK's LU (without iterative refinement: a preconditioner needs
@@ -214,11 +166,7 @@ private:
       ilut_.setFillfactor(settings_.ilut_fill);
       ilut_.setDroptol(settings_.ilut_drop_tolerance);
       ilut_.compute(matrix_);
-      ilut_ready_ = ilut_.info() == Eigen::Success;
-      ilut_rows_ = matrix_.rows();
-      ilut_uses_ = 0;
-      refresh_ = false;
-      return ilut_ready_;
+      return ilut_.info() == Eigen::Success;
     }
     fill_strong_part();
     if (detail::analyse_and_factorize(cholesky_, cholesky_analysed_, strong_,
@@ -348,12 +296,6 @@ private:
   long reuses_ = 0;
   long krylov_iterations_ = 0;
   long failures_ = 0;
-  bool ilut_ready_ = false; ///< ilut_ holds a factorization that may serve the next matrix
-  Eigen::Index ilut_rows_ = -1;
-  int ilut_uses_ = 0;        ///< matrices after the one ilut_ was computed for that used it
-  int fresh_iterations_ = 0; ///< GMRES iterations of the first solve with a fresh ilut_
-  bool refresh_ = false;     ///< the next matrix gets its own ILUT
-  long preconditioner_reuses_ = 0;
 };
 
 } // namespace

@@ -22,13 +22,6 @@ struct IterativeSettings {
   FirstLevel first_level = FirstLevel::ilut;
   int ilut_fill = 40;                ///< ILUT: entries kept per row, times the row's own
   double ilut_drop_tolerance = 1e-7; ///< ILUT: entries below this times the row's norm dropped
-  /// ILUT: the incomplete factorization of a matrix serves as the first level for the next
-  /// matrices of the same size within an increment, at most this many (0: every matrix gets
-  /// its own), as long as GMRES needs at most `reuse_growth` times the iterations (plus 5) that
-  /// it needed with the fresh factorization; where it does not converge with a reused one, the
-  /// matrix gets its own factorization and GMRES goes again before the fallback.
-  int ilut_reuses = 8;
-  double reuse_growth = 2.0;
 };
 
 /// Solves A x = b by restarted flexible GMRES, right-preconditioned in two levels. The first
@@ -46,11 +39,6 @@ struct IterativeSettings {
 /// modes, e.g. each fibre's translations; zero columns: none) the second level follows the
 /// first's solve z = M^-1 r: the correction z += B (B^T A B)^-1 B^T (r - A z), for the motions
 /// of whole fibres that the first level leaves.
-///
-/// With the ILUT level, a factorization is reused for the later Newton iterations of an
-/// increment while GMRES converges about as fast with it (`ilut_reuses`, `reuse_growth`): the
-/// tangent changes little from one iteration to the next there, and the incomplete
-/// factorization costs tens of GMRES iterations (docs/performance.md, "Scale").
 ///
 /// Where GMRES does not reach the tolerance in `max_iterations`, or the strong part cannot be
 /// factorized, the matrix is solved by `fallback` (factorized then), and so are the next 4

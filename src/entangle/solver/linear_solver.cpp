@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "entangle/core/timer.hpp"
-#include "entangle/solver/krylov.hpp"
 #include "entangle/solver/runtime.hpp"
+#include "entangle/solver/krylov.hpp"
 
 namespace entangle::solver {
 
@@ -272,7 +272,6 @@ public:
   }
 
   std::vector<double> adaptive_state() const override { return inner_->adaptive_state(); }
-  void begin_increment() override { inner_->begin_increment(); }
   void restore_adaptive_state(const std::vector<double>& state) override {
     inner_->restore_adaptive_state(state);
   }

@@ -24,8 +24,7 @@ struct LinearSolverStats {
   long reuses = 0;            ///< solves with an earlier matrix's factorization as preconditioner
   long krylov_iterations = 0; ///< over those
   long krylov_failures = 0;   ///< Krylov solves that did not converge (the matrix factorized)
-  long shifts = 0;            ///< diagonal shifts raised to make a symmetric part positive definite
-  long preconditioner_reuses = 0; ///< matrices solved with an earlier one's incomplete LU
+  long shifts = 0; ///< diagonal shifts raised to make a symmetric part positive definite
 };
 
 /// Factorizes and solves A x = b for a sparse A whose pattern may be reused across calls.
@@ -46,10 +45,6 @@ public:
   virtual std::vector<double> adaptive_state() const { return {}; }
   /// Back to an adaptive_state() (empty, or of another kind of solver: ignored).
   virtual void restore_adaptive_state(const std::vector<double>& state) { (void)state; }
-  /// An increment begins: a solver that keeps something of earlier matrices beyond their
-  /// factorization (a preconditioner it reuses) drops it, so that an increment's solves do not
-  /// depend on the increments before it (a restarted run makes the same solves).
-  virtual void begin_increment() {}
 };
 
 /// How a direct solver takes an unsymmetric matrix (make_direct_solver).
@@ -77,8 +72,8 @@ enum class UnsymmetricMethod {
 /// next 4 unsymmetric matrices get the LU, 8 after a second such event in a row, and so on up
 /// to 256. A pattern that is not structurally symmetric always gets the LU. Exact to the
 /// tolerance.
-std::unique_ptr<LinearSolver>
-make_direct_solver(UnsymmetricMethod unsymmetric = UnsymmetricMethod::lu);
+std::unique_ptr<LinearSolver> make_direct_solver(
+    UnsymmetricMethod unsymmetric = UnsymmetricMethod::lu);
 
 /// When to reuse a factorization (make_reusing_solver).
 struct ReuseSettings {

@@ -329,7 +329,6 @@ TEST(IterativeSolver, IncompleteLuFirstLevelHoldsTheCouplings) {
     for (const SparseMatrix& a :
          {weak, coupled_chains(8, 40, 2.2, 0.3, 0.1), coupled_chains(8, 40, 2.0001, 5.0, 0.0)}) {
       const LinearSolverStats before = solver->stats();
-      solver->begin_increment(); // each matrix its own incomplete factorization
       ASSERT_TRUE(solver->factorize(a, a.isApprox(SparseMatrix(a.transpose()))));
       EXPECT_EQ(solver->last_method(), "gmres+ilut");
       EXPECT_LT((a * solver->solve(b) - b).norm(), 1e-10 * b.norm());
@@ -339,50 +338,6 @@ TEST(IterativeSolver, IncompleteLuFirstLevelHoldsTheCouplings) {
       EXPECT_LE(after.krylov_iterations - before.krylov_iterations, 12); // measured: 8 to 10
       EXPECT_EQ(after.krylov_failures, 0);
     }
-  }
-}
-
-// Within an increment the ILUT of one matrix serves the next ones (Newton's tangents change
-// little from one iteration to the next): slowly changing matrices are solved to the tolerance
-// with the first one's factorization; a matrix it cannot precondition in the iterations allowed
-// gets its own and is solved without the fallback; a new increment starts afresh; with
-// ilut_reuses 0 every matrix has its own.
-TEST(IterativeSolver, IncompleteLuServesTheLaterMatricesOfAnIncrement) {
-  const VecX b = VecX::LinSpaced(320, 1.0, 2.0);
-  for (const int reuses : {8, 0}) {
-    IterativeSettings settings{20, 60, 1e-10};
-    settings.ilut_fill = 5; // incomplete on these matrices (docs of the test above)
-    settings.ilut_drop_tolerance = 1e-4;
-    settings.ilut_reuses = reuses;
-    auto solver =
-        make_iterative_solver(SparseMatrix(), SparseMatrix(), make_direct_solver(), settings);
-    solver->begin_increment();
-    for (int k = 0; k < 6; ++k) {
-      const SparseMatrix a = coupled_chains(8, 40, 2.2 + 0.002 * k, 0.3, 0.02 * k);
-      ASSERT_TRUE(solver->factorize(a, k == 0));
-      EXPECT_LT((a * solver->solve(b) - b).norm(), 1e-10 * b.norm()) << k;
-    }
-    LinearSolverStats s = solver->stats();
-    EXPECT_EQ(s.preconditioner_reuses, reuses > 0 ? 5 : 0);
-    EXPECT_EQ(s.factorizations, reuses > 0 ? 1 : 6); // the ILUTs (no coarse level here)
-    EXPECT_EQ(s.krylov_failures, 0);
-    if (reuses == 0) continue;
-    // Stiff couplings: the reused ILUT does not get there in 60 iterations; a fresh one does.
-    const SparseMatrix stiff = coupled_chains(8, 40, 2.0001, 5.0, 0.0);
-    ASSERT_TRUE(solver->factorize(stiff, true));
-    EXPECT_LT((stiff * solver->solve(b) - b).norm(), 1e-10 * b.norm());
-    s = solver->stats();
-    EXPECT_EQ(s.preconditioner_reuses, 6);
-    EXPECT_EQ(s.factorizations, 2);
-    EXPECT_EQ(s.krylov_failures, 0);
-    EXPECT_EQ(solver->last_method(), "gmres+ilut");
-    // A new increment: the next matrix gets its own.
-    solver->begin_increment();
-    const SparseMatrix a = coupled_chains(8, 40, 2.2, 0.3, 0.0);
-    ASSERT_TRUE(solver->factorize(a, true));
-    EXPECT_LT((a * solver->solve(b) - b).norm(), 1e-10 * b.norm());
-    EXPECT_EQ(solver->stats().preconditioner_reuses, 6);
-    EXPECT_EQ(solver->stats().factorizations, 3);
   }
 }
 
