@@ -160,20 +160,20 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
     const Eigen::Vector3d g2 = base[p].col(1);
     const Eigen::Vector3d g3 = base[p].col(2);
     MatY& b = bmat[p];
+    // A row's D blocks from a vector v: (v, xi1 v, xi2 v), g_3's weights on D0, D1, D2.
+    const auto along_g3 = [&](int row, const Eigen::Vector3d& v) {
+      b.block<1, 3>(row, kD0) = v.transpose();
+      b.block<1, 3>(row, kD1) = xi1[p] * v.transpose();
+      b.block<1, 3>(row, kD2) = xi2[p] * v.transpose();
+    };
     b.setZero();
     b.block<1, 3>(0, kM1) = g1.transpose();
     b.block<1, 3>(1, kM2) = g2.transpose();
-    b.block<1, 3>(2, kD0) = g3.transpose();
-    b.block<1, 3>(2, kD1) = xi1[p] * g3.transpose();
-    b.block<1, 3>(2, kD2) = xi2[p] * g3.transpose();
+    along_g3(2, g3);
     b.block<1, 3>(3, kM2) = g3.transpose();
-    b.block<1, 3>(3, kD0) = g2.transpose();
-    b.block<1, 3>(3, kD1) = xi1[p] * g2.transpose();
-    b.block<1, 3>(3, kD2) = xi2[p] * g2.transpose();
+    along_g3(3, g2);
     b.block<1, 3>(4, kM1) = g3.transpose();
-    b.block<1, 3>(4, kD0) = g1.transpose();
-    b.block<1, 3>(4, kD1) = xi1[p] * g1.transpose();
-    b.block<1, 3>(4, kD2) = xi2[p] * g1.transpose();
+    along_g3(4, g1);
     b.block<1, 3>(5, kM1) = g2.transpose();
     b.block<1, 3>(5, kM2) = g1.transpose();
     bmat_axial_mean += weight[p] * b.row(kAxial);
