@@ -31,7 +31,7 @@ loading:
   easy_iterations: 4
   growth: 1.5
   steady_increments: 10
-  linear_solver: symmetric_part
+  linear_solver: auto
 output:
   directory: .
   every: 10
@@ -52,6 +52,7 @@ contact:
   reversible_slip: 0.01
   adapt_penalty: true
   follow_slip: 0.1
+  predict_elements: false
   proximity: 1
   point_spacing: 1
   min_points: 3
