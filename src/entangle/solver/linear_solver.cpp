@@ -10,8 +10,8 @@
 #include <vector>
 
 #include "entangle/core/timer.hpp"
-#include "entangle/solver/runtime.hpp"
 #include "entangle/solver/krylov.hpp"
+#include "entangle/solver/runtime.hpp"
 
 namespace entangle::solver {
 

@@ -36,7 +36,7 @@ void SparseAssembler::build(int n_rows, std::span<const int> element_dofs,
   }
   positions_.assign(total, -1);
 
-  // Where each unknown appears: (element, local index) pairs, grouped by unknown.
+  // Where each unknown appears: its flat indices into element_dofs, grouped by unknown.
   std::vector<int> incidence_start(rows + 1, 0);
   for (std::size_t e = 0; e < n_elements; ++e)
     for (int k = offsets[e]; k < offsets[e + 1]; ++k)
