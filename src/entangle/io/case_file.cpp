@@ -279,14 +279,16 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
 }
 
 void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
-  node.expect_keys({"increments", "min_step", "max_iterations", "residual_tolerance",
-                    "energy_tolerance", "line_search", "line_search_on_failure", "line_search_step",
-                    "keep_line_search", "easy_iterations", "growth", "steady_increments",
-                    "linear_solver"});
+  node.expect_keys({"increments", "min_step", "max_iterations", "stall_iterations",
+                    "residual_tolerance", "energy_tolerance", "line_search",
+                    "line_search_on_failure", "line_search_step", "keep_line_search",
+                    "easy_iterations", "growth", "steady_increments", "linear_solver"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
   s.max_iterations =
       static_cast<int>(node.get_int("max_iterations", s.max_iterations, Range::closed(1, 1000)));
+  s.stall_iterations = static_cast<int>(
+      node.get_int("stall_iterations", s.stall_iterations, Range::closed(0, 1000)));
   s.residual_tolerance =
       node.get_double("residual_tolerance", s.residual_tolerance, Range::open(0.0, 1.0));
   s.energy_tolerance =
@@ -506,6 +508,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["increments"] = s.increments;
   root["loading"]["min_step"] = number(s.min_step);
   root["loading"]["max_iterations"] = s.max_iterations;
+  root["loading"]["stall_iterations"] = s.stall_iterations;
   root["loading"]["residual_tolerance"] = number(s.residual_tolerance);
   root["loading"]["energy_tolerance"] = number(s.energy_tolerance);
   root["loading"]["line_search"] = s.line_search;

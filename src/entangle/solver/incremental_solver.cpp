@@ -5,6 +5,8 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
+#include <vector>
 
 #include "entangle/core/error.hpp"
 
@@ -14,6 +16,23 @@ namespace {
 
 /// Rounds of a problem's adaptation of one increment before it is taken as it is.
 constexpr int kMaxRedo = 10;
+
+/// SolverSettings::stall_iterations: the smallest residual of a window of iterations below
+/// this fraction of the smallest of the window before counts as progress.
+constexpr double kStallRatio = 0.9;
+
+/// Whether the residuals of a solve's iterations so far show no progress from one window of
+/// `window` iterations to the next. The first residual (the predicted state, before any
+/// correction) is left out: on slender beams Newton's first corrections may raise the residual
+/// far above it on the way to the solution.
+bool stalled(const std::vector<double>& residuals, int window) {
+  const auto n = static_cast<std::ptrdiff_t>(residuals.size());
+  if (window <= 0 || n < 2 * window + 1) return false;
+  const auto end = residuals.end();
+  const double before = *std::min_element(end - 2 * window, end - window);
+  const double recent = *std::min_element(end - window, end);
+  return recent > kStallRatio * before;
+}
 
 struct NewtonOutcome {
   bool converged = false;
@@ -77,6 +96,7 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
   }
 
   double first_energy = 0.0;
+  std::vector<double> residuals;
   const EvaluationRequest request{true, nullptr};
   for (int iteration = 1; iteration <= settings.max_iterations; ++iteration) {
     ev = problem.evaluate(u, t_new, request);
@@ -88,6 +108,13 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     if (!std::isfinite(norm)) return {false, iteration, norm, "non-finite residual"};
     if (norm <= settings.residual_tolerance * ev.force_scale || norm <= ev.residual_floor) {
       out.converged = true;
+      return out;
+    }
+    residuals.push_back(norm);
+    if (stalled(residuals, settings.stall_iterations)) {
+      out.why = fmt::format("stalled: no residual of the last {0} iterations below {1} times the "
+                            "smallest of the {0} before (residual {2:.3e})",
+                            settings.stall_iterations, kStallRatio, norm);
       return out;
     }
     if (!linear.factorize(*ev.tangent, ev.symmetric))
@@ -226,6 +253,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       continue;
     }
     if (!outcome.converged) {
+      spdlog::debug("    cut back: {}", outcome.why);
       u = u_committed;
       ++cutbacks_here;
       ++total_cutbacks;

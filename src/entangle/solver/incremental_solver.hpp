@@ -76,6 +76,15 @@ struct SolverSettings {
   int increments = 20;     ///< initial number of increments; the largest step is 1/increments
   double min_step = 1e-6;  ///< smallest load-factor step before giving up
   int max_iterations = 25; ///< Newton iterations per increment before a cut-back
+  /// A Newton solve gives up before max_iterations when it has stalled: when none of its last
+  /// stall_iterations residuals is below 0.9 times the smallest of the stall_iterations before
+  /// them (the first iteration's left out: checked from iteration 2 stall_iterations + 1 on;
+  /// 0: never, the default). Where the contacts make Newton cycle, it does so from the fourth
+  /// to sixth iteration on, at a residual far above the tolerance, and the iterations up to
+  /// max_iterations are lost; but slender beams under large rotations may wander for a dozen
+  /// iterations before they converge, and inexact (iterative) linear solves slow the last
+  /// iterations down: not on by default (docs/theory.md, section 3).
+  int stall_iterations = 0;
   double residual_tolerance = 1e-8; ///< ||r|| <= tol * force scale
   double energy_tolerance = 1e-16;  ///< |du . r| <= tol * the increment's first |du . r|
   bool line_search = false;         ///< energy line search (off: see docs/theory.md)

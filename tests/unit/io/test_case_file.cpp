@@ -127,6 +127,7 @@ TEST(CaseFile, ValidCaseResolvesDefaults) {
   EXPECT_EQ(spec.loading.increments, defaults.increments);
   EXPECT_EQ(spec.loading.min_step, defaults.min_step);
   EXPECT_EQ(spec.loading.max_iterations, defaults.max_iterations);
+  EXPECT_EQ(spec.loading.stall_iterations, defaults.stall_iterations);
   EXPECT_EQ(spec.loading.residual_tolerance, defaults.residual_tolerance);
   EXPECT_EQ(spec.loading.energy_tolerance, defaults.energy_tolerance);
   EXPECT_EQ(spec.loading.line_search, defaults.line_search);
@@ -160,6 +161,7 @@ loading:
   increments: 7
   min_step: 1e-3
   max_iterations: 12
+  stall_iterations: 5
   residual_tolerance: 1e-10
   energy_tolerance: 0
   line_search: true
@@ -173,6 +175,7 @@ checkpoint: {every: 7, keep: 3}
   EXPECT_EQ(spec.loading.increments, 7);
   EXPECT_DOUBLE_EQ(spec.loading.min_step, 1e-3);
   EXPECT_EQ(spec.loading.max_iterations, 12);
+  EXPECT_EQ(spec.loading.stall_iterations, 5);
   EXPECT_DOUBLE_EQ(spec.loading.residual_tolerance, 1e-10);
   EXPECT_DOUBLE_EQ(spec.loading.energy_tolerance, 0.0);
   EXPECT_TRUE(spec.loading.line_search);
@@ -736,6 +739,7 @@ void expect_same_spec(const CaseSpec& a, const CaseSpec& b) {
   EXPECT_EQ(a.loading.increments, b.loading.increments);
   EXPECT_EQ(a.loading.min_step, b.loading.min_step);
   EXPECT_EQ(a.loading.max_iterations, b.loading.max_iterations);
+  EXPECT_EQ(a.loading.stall_iterations, b.loading.stall_iterations);
   EXPECT_EQ(a.loading.residual_tolerance, b.loading.residual_tolerance);
   EXPECT_EQ(a.loading.energy_tolerance, b.loading.energy_tolerance);
   EXPECT_EQ(a.loading.line_search, b.loading.line_search);

@@ -386,6 +386,94 @@ private:
   SparseMatrix tangent_;
 };
 
+/// One unknown: r(u, t) = f(u + x* - a t) with f(y) = y^3 - 2 y + 2 and x* its real root
+/// (Newton from y = 0 cycles between 0 and 1 for ever), or r(u, t) = u^5 - (1 + a t) (Newton
+/// comes back from afar by a fifth per iteration: slow but steady progress). It gives no load
+/// change (the predictor stays where the increment starts) and counts its tangent evaluations.
+class ScalarProblem final : public IncrementalProblem {
+public:
+  ScalarProblem(bool cycling, double a) : cycling_(cycling), a_(a) {}
+  static double root() {
+    double y = -2.0;
+    for (int i = 0; i < 50; ++i) y -= (y * y * y - 2 * y + 2) / (3 * y * y - 2);
+    return y;
+  }
+  int size() const override { return 1; }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    Evaluation ev;
+    const double x = u(0);
+    const double y = x + root() - a_ * t;
+    ev.residual = VecX::Constant(1, cycling_ ? y * y * y - 2 * y + 2 : std::pow(x, 5) - 1 - a_ * t);
+    ev.force_scale = 1.0;
+    if (request.tangent) {
+      ++tangents;
+      std::vector<Eigen::Triplet<double>> triplets{
+          {0, 0, cycling_ ? 3 * y * y - 2 : 5 * std::pow(x, 4)}};
+      tangent_.resize(1, 1);
+      tangent_.setFromTriplets(triplets.begin(), triplets.end());
+      ev.tangent = &tangent_;
+    }
+    if (request.load_target) ev.load_change = VecX::Zero(1);
+    return ev;
+  }
+  void commit(const VecX&, double) override {}
+  int tangents = 0;
+
+private:
+  bool cycling_;
+  double a_;
+  SparseMatrix tangent_;
+};
+
+// A solve that makes no progress gives up after 2 stall_iterations + 1 iterations, not after
+// max_iterations; one that makes slow but steady progress, after a first correction that
+// raised its residual 40 000 times, is not stopped.
+TEST(IncrementalSolver, GivesUpAStalledSolveEarly) {
+  for (const int stall : {0, 4}) {
+    // From u = 0 at t = 0 (the root), the step of 1 starts Newton at y = 0: it cycles between
+    // y = 0 and 1 (residuals 2 and 1); the step of 1/2 converges.
+    ScalarProblem problem(true, ScalarProblem::root());
+    auto linear = make_direct_solver();
+    VecX u = VecX::Zero(1);
+    SolverSettings s;
+    s.increments = 1;
+    s.stall_iterations = stall;
+    s.residual_tolerance = 1e-12;
+    int first_cutbacks = -1, total_cutbacks = 0, increments = 0, iterations = 0;
+    solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+      if (first_cutbacks < 0) first_cutbacks = r.cutbacks;
+      total_cutbacks = r.total_cutbacks;
+      iterations += r.iterations;
+      ++increments;
+    });
+    EXPECT_NEAR(u(0), ScalarProblem::root(), 1e-10); // the root at t = 1: u = a
+    EXPECT_EQ(first_cutbacks, 1);
+    // Beside the converged iterations: per failed attempt 2 stall_iterations + 1 (9) tangents
+    // or max_iterations (25), and a tangent predictor per attempt at most.
+    const int per_failure = stall > 0 ? 2 * stall + 1 : s.max_iterations;
+    const int lost = problem.tangents - iterations;
+    EXPECT_GE(lost, total_cutbacks * per_failure) << "stall " << stall;
+    EXPECT_LE(lost, total_cutbacks * (per_failure + 1) + increments) << "stall " << stall;
+  }
+  // u^5 = 101 from u = 1: Newton overshoots to 21 (the residual from 100 to 4e6), then comes
+  // back by a fifth per iteration: 11 iterations.
+  ScalarProblem slow(false, 100.0);
+  auto linear = make_direct_solver();
+  VecX u = VecX::Constant(1, 1.0);
+  SolverSettings s;
+  s.increments = 1;
+  s.stall_iterations = 4;
+  s.residual_tolerance = 1e-12;
+  int cutbacks = -1, iterations = 0;
+  solve_incrementally(slow, u, s, *linear, [&](const IncrementReport& r) {
+    cutbacks = r.cutbacks;
+    iterations = r.iterations;
+  });
+  EXPECT_EQ(cutbacks, 0);
+  EXPECT_GT(iterations, 2 * s.stall_iterations + 1);
+  EXPECT_NEAR(std::pow(u(0), 5), 101.0, 1e-8);
+}
+
 TEST(IncrementalSolver, ReachesTheExactSolutionOfANonlinearProblem) {
   SpringProblem problem;
   auto linear = make_direct_solver();
