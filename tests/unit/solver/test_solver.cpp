@@ -392,7 +392,7 @@ private:
 /// change (the predictor stays where the increment starts) and counts its tangent evaluations.
 class ScalarProblem final : public IncrementalProblem {
 public:
-  ScalarProblem(bool cycling, double a) : cycling_(cycling), a_(a) {}
+  ScalarProblem(bool cycling, double a) : cycling_(cycling), a_(a), shift_(root()) {}
   static double root() {
     double y = -2.0;
     for (int i = 0; i < 50; ++i) y -= (y * y * y - 2 * y + 2) / (3 * y * y - 2);
@@ -402,7 +402,7 @@ public:
   Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
     Evaluation ev;
     const double x = u(0);
-    const double y = x + root() - a_ * t;
+    const double y = x + shift_ - a_ * t;
     ev.residual = VecX::Constant(1, cycling_ ? y * y * y - 2 * y + 2 : std::pow(x, 5) - 1 - a_ * t);
     ev.force_scale = 1.0;
     if (request.tangent) {
@@ -422,6 +422,7 @@ public:
 private:
   bool cycling_;
   double a_;
+  double shift_; ///< x*
   SparseMatrix tangent_;
 };
 
@@ -456,7 +457,7 @@ TEST(IncrementalSolver, GivesUpAStalledSolveEarly) {
     EXPECT_LE(lost, total_cutbacks * (per_failure + 1) + increments) << "stall " << stall;
   }
   // u^5 = 101 from u = 1: Newton overshoots to 21 (the residual from 100 to 4e6), then comes
-  // back by a fifth per iteration: 11 iterations.
+  // back by a fifth per iteration: 16 iterations.
   ScalarProblem slow(false, 100.0);
   auto linear = make_direct_solver();
   VecX u = VecX::Constant(1, 1.0);
