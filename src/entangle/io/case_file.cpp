@@ -282,7 +282,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   node.expect_keys({"increments", "min_step", "max_iterations", "stall_iterations",
                     "residual_tolerance", "energy_tolerance", "line_search",
                     "line_search_on_failure", "line_search_step", "keep_line_search",
-                    "easy_iterations", "growth", "steady_increments", "linear_solver"});
+                    "easy_iterations", "growth", "steady_increments", "steady_iterations",
+                    "linear_solver"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
   s.max_iterations =
@@ -303,6 +304,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   s.growth = node.get_double("growth", s.growth, Range::closed(1.0, 10.0));
   s.steady_increments = static_cast<int>(
       node.get_int("steady_increments", s.steady_increments, Range::closed(0, 1000000)));
+  s.steady_iterations = static_cast<int>(
+      node.get_int("steady_iterations", s.steady_iterations, Range::closed(1, 1000)));
   s.linear_solver = node.get_choice("linear_solver", s.linear_solver,
                                     {"auto", "symmetric_part", "direct", "reuse", "iterative"});
 }
@@ -518,6 +521,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["easy_iterations"] = s.easy_iterations;
   root["loading"]["growth"] = number(s.growth);
   root["loading"]["steady_increments"] = s.steady_increments;
+  root["loading"]["steady_iterations"] = s.steady_iterations;
   root["loading"]["linear_solver"] = s.linear_solver;
   root["output"]["directory"] = spec.output.directory;
   root["output"]["every"] = spec.output.every;

@@ -277,7 +277,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     u_committed = u;
     const int cutbacks = cutbacks_here;
     cutbacks_here = 0;
-    const bool steady = cutbacks == 0 && step_iterations <= 2 * settings.easy_iterations;
+    const bool steady = cutbacks == 0 && step_iterations <= settings.steady_iterations;
     steady_in_a_row = steady ? steady_in_a_row + 1 : 0;
     bool grow = false;
     if (step_iterations <= settings.easy_iterations) {

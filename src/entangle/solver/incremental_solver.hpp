@@ -105,10 +105,12 @@ struct SolverSettings {
       4; ///< increments whose first solve converges within this many iterations are easy
   double growth = 1.5; ///< step growth after two easy increments in a row
   /// The step grows too after this many converged increments in a row without a cut-back
-  /// whose first solve took at most twice easy_iterations (0: never). A step left short by a
+  /// whose first solve took at most steady_iterations (0: never). A step left short by a
   /// cut-back is tried longer again even where each increment costs a few iterations at any
   /// step (the problem's parameters rebuilt at every increment's start: contact elements).
   int steady_increments = 10;
+  /// See steady_increments: the most iterations of a steady increment's first solve.
+  int steady_iterations = 8;
   /// The linear solver the caller makes for this path: "symmetric_part" (make_direct_solver
   /// with UnsymmetricMethod::symmetric_part: symmetric tangents factorized, unsymmetric ones
   /// solved by GMRES around the Cholesky factorization of their symmetric part), "direct"

@@ -132,6 +132,7 @@ TEST(CaseFile, ValidCaseResolvesDefaults) {
   EXPECT_EQ(spec.loading.energy_tolerance, defaults.energy_tolerance);
   EXPECT_EQ(spec.loading.line_search, defaults.line_search);
   EXPECT_EQ(spec.loading.easy_iterations, defaults.easy_iterations);
+  EXPECT_EQ(spec.loading.steady_iterations, defaults.steady_iterations);
   EXPECT_EQ(spec.loading.growth, defaults.growth);
   // output: absent.
   EXPECT_EQ(spec.output.directory, "out");
@@ -166,6 +167,7 @@ loading:
   energy_tolerance: 0
   line_search: true
   easy_iterations: 3
+  steady_iterations: 11
   growth: 2
 output: {directory: results/here, every: 5}
 checkpoint: {every: 7, keep: 3}
@@ -180,6 +182,7 @@ checkpoint: {every: 7, keep: 3}
   EXPECT_DOUBLE_EQ(spec.loading.energy_tolerance, 0.0);
   EXPECT_TRUE(spec.loading.line_search);
   EXPECT_EQ(spec.loading.easy_iterations, 3);
+  EXPECT_EQ(spec.loading.steady_iterations, 11);
   EXPECT_DOUBLE_EQ(spec.loading.growth, 2.0);
   EXPECT_EQ(spec.output.directory, "results/here");
   EXPECT_EQ(spec.output.every, 5);

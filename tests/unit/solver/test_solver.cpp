@@ -8,6 +8,8 @@
 #include <cmath>
 #include <numeric>
 #include <random>
+#include <utility>
+#include <vector>
 
 #include "entangle/core/error.hpp"
 #include "entangle/solver/incremental_solver.hpp"
@@ -539,10 +541,12 @@ TEST(IncrementalSolver, StopsWithAClearErrorAndKeepsTheLastConvergedState) {
 
 // Where every increment's first solve costs more than easy_iterations whatever its step (in a
 // compression: the contact elements rebuilt at each start), a step left short by cut-backs
-// grows again after steady_increments converged increments in a row; without that it never
-// does.
+// grows again after steady_increments converged increments in a row whose first solves took at
+// most steady_iterations; without that (steady_increments 0, or first solves longer than
+// steady_iterations) it never does.
 TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
-  for (const int steady : {0, 10}) {
+  for (const auto& [steady, steady_iterations] :
+       std::vector<std::pair<int, int>>{{0, 4}, {10, 4}, {10, 2}}) {
     SpringProblem problem(2.0, 0.06); // increments longer than 0.06 fail
     auto linear = make_direct_solver();
     VecX u = VecX::Zero(3);
@@ -550,6 +554,7 @@ TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
     s.increments = 4;      // 0.25: cut back three times to 0.03125
     s.easy_iterations = 2; // no first solve here is that short (3 or 4): never easy
     s.steady_increments = steady;
+    s.steady_iterations = steady_iterations;
     int most_iterations = 0, fewest_iterations = 1000;
     double last_t = 0.0, largest_step = 0.0;
     solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
@@ -559,10 +564,10 @@ TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
       last_t = r.load_factor;
     });
     EXPECT_EQ(last_t, 1.0);
-    EXPECT_GT(fewest_iterations, s.easy_iterations);   // never easy
-    EXPECT_LE(most_iterations, 2 * s.easy_iterations); // steady
-    if (steady == 0)
-      EXPECT_NEAR(largest_step, 0.03125, 1e-12);
+    EXPECT_GT(fewest_iterations, s.easy_iterations); // never easy, nor steady with 2
+    EXPECT_LE(most_iterations, 4);                   // steady with steady_iterations 4
+    if (steady == 0 || steady_iterations == 2)
+      EXPECT_NEAR(largest_step, 0.03125, 1e-12) << steady << " " << steady_iterations;
     else
       EXPECT_GT(largest_step, 0.04); // 0.03125 x 1.5
     EXPECT_LE(largest_step, 0.06 + 1e-12);
