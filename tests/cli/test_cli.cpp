@@ -571,13 +571,13 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
             "increment,load_factor,strain,box_height,volume_fraction,volume_fraction_actual,"
             "force,stress,box_length_x,box_length_y,lateral_force_x,lateral_force_y,"
             "newton_iterations,residual,active_contacts,contact_zones,"
-            "max_penetration,friction_dissipation,stabilization_energy,elastic_energy,"
-            "external_work,cutbacks,wall_time");
+            "max_penetration,friction_dissipation,contact_rebuild_energy,stabilization_energy,"
+            "elastic_energy,external_work,cutbacks,wall_time");
   // The last row: strain 0.05, box height 0.475, nominal volume fraction phi0 / 0.95.
   std::vector<double> last;
   std::stringstream row(history.back());
   for (std::string cell; std::getline(row, cell, ',');) last.push_back(std::stod(cell));
-  ASSERT_EQ(last.size(), 23u);
+  ASSERT_EQ(last.size(), 24u);
   // Confined: the lateral lengths stay, the held sides carry a load.
   EXPECT_EQ(last[8], 0.5);
   EXPECT_EQ(last[9], 0.5);
@@ -697,7 +697,7 @@ TEST_F(CliTest, CompressionWithFreeLateralSides) {
   std::vector<double> last;
   std::stringstream row(history.back());
   for (std::string cell; std::getline(row, cell, ',');) last.push_back(std::stod(cell));
-  ASSERT_EQ(last.size(), 23u);
+  ASSERT_EQ(last.size(), 24u);
   EXPECT_GT(last[6], 0.0) << "a compressive load";
   EXPECT_NE(last[8] + last[9], 1.0) << "the lateral lengths moved";
   for (int k : {10, 11}) EXPECT_LE(std::abs(last[k]), 1e-5 * last[6]) << "column " << k;

@@ -167,6 +167,7 @@ void FibreProblem::begin_increment(const VecX& u, double t, const VecX* predicte
   redetections_ = 0;
   follows_ = 0;
   last_slide_ = 0.0;
+  increment_rebuild_energy_ = 0.0;
   if (!contact_) return;
   {
     const ScopedTimer timer(timings_.detection);
@@ -176,6 +177,9 @@ void FibreProblem::begin_increment(const VecX& u, double t, const VecX* predicte
       contact_->rebuild(model_, increment_start_, box(t));
   }
   build_assembler();
+  // The new elements' energy at the committed state against the committed elements' (after
+  // the penalties the commit lowered: rebuild() starts from them).
+  increment_rebuild_energy_ = contact_energy(increment_start_, t) - (energy_ - beam_energy_);
 }
 
 solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t) {
@@ -186,6 +190,7 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   Pass pass;
   pass.contact_out = &outputs;
   assemble(x, t, f_int, pass);
+  const double energy_before = pass.contact_energy; // of the elements that converged
   bool again = contact_->adapt(outputs);
   if (again) spdlog::debug("    redo: penalty raised where a zone's penetration exceeds the limit");
   // Elements that the fibres have slid far past are built again from the converged state.
@@ -213,7 +218,10 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
                     slide, last_slide_);
     }
   }
-  if (again) return Verdict::redo;
+  if (again) {
+    increment_rebuild_energy_ += contact_energy(x, t) - energy_before;
+    return Verdict::redo;
+  }
   double seen = 0.0;
   for (std::size_t k = 0; k < outputs.size(); ++k)
     seen = std::max(seen, -outputs[k].gap / contact_->contacts()[k].radius);
@@ -241,6 +249,7 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
         contact_->build(model_, x, box(t));
       }
       build_assembler();
+      increment_rebuild_energy_ += contact_energy(x, t) - energy_before;
       return Verdict::redo;
     }
     if (missed->overlap > first_missed_overlap_ + limit) {
@@ -427,20 +436,9 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
     const auto& contacts = contact_->contacts();
     if (pass.contact_out) pass.contact_out->assign(contacts.size(), contact::ContactOutput{});
     for (std::size_t k = 0; k < contacts.size(); ++k) {
-      contact::ContactVector current, start;
       std::array<int, 36> dofs{};
-      for (int side = 0; side < 2; ++side) {
-        const int e = side == 0 ? contacts[k].geometry.element_i : contacts[k].geometry.element_j;
-        for (int m = 0; m < 18; ++m)
-          dofs[static_cast<std::size_t>(18 * side + m)] =
-              element_global_dofs_[18 * static_cast<std::size_t>(e) + static_cast<std::size_t>(m)];
-      }
-      for (int m = 0; m < 36; ++m) {
-        current(m) = x(dofs[static_cast<std::size_t>(m)]);
-        start(m) = increment_start_(dofs[static_cast<std::size_t>(m)]);
-      }
-      const contact::ContactInput in =
-          contact_->input(static_cast<int>(k), current, start, l_now, l_start);
+      const contact::ContactInput in = contact_input(k, x, l_now, l_start, dofs);
+      const contact::ContactVector& current = in.current;
       const contact::ContactOutput out = contact::contact_element(in, tangent || dx);
       for (int m = 0; m < 36; ++m) f_int(dofs[static_cast<std::size_t>(m)]) += out.force(m);
       pass.contact_energy += out.energy;
@@ -505,6 +503,34 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
       pass.box_force(tie.axis) += f_int(dof_index(tie.node, tie.axis));
 }
 
+contact::ContactInput FibreProblem::contact_input(std::size_t k, const VecX& x, const Vec3& l_now,
+                                                  const Vec3& l_start,
+                                                  std::array<int, 36>& dofs) const {
+  const contact::ActiveContact& c = contact_->contacts()[k];
+  for (int side = 0; side < 2; ++side) {
+    const int e = side == 0 ? c.geometry.element_i : c.geometry.element_j;
+    for (int m = 0; m < 18; ++m)
+      dofs[static_cast<std::size_t>(18 * side + m)] =
+          element_global_dofs_[18 * static_cast<std::size_t>(e) + static_cast<std::size_t>(m)];
+  }
+  contact::ContactVector current, start;
+  for (int m = 0; m < 36; ++m) {
+    current(m) = x(dofs[static_cast<std::size_t>(m)]);
+    start(m) = increment_start_(dofs[static_cast<std::size_t>(m)]);
+  }
+  return contact_->input(static_cast<int>(k), current, start, l_now, l_start);
+}
+
+double FibreProblem::contact_energy(const VecX& x, double t) const {
+  const Vec3 l_now = lengths(t);
+  const Vec3 l_start = lengths(t_start_);
+  double energy = 0.0;
+  std::array<int, 36> dofs{};
+  for (std::size_t k = 0; k < contact_->contacts().size(); ++k)
+    energy += contact::contact_element(contact_input(k, x, l_now, l_start, dofs), false).energy;
+  return energy;
+}
+
 solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,
                                           const solver::EvaluationRequest& request) {
   const VecX x = full_state(u, t);
@@ -554,6 +580,8 @@ void FibreProblem::commit(const VecX& u, double t) {
   box_force_ = pass.box_force;
   virial_ = pass.virial_sum;
   stabilization_work_ += pass.stabilization_work;
+  contact_rebuild_energy_ += increment_rebuild_energy_;
+  increment_rebuild_energy_ = 0.0;
   if (contact_) contact_->commit(contact_outputs_);
   load_factor_ = t;
   committed_box_ = lengths(t);
@@ -571,6 +599,7 @@ FibreProblemState FibreProblem::committed_state() const {
   s.box_force = box_force_;
   s.virial = virial_;
   s.stabilization_work = stabilization_work_;
+  s.contact_rebuild_energy = contact_rebuild_energy_;
   if (boundary_.periodicity()) {
     s.box_lengths = committed_box_;
     s.lateral_rate = committed_rate_;
@@ -609,6 +638,8 @@ void FibreProblem::restore(const FibreProblemState& s, double load_factor) {
   box_force_ = s.box_force;
   virial_ = s.virial;
   stabilization_work_ = s.stabilization_work;
+  contact_rebuild_energy_ = s.contact_rebuild_energy;
+  increment_rebuild_energy_ = 0.0;
   if (const auto& p = boundary_.periodicity()) {
     // The lateral rate per load factor follows a change of the load factor's scale.
     const double scale =

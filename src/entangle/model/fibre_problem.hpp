@@ -3,6 +3,7 @@
 /// The quasi-static problem of a fibre assembly under boundary conditions: assembles the beam
 /// element kernels into the residual and tangent seen by the generic solver.
 
+#include <array>
 #include <memory>
 #include <optional>
 #include <string>
@@ -29,6 +30,7 @@ struct FibreProblemState {
   Vec3 box_force = Vec3::Zero();
   Vec3 virial = Vec3::Zero();
   double stabilization_work = 0.0;
+  double contact_rebuild_energy = 0.0; ///< FibreProblem::contact_rebuild_energy
   /// Box lengths at the committed load factor, and the rate d L / d t of the free lateral ones
   /// in the last increment (the predictor of the next); empty: the box's prescribed lengths,
   /// rate 0 (a state without a periodic box, or written before lateral sides could be free).
@@ -163,6 +165,13 @@ public:
   const Vec3& virial() const { return virial_; }
   /// Work of the stabilization forces, accumulated over the committed increments.
   double stabilization_work() const { return stabilization_work_; }
+  /// The contact energy that changes of the contact elements added at a fixed configuration,
+  /// accumulated over the committed increments: the elements built again at an increment's
+  /// start (their energy at the committed state against the last elements'), penalties
+  /// raised or lowered, elements built again within an increment. It is not work of any
+  /// force: external_work = elastic_energy + friction_dissipation + stabilization_energy
+  /// - contact_rebuild_energy is the discrete problem's balance (docs/theory.md, "Work balance").
+  double contact_rebuild_energy() const { return contact_rebuild_energy_; }
 
   const FibreModel& model() const { return model_; }
   const BoundaryConditions& boundary() const { return boundary_; }
@@ -197,6 +206,12 @@ private:
     Vec3 virial_sum = Vec3::Zero();
   };
   void assemble(const VecX& x, double t, VecX& f_int, Pass& pass);
+  /// Contact element k's input at the full state x (box lengths l_now, l_start at the
+  /// increment's start), and its 36 global unknowns.
+  contact::ContactInput contact_input(std::size_t k, const VecX& x, const Vec3& l_now,
+                                      const Vec3& l_start, std::array<int, 36>& dofs) const;
+  /// Energy of the current contact elements at the full state x, load factor t.
+  double contact_energy(const VecX& x, double t) const;
   void build_assembler();
   Vec3 lengths(double t) const;
   /// The box force at free unknowns `u`, load factor `t`.
@@ -250,6 +265,8 @@ private:
   Vec3 box_force_ = Vec3::Zero();
   Vec3 virial_ = Vec3::Zero();
   double stabilization_work_ = 0.0;
+  double contact_rebuild_energy_ = 0.0;   ///< committed (contact_rebuild_energy())
+  double increment_rebuild_energy_ = 0.0; ///< ... added by the attempt in progress
 };
 
 } // namespace entangle::model

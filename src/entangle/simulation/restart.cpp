@@ -165,6 +165,7 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
   c.reals["box_force"] = {p.box_force(0), p.box_force(1), p.box_force(2)};
   c.reals["virial"] = {p.virial(0), p.virial(1), p.virial(2)};
   c.scalars["stabilization_work"] = p.stabilization_work;
+  c.scalars["contact_rebuild_energy"] = p.contact_rebuild_energy;
   if (p.box_lengths)
     c.reals["box_lengths"] = {(*p.box_lengths)(0), (*p.box_lengths)(1), (*p.box_lengths)(2)};
   if (p.lateral_rate)
@@ -256,6 +257,9 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   const auto& virial = reals(c, "virial", 3);
   p.virial = Vec3(virial[0], virial[1], virial[2]);
   p.stabilization_work = c.scalar("stabilization_work");
+  // Absent in the checkpoints of earlier versions: counted from the restart on.
+  if (c.scalars.count("contact_rebuild_energy"))
+    p.contact_rebuild_energy = c.scalar("contact_rebuild_energy");
   // The box lengths (free lateral sides); absent in the checkpoints of earlier versions.
   if (c.reals.count("box_lengths")) {
     const auto& l = reals(c, "box_lengths", 3);

@@ -228,7 +228,8 @@ std::string history_header(const io::CaseSpec& spec) {
       for (const char* c : {"fx", "fy", "fz", "mx", "my", "mz"})
         header += fmt::format(",reaction_{}_{}", i, c);
   if (spec.contact.enabled)
-    header += ",active_contacts,contact_zones,max_penetration,friction_dissipation";
+    header += ",active_contacts,contact_zones,max_penetration,friction_dissipation,"
+              "contact_rebuild_energy";
   if (spec.compression) header += ",stabilization_energy";
   header += ",elastic_energy";
   if (spec.compression) header += ",external_work";
@@ -558,8 +559,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
       for (double v : reaction) row += fmt::format(",{:.17g}", v);
     }
     if (const auto* c = problem.contact())
-      row += fmt::format(",{},{},{:.6g},{:.17g}", c->active_contacts(), c->active_zones(),
-                         c->max_penetration(), c->dissipation());
+      row += fmt::format(",{},{},{:.6g},{:.17g},{:.17g}", c->active_contacts(), c->active_zones(),
+                         c->max_penetration(), c->dissipation(), problem.contact_rebuild_energy());
     if (compression) row += fmt::format(",{:.17g}", problem.stabilization_work());
     row += fmt::format(",{:.17g}", problem.elastic_energy());
     if (compression) row += fmt::format(",{:.17g}", compression->external_work());

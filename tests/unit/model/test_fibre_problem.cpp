@@ -161,5 +161,47 @@ TEST(FibreProblem, BeamPatternAndCoarseBasisForTheIterativeSolver) {
         << "free unknown " << i;
 }
 
+// The contact energy that the contact elements' changes add at a fixed configuration
+// (FibreProblem::contact_rebuild_energy). Two straight fibres crossing with an overlap of a
+// fifth of a radius, held at their ends and never moved: no force does work, so all their
+// contact energy is what the elements' changes made. Built at the first increment's start
+// (an attempt given up and begun again counts once), stiffened once by the adaptive penalty
+// (the overlap is beyond max_penetration), committed: the rebuild energy is the contact
+// energy. The next increment's elements, built again at the same state, are the same: it
+// stays.
+TEST(FibreProblem, CountsTheContactEnergyItsElementsChangesAdd) {
+  const double r = 0.05;
+  const FibreModel model({{{Vec3(0, 0.5, 0.5), Vec3(1, 0.5, 0.5)}, 10, r},
+                          {{Vec3(0.5, 0, 0.5 + 1.8 * r), Vec3(0.5, 1, 0.5 + 1.8 * r)}, 10, r}},
+                         beam::Material{1e4, 0.3});
+  std::vector<NodeCondition> conditions;
+  for (const auto& f : model.fibres())
+    for (int node : {f.first_node, f.first_node + f.n_nodes - 1}) {
+      NodeCondition c;
+      c.node = node;
+      c.prescribed.fill(true);
+      conditions.push_back(c);
+    }
+  const BoundaryConditions bc(model, conditions);
+  contact::ContactParameters parameters;
+  parameters.enabled = true;
+  parameters.friction = 0.0;
+  FibreProblem problem(model, bc, parameters);
+  const VecX u = problem.initial_unknowns();
+  problem.begin_increment(u, 0.0, nullptr, 0.5);
+  problem.begin_increment(u, 0.0, nullptr, 0.5); // a cut-back: the same increment again
+  EXPECT_EQ(problem.adapt(u, 0.5), solver::IncrementalProblem::Verdict::redo)
+      << "the penalty raised where the overlap exceeds max_penetration";
+  problem.commit(u, 0.5);
+  const double contact_energy = problem.elastic_energy() - problem.beam_energy();
+  ASSERT_GT(contact_energy, 0.0);
+  EXPECT_NEAR(problem.contact_rebuild_energy(), contact_energy, 1e-12 * contact_energy);
+  problem.begin_increment(u, 0.5, nullptr, 1.0);
+  problem.commit(u, 1.0);
+  EXPECT_NEAR(problem.contact_rebuild_energy(), contact_energy, 1e-12 * contact_energy);
+  EXPECT_NEAR(problem.elastic_energy() - problem.beam_energy(), contact_energy,
+              1e-12 * contact_energy);
+}
+
 } // namespace
 } // namespace entangle::model

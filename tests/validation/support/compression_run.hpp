@@ -20,6 +20,7 @@ namespace entangle::validation {
 
 struct CompressionRow {
   double t, height, force, elastic, friction, stabilization, work, max_penetration;
+  double rebuild = 0.0; ///< FibreProblem::contact_rebuild_energy
   Vec3 virial;
   Vec3 box_force;
   Vec3 lengths; ///< the box
@@ -102,6 +103,7 @@ compress(const sample::Sample& sample, const beam::Material& material, double st
         row.work = work;
         row.elastic = problem.elastic_energy();
         row.stabilization = problem.stabilization_work();
+        row.rebuild = problem.contact_rebuild_energy();
         row.virial = problem.virial();
         row.box_force = problem.box_force();
         if (const auto* c = problem.contact()) {
