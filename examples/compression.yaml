@@ -8,9 +8,11 @@
 # Stop:  Ctrl-C or SIGTERM (a checkpoint of the last converged increment is written);
 #        go on with  entangle run examples/compression.yaml --restart out/compression
 # The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run takes about
-# ten minutes on one core: measured in session 12 (other work on the second core at times),
-# 30% strain in 36 s, 50% in 3 minutes, 70% in 8, 90% in 10.4 (1719 increments, work balance
-# 0.9948, stabilization 1.2% of the work; docs/performance.md, "Session 12").
+# 13 minutes on one core of session 12's machine: this is the study's sample crimp90_seed1,
+# whose run there (another sample on the second core) reached 30% strain in 32 s, 50% in 2.5
+# minutes, 70% in 7.5, 90% in 13 (2101 increments, work balance 1.0091, stabilization 2.3% of
+# the work; docs/performance.md, "Session 12: the study"); session 14's build takes the same
+# path, increment for increment.
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
   box: [1, 1, 1]
