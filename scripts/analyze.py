@@ -855,6 +855,12 @@ def solver_stats(run):
     if not isinstance(wall, (int, float)):
         wall = col_last("wall_time")
     ratio = stab / work if (work not in (None, 0.0) and stab is not None) else None
+    stored = [col_last(k) for k in ("elastic_energy", "friction_dissipation",
+                                    "stabilization_energy")]
+    balance = (sum(stored) / work if work not in (None, 0.0) and None not in stored
+               else None)
+    rebuild = col_last("contact_rebuild_energy")  # absent before session 14's histories
+    rebuild_ratio = rebuild / work if (work not in (None, 0.0) and rebuild is not None) else None
     return {
         "increments": n,
         "newton_iterations": it,
@@ -863,6 +869,8 @@ def solver_stats(run):
         "stabilization_energy": stab,
         "external_work": work,
         "stabilization_fraction": ratio,
+        "work_balance": balance,
+        "contact_rebuild_fraction": rebuild_ratio,
         "elastic_energy": col_last("elastic_energy"),
         "friction_dissipation": col_last("friction_dissipation"),
         "max_penetration": col_max("max_penetration"),
@@ -1453,11 +1461,14 @@ def build_report(result, runs, figures):
         rows.append([smp["name"], _f(v["increments"]), _f(v["newton_iterations"]),
                      _f(v["newton_per_increment"], "{:.2f}"), _f(v["cutbacks"]),
                      _f(v["stabilization_fraction"], "{:.3f}"),
+                     _f(v["work_balance"], "{:.4f}"),
+                     _f(v["contact_rebuild_fraction"], "{:.3f}"),
                      _f(v["max_penetration"], "{:.3g}"), _f(v["wall_time_s"], "{:.1f}"),
                      _f(v["threads"]), _f(v["exit_status"])])
     B.append(("table", ["sample", "increments", "Newton iterations", "per increment",
-                        "cut-backs", "stabilization / external work", "largest penetration "
-                        "(/ radius)", "wall time (s)", "threads", "exit"], rows))
+                        "cut-backs", "stabilization / external work",
+                        "work balance (stored + dissipated) / work",
+                        "contact rebuilds / work", "largest penetration (/ radius)", "wall time (s)", "threads", "exit"], rows))
     # ---- figures
     B.append(("h", 2, "Figures"))
     for name, caption in figures:

@@ -84,8 +84,8 @@ contact:
 
 HEADER = ("increment,load_factor,strain,box_height,volume_fraction,volume_fraction_actual,"
           "force,stress,newton_iterations,residual,active_contacts,contact_zones,"
-          "max_penetration,friction_dissipation,stabilization_energy,elastic_energy,"
-          "external_work,cutbacks,wall_time")
+          "max_penetration,friction_dissipation,contact_rebuild_energy,stabilization_energy,"
+          "elastic_energy,external_work,cutbacks,wall_time")
 
 
 def strain_grid(end=0.9, n=300, start=0.003):
@@ -155,7 +155,8 @@ def write_run(folder, eps, force, rng, crimp=90, seed=1, target=0.9, exit_status
             f.write(",".join(repr(float(v)) for v in (
                 i + 1, eps[i] / target, eps[i], 1.0 - eps[i], phi[i], phi[i] * 1.0001,
                 force[i], force[i], 5 + i % 3, 1e-13, active[i], zones[i], 0.01 + 1e-4 * i,
-                0.3 * work[i], 0.1 * work[i], 0.5 * work[i], work[i], i % 7 == 0,
+                0.3 * work[i], 0.2 * work[i], 0.1 * work[i], 0.5 * work[i], work[i],
+                i % 7 == 0,
                 0.5 * (i + 1))) + "\n")
     with open(os.path.join(folder, "case.resolved.yaml"), "w") as f:
         f.write(CASE_TEMPLATE.format(crimp=crimp, seed=seed, target=target))
@@ -338,6 +339,8 @@ class Fits(unittest.TestCase):
         self.assertEqual(v["newton_iterations"], sum(5 + i % 3 for i in range(n)))
         self.assertEqual(v["cutbacks"], sum(1 for i in range(n) if i % 7 == 0))
         self.assertAlmostEqual(v["stabilization_fraction"], 0.1, places=12)
+        self.assertAlmostEqual(v["work_balance"], 0.9, places=12)  # 0.5 + 0.3 + 0.1
+        self.assertAlmostEqual(v["contact_rebuild_fraction"], 0.2, places=12)
         self.assertAlmostEqual(v["max_penetration"], 0.01 + 1e-4 * (n - 1), places=12)
         self.assertEqual(v["wall_time_s"], 0.5 * n)
 
