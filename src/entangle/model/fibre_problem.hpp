@@ -168,9 +168,11 @@ public:
   /// The contact energy that changes of the contact elements added at a fixed configuration,
   /// accumulated over the committed increments: the elements built again at an increment's
   /// start (their energy at the committed state against the last elements'), penalties
-  /// raised or lowered, elements built again within an increment. It is not work of any
-  /// force: external_work = elastic_energy + friction_dissipation + stabilization_energy
-  /// - contact_rebuild_energy is the discrete problem's balance (docs/theory.md, "Work balance").
+  /// raised or lowered, elements built again within an increment. No force does this work,
+  /// and the solves after a change release about as much again off equilibrium, counted
+  /// nowhere: the work balance (external work against elastic energy, friction dissipation
+  /// and stabilization work) holds to the difference of the two (docs/theory.md, "Work
+  /// balance, measured").
   double contact_rebuild_energy() const { return contact_rebuild_energy_; }
 
   const FibreModel& model() const { return model_; }
