@@ -1468,7 +1468,8 @@ def build_report(result, runs, figures):
     B.append(("table", ["sample", "increments", "Newton iterations", "per increment",
                         "cut-backs", "stabilization / external work",
                         "work balance (stored + dissipated) / work",
-                        "contact rebuilds / work", "largest penetration (/ radius)", "wall time (s)", "threads", "exit"], rows))
+                        "contact rebuilds / work", "largest penetration (/ radius)",
+                        "wall time (s)", "threads", "exit"], rows))
     # ---- figures
     B.append(("h", 2, "Figures"))
     for name, caption in figures:

@@ -263,9 +263,9 @@ TEST(Compression, RandomSampleWorkBalance) {
   EXPECT_GT(end.elastic, 0.5 * end.work); // the work goes into the fibres, not the viscosity
   EXPECT_LT(end.stabilization, 0.02 * end.work);
   std::printf("[ balance ] %zu increments, %d cut-backs, stored / work %.5f, stabilization / "
-              "work %.4f, contact rebuilds / work %.5f, (stored - rebuilds) / work %.5f\n",
+              "work %.4f, contact rebuilds / work %.5f\n",
               run.rows.size(), run.cutbacks, stored / end.work, end.stabilization / end.work,
-              end.rebuild / end.work, (stored - end.rebuild) / end.work);
+              end.rebuild / end.work);
 }
 
 // Free lateral sides (compression.lateral: free): the random sample compressed by 30% in 30
