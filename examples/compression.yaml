@@ -7,12 +7,13 @@
 #        by the `radius` array); history.csv for the load and contacts per increment.
 # Stop:  Ctrl-C or SIGTERM (a checkpoint of the last converged increment is written);
 #        go on with  entangle run examples/compression.yaml --restart out/compression
-# The test suite runs this case to 0.5% only (tests/CMakeLists.txt). The whole run takes about
-# 13 minutes on one core of session 12's machine: this is the study's sample crimp90_seed1,
-# whose run there (another sample on the second core) reached 30% strain in 32 s, 50% in 2.5
-# minutes, 70% in 7.5, 90% in 13 (2101 increments, work balance 1.0091, stabilization 2.3% of
-# the work; docs/performance.md, "Session 12: the study"); session 14's build takes the same
-# path, increment for increment.
+# The test suite runs this case to 0.5% only (tests/CMakeLists.txt). This is the study's sample
+# crimp90_seed1 (a test checks that they are the same case). Its whole run, in session 15 on a
+# machine about half as fast as session 12's, one thread, two or three runs sharing the two
+# cores: 30% strain in 71 s, 50% in 6 minutes, 70% in 35, 90% in 42 (2124 increments, work
+# balance 1.0108, stabilization 1.3% of the work; docs/performance.md, "Session 15"). With
+# contact points every radius (session 12's study) it took 13 minutes on session 12's machine
+# (2101 increments, balance 1.0091, stabilization 2.3%).
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
   box: [1, 1, 1]
@@ -26,7 +27,10 @@ sample:
 # A softer starting penalty than the default (E r = 150 here), adapted per zone up to what
 # keeps penetrations under 5% of the radius, and a longer smooth branch of the penalty law:
 # Newton converges in far fewer iterations on this loose sample (docs/theory.md, section 6).
-contact: {friction: 0.2, penalty: 1.5, regularization: 0.04}
+# Contact points every half radius along a zone (the default is one radius): the contact
+# elements built again at each increment change the contact energy less, and the work
+# balance of the study's nine samples at 90% holds closer (docs/performance.md, "Session 15").
+contact: {friction: 0.2, penalty: 1.5, regularization: 0.04, point_spacing: 0.5}
 compression:
   axis: z
   strain: 0.9

@@ -15,6 +15,7 @@
 #include <vector>
 
 #include "entangle/core/error.hpp"
+#include "entangle/io/case_file.hpp"
 #include "entangle/io/checked_yaml.hpp"
 #include "entangle/io/study_file.hpp"
 
@@ -89,6 +90,7 @@ TEST(StudyFile, DefaultIsTheSeedsNineSamples) {
     EXPECT_EQ(c.contact.friction, 0.2);
     EXPECT_EQ(c.contact.penalty, 1.5);
     EXPECT_EQ(c.contact.regularization, 0.04);
+    EXPECT_EQ(c.contact.detection.point_spacing, 0.5);
     ASSERT_TRUE(c.compression);
     EXPECT_EQ(c.compression->axis, 2);
     EXPECT_EQ(c.compression->strain, 0.9);
@@ -99,6 +101,19 @@ TEST(StudyFile, DefaultIsTheSeedsNineSamples) {
   // --print-default prints a study file that reads back to the same study.
   EXPECT_EQ(case_text(parse(default_study_text()).samples[4].spec),
             case_text(study.samples[4].spec));
+}
+
+// examples/compression.yaml says it is the default study's sample crimp90_seed1 (the run
+// figures it quotes are that sample's): the same case but for where and how often it writes.
+TEST(StudyFile, TheCompressionExampleIsTheDefaultStudysCrimp90Seed1) {
+  const StudySpec study = parse(default_study_text());
+  ASSERT_EQ(study.samples[3].name, "crimp90_seed1");
+  const CaseSpec& sample = study.samples[3].spec;
+  CaseSpec example = load_case(std::string(ENTANGLE_SOURCE_DIR) + "/examples/compression.yaml", {});
+  example.file = sample.file;
+  example.output = sample.output;
+  example.checkpoint = sample.checkpoint;
+  EXPECT_EQ(case_text(example), case_text(sample));
 }
 
 TEST(StudyFile, SamplesOfAStudyFile) {
