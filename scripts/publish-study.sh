@@ -3,7 +3,8 @@
 # docs/study): the study's resolved file and summary, each sample's history.csv,
 # metadata.json, case.resolved.yaml and sample_stats.json, and the analysis (report.md,
 # fits.json, the figures). The ParaView series, checkpoints and logs are left out (tens of
-# MB a sample). `entangle analyze DEST --no-configurations` recomputes the analysis from it.
+# MB a sample). `python3 scripts/analyze.py DEST --no-configurations` recomputes the analysis from
+# it (`entangle analyze` has no such option).
 #
 #   scripts/publish-study.sh STUDY_OUTDIR DEST
 set -euo pipefail

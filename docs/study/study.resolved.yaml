@@ -10,7 +10,7 @@ base:
     bending_angle_deg: [0, 90]
     seed: 1
     element_length: 3
-  contact: {friction: 0.2, penalty: 1.5, regularization: 0.04}
+  contact: {friction: 0.2, penalty: 1.5, regularization: 0.04, point_spacing: 0.5}
   compression: {axis: z, strain: 0.9, lateral: confined, increments: 200, stabilization: 0.1}
   output: {every: 10}
   checkpoint: {every: 20}

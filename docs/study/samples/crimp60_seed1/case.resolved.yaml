@@ -22,6 +22,7 @@ loading:
   increments: 200
   min_step: 1e-06
   max_iterations: 25
+  stall_iterations: 0
   residual_tolerance: 1e-08
   energy_tolerance: 1e-16
   line_search: false
@@ -31,6 +32,7 @@ loading:
   easy_iterations: 4
   growth: 1.5
   steady_increments: 10
+  steady_iterations: 8
   linear_solver: auto
 output:
   directory: .
@@ -54,7 +56,7 @@ contact:
   follow_slip: 0.1
   predict_elements: false
   proximity: 1
-  point_spacing: 1
+  point_spacing: 0.5
   min_points: 3
   self_exclusion: 8
   parallel_angle_deg: 15
