@@ -631,23 +631,28 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   EXPECT_GT(meta.value("peak_memory_mib", 0.0), 1.0);
 }
 
-// The three linear solvers reach the same end, to the Krylov tolerance: `direct` (every
-// tangent factorized, LU with friction), the default `symmetric_part` (the friction tangents
-// solved by GMRES around the Cholesky factorization of their symmetric part) and `reuse`
-// (GMRES around an earlier factorization, with fewer factorizations).
+// The linear solvers reach the same end, to the Krylov tolerance: `direct` (every tangent
+// factorized, LU with friction; what the default `auto` resolves to at this size),
+// `symmetric_part` (the friction tangents solved by GMRES around the Cholesky factorization
+// of their symmetric part), `reuse` (GMRES around an earlier factorization, with fewer
+// factorizations) and `iterative`.
 TEST_F(CliTest, CompressionWithEachLinearSolver) {
   write("case.yaml", kCompressionCase);
   ASSERT_EQ(
       run("run case.yaml -o direct --threads 1 -q --set loading.linear_solver=direct").exit_code,
       0);
   ASSERT_EQ(run("run case.yaml -o default --threads 1 -q").exit_code, 0);
+  ASSERT_EQ(run("run case.yaml -o split --threads 1 -q --set loading.linear_solver=symmetric_part")
+                .exit_code,
+            0);
   const Result r = run("run case.yaml -o reuse --threads 1 -q --set loading.linear_solver=reuse");
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const Result i =
       run("run case.yaml -o iterative --threads 1 -q --set loading.linear_solver=iterative");
   ASSERT_EQ(i.exit_code, 0) << i.err;
   const auto direct = nlohmann::json::parse(read_file(path("direct") / "metadata.json"));
-  const auto split = nlohmann::json::parse(read_file(path("default") / "metadata.json"));
+  const auto automatic = nlohmann::json::parse(read_file(path("default") / "metadata.json"));
+  const auto split = nlohmann::json::parse(read_file(path("split") / "metadata.json"));
   const auto reuse = nlohmann::json::parse(read_file(path("reuse") / "metadata.json"));
   const auto iterative = nlohmann::json::parse(read_file(path("iterative") / "metadata.json"));
   EXPECT_EQ(direct["linear_solver_calls"].value("krylov_iterations", -1), 0);
@@ -658,11 +663,13 @@ TEST_F(CliTest, CompressionWithEachLinearSolver) {
   EXPECT_LT(reuse["linear_solver_calls"].value("factorizations", 0),
             direct["linear_solver_calls"].value("factorizations", 0));
   EXPECT_GT(iterative["linear_solver_calls"].value("reuses", 0), 0) << "GMRES solves";
-  // What each resolved to: `auto` (the default) is the direct symmetric-part solver here.
+  // What each resolved to: `auto` (the default) is the direct solver here.
+  EXPECT_EQ(automatic.value("linear_solver", ""), "direct");
+  EXPECT_EQ(automatic["linear_solver_calls"].value("krylov_iterations", -1), 0);
   EXPECT_EQ(split.value("linear_solver", ""), "symmetric_part");
   EXPECT_EQ(iterative.value("linear_solver", ""), "iterative");
   const auto a = cells_of(lines_of(read_file(path("direct") / "history.csv")).back());
-  for (const char* other : {"default", "reuse", "iterative"}) {
+  for (const char* other : {"default", "split", "reuse", "iterative"}) {
     const auto b = cells_of(lines_of(read_file(path(other) / "history.csv")).back());
     EXPECT_EQ(a[2], b[2]) << other << ": the same strain reached";
     EXPECT_NEAR(std::stod(b[6]), std::stod(a[6]), 1e-6 * std::abs(std::stod(a[6])))

@@ -684,6 +684,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                                    {"reuses", l.reuses},
                                    {"krylov_iterations", l.krylov_iterations},
                                    {"krylov_failures", l.krylov_failures},
+                                   {"krylov_inexact", l.krylov_inexact},
                                    {"diagonal_shifts", l.shifts}};
     meta["peak_memory_mib"] = peak_memory_mib();
   }

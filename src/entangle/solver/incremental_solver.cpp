@@ -90,6 +90,7 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     if (!finite(ev.residual)) return {false, 0, NAN, "non-finite residual at the start"};
     if (!linear.factorize(*ev.tangent, ev.symmetric)) return {false, 0, NAN, "singular tangent"};
     method = linear.last_method();
+    linear.set_forcing(settings.linear_forcing);
     du = linear.solve(-(ev.residual + ev.load_change));
     if (!finite(du)) return {false, 0, NAN, "non-finite predictor"};
     u += du;
@@ -120,6 +121,11 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     if (!linear.factorize(*ev.tangent, ev.symmetric))
       return {false, iteration, norm, "singular tangent"};
     method = linear.last_method();
+    // Inexact Newton: the correction to a relative residual of min(forcing, |r| / force scale),
+    // so that the last iterations stay quadratic.
+    linear.set_forcing(settings.linear_forcing > 0.0
+                           ? std::min(settings.linear_forcing, norm / ev.force_scale)
+                           : 0.0);
     du = linear.solve(-ev.residual);
     if (!finite(du)) return {false, iteration, norm, "non-finite correction"};
     const double energy = std::abs(du.dot(ev.residual));

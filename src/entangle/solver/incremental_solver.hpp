@@ -86,8 +86,14 @@ struct SolverSettings {
   /// iterations down: not on by default (docs/theory.md, section 3).
   int stall_iterations = 0;
   double residual_tolerance = 1e-8; ///< ||r|| <= tol * force scale
-  double energy_tolerance = 1e-16;  ///< |du . r| <= tol * the increment's first |du . r|
-  bool line_search = false;         ///< energy line search (off: see docs/theory.md)
+  /// Inexact Newton: where the linear solver iterates (GMRES: `symmetric_part` on unsymmetric
+  /// tangents, `reuse`, `iterative`), a Newton correction is solved to a relative residual of
+  /// min(linear_forcing, ||r|| / force scale) rather than to the solver's own tolerance (the
+  /// forcing term; it falls with the residual, so the last iterations stay quadratic); the
+  /// predictor to linear_forcing. 0: to the solver's own tolerance.
+  double linear_forcing = 0.0;
+  double energy_tolerance = 1e-16; ///< |du . r| <= tol * the increment's first |du . r|
+  bool line_search = false;        ///< energy line search (off: see docs/theory.md)
   /// A Newton solve that does not converge where a cut-back would go below
   /// max(min_step, line_search_step) is tried again at the same step with the line search
   /// (kept on for the rest of the increment, or of the path: keep_line_search).
@@ -118,7 +124,7 @@ struct SolverSettings {
   /// around "direct": a tangent is solved by GMRES with the last factorization as
   /// preconditioner while that converges fast), "iterative" (make_iterative_solver: GMRES
   /// around the factorization of the beams' part of the tangent, for large samples) or "auto"
-  /// (resolve_linear_solver: "iterative" for large problems, "symmetric_part" otherwise).
+  /// (resolve_linear_solver: "iterative" for large problems, "direct" otherwise).
   std::string linear_solver = "auto";
 };
 

@@ -68,24 +68,31 @@ public:
     if (!(b_norm > 0.0)) return x;
     int total = 0;
     bool converged = false;
+    double residual = b_norm;
+    const double tolerance = std::max(settings_.tolerance, forcing_);
     {
       // The preconditioner's solves count as solve time (stats()), not here.
       const double solves_before = preconditioner_solve_seconds();
       const Stopwatch clock;
       VecX r = b;
+      double last_norm = INFINITY;
       for (;;) {
         const double r_norm = r.norm();
         if (!std::isfinite(r_norm)) break;
-        if (r_norm <= settings_.tolerance * b_norm) {
+        residual = r_norm;
+        if (r_norm <= tolerance * b_norm) {
           converged = true;
           break;
         }
         if (total >= settings_.max_iterations) break;
+        // Within the acceptance, a cycle that did not halve the residual: stalled (round-off).
+        if (r_norm <= settings_.accept_tolerance * b_norm && !(r_norm < 0.5 * last_norm)) break;
+        last_norm = r_norm;
         const int cycle = std::min(settings_.restart, settings_.max_iterations - total);
         VecX dx;
         const int taken = detail::fgmres(
             matrix_, r, [this](const VecX& v) { return precondition(v); }, cycle,
-            settings_.tolerance * b_norm / r_norm, dx, true);
+            tolerance * b_norm / r_norm, dx, true);
         if (dx.size() != b.size() || !dx.allFinite()) break; // breakdown
         x += dx;
         total += taken >= 0 ? taken : cycle;
@@ -94,10 +101,15 @@ public:
       krylov_seconds_ += clock.seconds() - (preconditioner_solve_seconds() - solves_before);
     }
     krylov_iterations_ += total;
-    spdlog::debug("      gmres: {} iterations, {}", total,
-                  converged ? "converged" : "to the fallback");
-    if (converged) {
+    // Short of the tolerance but close (round-off): kept, Newton corrects the rest.
+    const bool kept =
+        !converged && x.allFinite() && residual <= settings_.accept_tolerance * b_norm;
+    spdlog::debug(
+        "      gmres: {} iterations, relative residual {:.2e}, {}", total, residual / b_norm,
+        converged ? "converged" : (kept ? "kept short of the tolerance" : "to the fallback"));
+    if (converged || kept) {
       ++reuses_;
+      if (kept) ++inexact_;
       backoff_ = kBackoff;
       return x;
     }
@@ -106,6 +118,11 @@ public:
     back_off();
     if (!use_fallback()) return VecX::Constant(b.size(), std::numeric_limits<double>::quiet_NaN());
     return fallback_->solve(b);
+  }
+
+  void set_forcing(double relative_residual) override {
+    forcing_ = relative_residual;
+    fallback_->set_forcing(relative_residual);
   }
 
   std::string last_method() const override {
@@ -130,6 +147,7 @@ public:
     s.reuses += reuses_;
     s.krylov_iterations += krylov_iterations_;
     s.krylov_failures += failures_;
+    s.krylov_inexact += inexact_;
     return s;
   }
 
@@ -292,10 +310,12 @@ private:
   Mode mode_ = Mode::iterative;
   int fallback_for_ = 0; ///< matrices left that go to the fallback directly
   int backoff_ = kBackoff;
+  double forcing_ = 0.0; ///< set_forcing
   double krylov_seconds_ = 0.0;
   long reuses_ = 0;
   long krylov_iterations_ = 0;
   long failures_ = 0;
+  long inexact_ = 0;
 };
 
 } // namespace

@@ -15,6 +15,12 @@ struct IterativeSettings {
   int restart = 60;         ///< GMRES iterations between restarts
   int max_iterations = 300; ///< in all, before the matrix goes to the direct fallback
   double tolerance = 1e-9;  ///< relative residual, ||A x - b|| <= tol ||b||
+  /// A solve that stops short of `tolerance` (at max_iterations, or stalled: a restart cycle
+  /// that did not halve a residual already below this) is kept when its relative residual is
+  /// below this: near
+  /// round-off the tolerance can be out of reach, and Newton's next iteration corrects what is
+  /// left (an inexact Newton step). 0: never kept.
+  double accept_tolerance = 1e-6;
   /// The first level of the preconditioner: an incomplete LU of the whole matrix with
   /// threshold dropping (Eigen's IncompleteLUT, Saad's ILUT), or the factorization of the
   /// strong part (the entries inside the strong pattern).
@@ -40,10 +46,13 @@ struct IterativeSettings {
 /// first's solve z = M^-1 r: the correction z += B (B^T A B)^-1 B^T (r - A z), for the motions
 /// of whole fibres that the first level leaves.
 ///
-/// Where GMRES does not reach the tolerance in `max_iterations`, or the strong part cannot be
+/// Below `accept_tolerance`, a restart cycle that does not halve the true residual ends the
+/// solve (stalled). A solve that ends short of the tolerance below `accept_tolerance` is kept
+/// (counted in `krylov_inexact`). Where GMRES ends above it, or the strong part cannot be
 /// factorized, the matrix is solved by `fallback` (factorized then), and so are the next 4
 /// matrices, 8 after a second such event in a row, and so on up to 256: the choice depends on
-/// iteration counts only, so it is the same on every run. Exact to the tolerance. A matrix
+/// iteration counts and residuals only, so it is the same on every run. Exact to the tolerance
+/// but for the solves kept short of it. A matrix
 /// that does not fit the strong pattern (strong_part) or the coarse basis is a programming
 /// error: std::invalid_argument.
 std::unique_ptr<LinearSolver> make_iterative_solver(SparseMatrix strong_pattern,

@@ -56,7 +56,7 @@ public:
               ++stats_.solves;
               return VecX(cholesky_.solve(r));
             },
-            kSplitIterations, kSplitTolerance, x);
+            kSplitIterations, std::max(kSplitTolerance, forcing_), x);
         stats_.krylov_seconds += clock.seconds() - (stats_.solve_seconds - solves_before);
       }
       if (iterations >= 0) {
@@ -80,6 +80,7 @@ public:
   }
 
   LinearSolverStats stats() const override { return stats_; }
+  void set_forcing(double relative_residual) override { forcing_ = relative_residual; }
 
   std::vector<double> adaptive_state() const override {
     if (unsymmetric_ != UnsymmetricMethod::symmetric_part) return {};
@@ -222,6 +223,7 @@ private:
   double shift_ = 0.0;     ///< of the symmetric part's diagonal, relative
   int since_shift_change_ = 0;
   Mode mode_ = Mode::cholesky;
+  double forcing_ = 0.0; ///< set_forcing
   LinearSolverStats stats_;
 };
 
@@ -250,7 +252,7 @@ public:
       const Stopwatch clock;
       iterations = detail::fgmres(
           matrix_, b, [this](const VecX& r) { return inner_->solve(r); }, settings_.max_iterations,
-          settings_.tolerance, x);
+          std::max(settings_.tolerance, forcing_), x);
       krylov_seconds_ += clock.seconds() - (inner_->stats().solve_seconds - solves_before);
     }
     if (iterations >= 0) {
@@ -272,6 +274,10 @@ public:
   }
 
   std::vector<double> adaptive_state() const override { return inner_->adaptive_state(); }
+  void set_forcing(double relative_residual) override {
+    forcing_ = relative_residual;
+    inner_->set_forcing(relative_residual);
+  }
   void restore_adaptive_state(const std::vector<double>& state) override {
     inner_->restore_adaptive_state(state);
   }
@@ -306,6 +312,7 @@ private:
   bool reusing_ = false;
   bool refresh_ = false; ///< factorize the next matrix
   Eigen::Index size_ = -1;
+  double forcing_ = 0.0; ///< set_forcing
   double krylov_seconds_ = 0.0;
   long reuses_ = 0;
   long krylov_iterations_ = 0;
@@ -326,7 +333,7 @@ std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> 
 
 std::string resolve_linear_solver(const std::string& choice, int unknowns) {
   if (choice != "auto") return choice;
-  return unknowns >= kIterativeFromUnknowns ? "iterative" : "symmetric_part";
+  return unknowns >= kIterativeFromUnknowns ? "iterative" : "direct";
 }
 
 } // namespace entangle::solver

@@ -24,7 +24,8 @@ struct LinearSolverStats {
   long reuses = 0;            ///< solves with an earlier matrix's factorization as preconditioner
   long krylov_iterations = 0; ///< over those
   long krylov_failures = 0;   ///< Krylov solves that did not converge (the matrix factorized)
-  long shifts = 0; ///< diagonal shifts raised to make a symmetric part positive definite
+  long krylov_inexact = 0;    ///< Krylov solves kept short of their tolerance (near round-off)
+  long shifts = 0;            ///< diagonal shifts raised to make a symmetric part positive definite
 };
 
 /// Factorizes and solves A x = b for a sparse A whose pattern may be reused across calls.
@@ -36,6 +37,10 @@ public:
   virtual bool factorize(const SparseMatrix& a, bool symmetric = true) = 0;
   /// Solves with the last successful factorization (a reusing solver may factorize then).
   virtual VecX solve(const VecX& b) = 0;
+  /// For the next solves: the relative residual ||A x - b|| / ||b|| at which a solver that
+  /// iterates (GMRES) may stop, where it is above the solver's own tolerance (the forcing
+  /// term of an inexact Newton method); 0: the solver's own tolerance. Direct solves ignore it.
+  virtual void set_forcing(double relative_residual) { (void)relative_residual; }
   /// Which method the last factorization used ("cholmod-supernodal", "umfpack-lu").
   virtual std::string last_method() const = 0;
   /// Time spent so far (all zero for a solver that does not measure it).
@@ -72,8 +77,8 @@ enum class UnsymmetricMethod {
 /// next 4 unsymmetric matrices get the LU, 8 after a second such event in a row, and so on up
 /// to 256. A pattern that is not structurally symmetric always gets the LU. Exact to the
 /// tolerance.
-std::unique_ptr<LinearSolver> make_direct_solver(
-    UnsymmetricMethod unsymmetric = UnsymmetricMethod::lu);
+std::unique_ptr<LinearSolver>
+make_direct_solver(UnsymmetricMethod unsymmetric = UnsymmetricMethod::lu);
 
 /// When to reuse a factorization (make_reusing_solver).
 struct ReuseSettings {
@@ -97,8 +102,10 @@ std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> 
 inline constexpr int kIterativeFromUnknowns = 100000;
 
 /// The linear solver that a case's `loading.linear_solver` means for a problem of `unknowns`
-/// free unknowns: `auto` is `iterative` from kIterativeFromUnknowns on, `symmetric_part`
-/// below; the others are themselves.
+/// free unknowns: `auto` is `iterative` from kIterativeFromUnknowns on, `direct` below (since
+/// session 16: with ATLAS's BLAS and without iterative refinement an LU costs about what the
+/// symmetric part's Cholesky does, and `symmetric_part`'s GMRES iterations came on top:
+/// docs/performance.md, "Session 16"); the others are themselves.
 std::string resolve_linear_solver(const std::string& choice, int unknowns);
 
 } // namespace entangle::solver

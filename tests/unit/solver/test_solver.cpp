@@ -302,7 +302,7 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
   EXPECT_THROW(ilut->factorize(tridiagonal(10, 2.5), true), std::invalid_argument);
   // `auto`: the iterative solver for large problems only.
   EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns), "iterative");
-  EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns - 1), "symmetric_part");
+  EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns - 1), "direct");
   EXPECT_EQ(resolve_linear_solver("direct", 10 * kIterativeFromUnknowns), "direct");
 }
 
@@ -341,6 +341,127 @@ TEST(IterativeSolver, IncompleteLuFirstLevelHoldsTheCouplings) {
       EXPECT_EQ(after.krylov_failures, 0);
     }
   }
+}
+
+// A tolerance out of reach of round-off (1e-20): GMRES stalls near 1e-16 of the right-hand
+// side (a restart cycle that does not halve the residual ends the solve) and the solve is kept,
+// counted as inexact, not handed to the fallback; without that acceptance (accept_tolerance 0)
+// the same solve goes to the fallback, which factorizes the whole matrix. A solve stopped at
+// max_iterations far from the tolerance (the stiff couplings in 4 iterations) goes to the
+// fallback as before unless its residual is below the acceptance.
+TEST(IterativeSolver, KeepsASolveStalledNearRoundOff) {
+  SparseMatrix strong;
+  const SparseMatrix weak = coupled_chains(8, 40, 2.2, 0.3, 0.1, &strong);
+  const int n = static_cast<int>(weak.rows());
+  const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
+  IterativeSettings settings{20, 300, 1e-20};
+  settings.ilut_fill = 5;
+  settings.ilut_drop_tolerance = 1e-4;
+  auto solver = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), settings);
+  ASSERT_TRUE(solver->factorize(weak, false));
+  const VecX x = solver->solve(b);
+  EXPECT_LT((weak * x - b).norm(), 1e-12 * b.norm());
+  LinearSolverStats s = solver->stats();
+  EXPECT_EQ(s.krylov_inexact, 1);
+  EXPECT_EQ(s.krylov_failures, 0);
+  EXPECT_EQ(s.factorizations, 1);      // the ILUT only
+  EXPECT_LT(s.krylov_iterations, 300); // stopped when stalled, not at max_iterations
+  std::printf("[ stalled ] %ld GMRES iterations, relative residual %.2e\n", s.krylov_iterations,
+              (weak * x - b).norm() / b.norm());
+
+  settings.accept_tolerance = 0.0;
+  auto strict = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), settings);
+  ASSERT_TRUE(strict->factorize(weak, false));
+  EXPECT_LT((weak * strict->solve(b) - b).norm(), 1e-12 * b.norm());
+  s = strict->stats();
+  EXPECT_EQ(s.krylov_inexact, 0);
+  EXPECT_EQ(s.krylov_failures, 1);
+  EXPECT_EQ(s.factorizations, 2); // the ILUT, then the whole matrix
+
+  // Stopped at max_iterations (4) short of the tolerance, with a relative residual rho (measured
+  // with an acceptance of 1, which keeps any finite solve): kept with an acceptance above rho,
+  // to the fallback (exact) with one below.
+  const SparseMatrix coupled = coupled_chains(8, 40, 2.2, 0.3, 0.0);
+  const auto stopped_at_4 = [&](double accept, double& relative) {
+    IterativeSettings four = strong_part_settings(2, 4, 1e-10);
+    four.accept_tolerance = accept;
+    auto solver4 = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), four);
+    EXPECT_TRUE(solver4->factorize(coupled, true));
+    relative = (coupled * solver4->solve(b) - b).norm() / b.norm();
+    return solver4->stats();
+  };
+  double rho = 0.0;
+  s = stopped_at_4(1.0, rho);
+  EXPECT_EQ(s.krylov_iterations, 4);
+  EXPECT_EQ(s.krylov_inexact, 1);
+  ASSERT_GT(rho, 1e-10);
+  std::printf("[ max_iterations ] relative residual after 4 GMRES iterations %.2e\n", rho);
+  double relative = 0.0;
+  s = stopped_at_4(2.0 * rho, relative);
+  EXPECT_EQ(s.krylov_inexact, 1);
+  EXPECT_EQ(s.krylov_failures, 0);
+  EXPECT_EQ(relative, rho);
+  s = stopped_at_4(0.5 * rho, relative);
+  EXPECT_EQ(s.krylov_inexact, 0);
+  EXPECT_EQ(s.krylov_failures, 1);
+  EXPECT_LT(relative, 1e-10);
+}
+
+// The forcing term (set_forcing): GMRES around the symmetric part stops at that relative
+// residual (above its own 1e-10) in fewer iterations; back to 0, its own tolerance again. The
+// iterative solver and the reusing one take it too; a direct solve ignores it (exact).
+TEST(LinearSolver, ForcingTermLoosensTheIterativeSolvesOnly) {
+  const int n = 300;
+  const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
+  const SparseMatrix a = skewed(n, 2.5, 0.4);
+  struct Solve {
+    double relative;
+    long iterations;
+  };
+  const auto solve = [&](LinearSolver& solver, const SparseMatrix& m, double forcing) {
+    const long before = solver.stats().krylov_iterations;
+    solver.set_forcing(forcing);
+    EXPECT_TRUE(solver.factorize(m, false));
+    const VecX x = solver.solve(b);
+    return Solve{(m * x - b).norm() / b.norm(), solver.stats().krylov_iterations - before};
+  };
+  for (const double forcing : {1e-3, 1e-6}) {
+    auto exact = make_direct_solver(UnsymmetricMethod::symmetric_part);
+    const Solve e = solve(*exact, a, 0.0);
+    auto loose = make_direct_solver(UnsymmetricMethod::symmetric_part);
+    const Solve l = solve(*loose, a, forcing);
+    EXPECT_LT(e.relative, 1e-10);
+    EXPECT_LE(l.relative, forcing);
+    EXPECT_GT(l.relative, 1e-10);
+    EXPECT_LT(l.iterations, e.iterations);
+    std::printf("[ forcing %.0e ] %ld GMRES iterations (relative residual %.2e) against %ld "
+                "(%.2e)\n",
+                forcing, l.iterations, l.relative, e.iterations, e.relative);
+  }
+  // The iterative solver (a coarse ILUT, so that GMRES has work).
+  SparseMatrix strong;
+  const SparseMatrix chains = coupled_chains(8, 40, 2.2, 0.3, 0.1, &strong);
+  IterativeSettings settings{20, 300, 1e-10};
+  settings.ilut_fill = 2;
+  settings.ilut_drop_tolerance = 1e-2;
+  auto iterative = make_iterative_solver(strong, SparseMatrix(), make_direct_solver(), settings);
+  const VecX c = VecX::LinSpaced(chains.rows(), 1.0, 2.0);
+  const auto chain_solve = [&](double forcing) {
+    const long before = iterative->stats().krylov_iterations;
+    iterative->set_forcing(forcing);
+    EXPECT_TRUE(iterative->factorize(chains, false));
+    const VecX x = iterative->solve(c);
+    return Solve{(chains * x - c).norm() / c.norm(), iterative->stats().krylov_iterations - before};
+  };
+  const Solve ie = chain_solve(0.0), il = chain_solve(1e-3);
+  EXPECT_LT(ie.relative, 1e-10);
+  EXPECT_LE(il.relative, 1e-3);
+  EXPECT_LT(il.iterations, ie.iterations);
+  // A direct solve is exact whatever the forcing.
+  auto lu = make_direct_solver();
+  lu->set_forcing(0.1);
+  ASSERT_TRUE(lu->factorize(a, false));
+  EXPECT_LT((a * lu->solve(b) - b).norm(), 1e-12 * b.norm());
 }
 
 /// Independent hardening springs: r_i = k_i u_i + c u_i^3 - t f_i. Optionally refuses

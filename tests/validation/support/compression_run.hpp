@@ -40,14 +40,14 @@ struct CompressionRun {
 /// Compresses `sample` along z by `strain` in `increments`, with contact (friction `mu`) and
 /// the stabilization factor `stabilization` (in E I / H0^4, as the case key); the lateral
 /// sides held, or free with `lateral_free`; `linear_solver` as the case key
-/// loading.linear_solver ("symmetric_part", the default for these sizes, or "iterative"). The
-/// external work counts the lateral box forces'. `at_end`, if given, is handed the problem
-/// and the free unknowns of the last converged increment; `predict_elements` is the case key
+/// loading.linear_solver ("direct", the default for these sizes, "symmetric_part" or "iterative").
+/// The external work counts the lateral box forces'. `at_end`, if given, is handed the problem and
+/// the free unknowns of the last converged increment; `predict_elements` is the case key
 /// contact.predict_elements.
 inline CompressionRun
 compress(const sample::Sample& sample, const beam::Material& material, double strain,
          int increments, double mu, double stabilization, bool contact = true,
-         bool lateral_free = false, const std::string& linear_solver = "symmetric_part",
+         bool lateral_free = false, const std::string& linear_solver = "direct",
          const std::function<void(model::FibreProblem&, const VecX&)>& at_end = {},
          bool predict_elements = false) {
   const model::FibreModel model(sample::fibre_geometries(sample), material,
@@ -72,8 +72,9 @@ compress(const sample::Sample& sample, const beam::Material& material, double st
   settings.increments = increments;
   settings.max_iterations = 30;
   // As the run makes them (simulation/run.cpp).
-  std::unique_ptr<solver::LinearSolver> linear =
-      solver::make_direct_solver(solver::UnsymmetricMethod::symmetric_part);
+  std::unique_ptr<solver::LinearSolver> linear = solver::make_direct_solver(
+      linear_solver == "direct" ? solver::UnsymmetricMethod::lu
+                                : solver::UnsymmetricMethod::symmetric_part);
   if (linear_solver == "iterative")
     linear = solver::make_iterative_solver(solver::SparseMatrix(), problem.coarse_basis(),
                                            std::move(linear));
