@@ -8,12 +8,13 @@
 # Stop:  Ctrl-C or SIGTERM (a checkpoint of the last converged increment is written);
 #        go on with  entangle run examples/compression.yaml --restart out/compression
 # The test suite runs this case to 0.5% only (tests/CMakeLists.txt). This is the study's sample
-# crimp90_seed1 (a test checks that they are the same case). Its whole run, in session 15 on a
-# machine about half as fast as session 12's, one thread, two or three runs sharing the two
-# cores: 30% strain in 71 s, 50% in 6 minutes, 70% in 35, 90% in 42 (2124 increments, work
-# balance 1.0108, stabilization 1.3% of the work; docs/performance.md, "Session 15"). With
-# contact points every radius (session 12's study) it took 13 minutes on session 12's machine
-# (2101 increments, balance 1.0091, stabilization 2.3%).
+# crimp90_seed1 (a test checks that they are the same case). Its whole run, in session 16 on a
+# machine about half as fast as session 12's, one thread, two to four runs sharing the two
+# cores, with the direct solver (the default since session 16): 30% strain in 2 minutes, 50% in
+# 7, 70% in 20, 90% in 26 (2179 increments, work balance 1.0008, stabilization 1.3% of the
+# work; docs/performance.md, "Session 16"). With `symmetric_part` (session 15's study) it took
+# 42 minutes (2124 increments, balance 1.0108); with contact points every radius (session 12's
+# study) 13 minutes on session 12's machine (2101 increments, balance 1.0091).
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
   box: [1, 1, 1]
