@@ -17,9 +17,8 @@ struct IterativeSettings {
   double tolerance = 1e-9;  ///< relative residual, ||A x - b|| <= tol ||b||
   /// A solve that stops short of `tolerance` (at max_iterations, or stalled: a restart cycle
   /// that did not halve a residual already below this) is kept when its relative residual is
-  /// below this: near
-  /// round-off the tolerance can be out of reach, and Newton's next iteration corrects what is
-  /// left (an inexact Newton step). 0: never kept.
+  /// below this: near round-off the tolerance can be out of reach, and Newton's next iteration
+  /// corrects what is left (an inexact Newton step). 0: never kept.
   double accept_tolerance = 1e-6;
   /// The first level of the preconditioner: an incomplete LU of the whole matrix with
   /// threshold dropping (Eigen's IncompleteLUT, Saad's ILUT), or the factorization of the
@@ -52,9 +51,8 @@ struct IterativeSettings {
 /// factorized, the matrix is solved by `fallback` (factorized then), and so are the next 4
 /// matrices, 8 after a second such event in a row, and so on up to 256: the choice depends on
 /// iteration counts and residuals only, so it is the same on every run. Exact to the tolerance
-/// but for the solves kept short of it. A matrix
-/// that does not fit the strong pattern (strong_part) or the coarse basis is a programming
-/// error: std::invalid_argument.
+/// but for the solves kept short of it. A matrix that does not fit the strong pattern
+/// (strong_part) or the coarse basis is a programming error: std::invalid_argument.
 std::unique_ptr<LinearSolver> make_iterative_solver(SparseMatrix strong_pattern,
                                                     SparseMatrix coarse_basis,
                                                     std::unique_ptr<LinearSolver> fallback,
