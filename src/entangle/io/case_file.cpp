@@ -283,7 +283,7 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
                     "residual_tolerance", "energy_tolerance", "line_search",
                     "line_search_on_failure", "line_search_step", "keep_line_search",
                     "easy_iterations", "growth", "steady_increments", "steady_iterations",
-                    "linear_solver", "linear_forcing"});
+                    "steady_rule", "linear_solver", "linear_forcing"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
   s.max_iterations =
@@ -306,6 +306,10 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
       node.get_int("steady_increments", s.steady_increments, Range::closed(0, 1000000)));
   s.steady_iterations = static_cast<int>(
       node.get_int("steady_iterations", s.steady_iterations, Range::closed(1, 1000)));
+  s.steady_rule = node.get_choice("steady_rule", solver::to_string(s.steady_rule),
+                                  {"in_a_row", "mean"}) == "mean"
+                      ? solver::SolverSettings::SteadyRule::mean
+                      : solver::SolverSettings::SteadyRule::in_a_row;
   s.linear_solver = node.get_choice("linear_solver", s.linear_solver,
                                     {"auto", "symmetric_part", "direct", "reuse", "iterative"});
   s.linear_forcing = node.get_double("linear_forcing", s.linear_forcing, Range::closed(0.0, 0.5));
@@ -523,6 +527,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["growth"] = number(s.growth);
   root["loading"]["steady_increments"] = s.steady_increments;
   root["loading"]["steady_iterations"] = s.steady_iterations;
+  root["loading"]["steady_rule"] = solver::to_string(s.steady_rule);
   root["loading"]["linear_solver"] = s.linear_solver;
   root["loading"]["linear_forcing"] = number(s.linear_forcing);
   root["output"]["directory"] = spec.output.directory;

@@ -149,8 +149,12 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
   c.scalars["solver_load_factor"] = s.load_factor;
   c.scalars["solver_step"] = s.step;
   c.scalars["solver_previous_load_factor"] = s.previous_load_factor;
-  c.integers["solver_counters"] = {s.increment, s.easy_in_a_row, s.total_cutbacks,
-                                   s.steady_in_a_row, s.line_search_kept ? 1 : 0};
+  c.integers["solver_counters"] = {s.increment,
+                                   s.easy_in_a_row,
+                                   s.total_cutbacks,
+                                   s.steady_in_a_row,
+                                   s.line_search_kept ? 1 : 0,
+                                   s.steady_iterations_sum};
   c.reals["solver_unknowns"] = to_vector(s.unknowns);
   c.reals["solver_previous_unknowns"] = to_vector(s.previous_unknowns);
 
@@ -225,21 +229,23 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   s.load_factor = c.scalar("solver_load_factor");
   s.step = c.scalar("solver_step");
   s.previous_load_factor = c.scalar("solver_previous_load_factor");
-  // Three or four counters in the checkpoints of earlier versions (no steady increments
-  // counted, no line search kept).
+  // Three to five counters in the checkpoints of earlier versions (no steady increments
+  // counted, no line search kept, no steady iterations summed).
   const auto& counters = c.integer_array("solver_counters");
-  if (counters.size() < 3 || counters.size() > 5)
-    bad(c, fmt::format("integers/solver_counters: {} values, expected 5", counters.size()));
+  if (counters.size() < 3 || counters.size() > 6)
+    bad(c, fmt::format("integers/solver_counters: {} values, expected 6", counters.size()));
   s.increment = to_int(c, counters[0], "integers/solver_counters");
   s.easy_in_a_row = to_int(c, counters[1], "integers/solver_counters");
   s.total_cutbacks = to_int(c, counters[2], "integers/solver_counters");
   if (counters.size() >= 4) s.steady_in_a_row = to_int(c, counters[3], "integers/solver_counters");
-  if (counters.size() == 5) {
+  if (counters.size() >= 5) {
     if (counters[4] != 0 && counters[4] != 1)
       bad(c, fmt::format("integers/solver_counters: line search kept {}, expected 0 or 1",
                          counters[4]));
     s.line_search_kept = counters[4] == 1;
   }
+  if (counters.size() == 6)
+    s.steady_iterations_sum = to_int(c, counters[5], "integers/solver_counters");
   s.unknowns = to_vecx(c.real_array("solver_unknowns"));
   s.previous_unknowns = to_vecx(c.real_array("solver_previous_unknowns"));
   if (s.previous_unknowns.size() != 0 && s.previous_unknowns.size() != s.unknowns.size())

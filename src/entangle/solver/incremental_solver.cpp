@@ -71,6 +71,19 @@ double line_search(IncrementalProblem& problem, const VecX& u, const VecX& du, d
   return step;
 }
 
+/// Whether the next residual is expected below `tolerance`: the last two fell by a factor q
+/// below kPredictRatio, and the last times q^2 (Newton's quadratic rate: r_next = C r^2 with
+/// C from the last two) is below kPredictMargin times the tolerance (docs/performance.md,
+/// "Session 17": right at the last iteration of nearly every solve of the paper's sample).
+bool converges_next(const std::vector<double>& residuals, double tolerance) {
+  constexpr double kPredictRatio = 0.5;
+  constexpr double kPredictMargin = 0.5;
+  if (residuals.size() < 2) return false;
+  const double last = residuals.back();
+  const double q = last / residuals[residuals.size() - 2];
+  return q < kPredictRatio && last * q * q < kPredictMargin * tolerance;
+}
+
 /// One increment from (u, t_old) to t_new. On success `u` holds the converged state.
 NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_old, double t_new,
                                const VecX* secant, const SolverSettings& settings,
@@ -100,8 +113,20 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
   std::vector<double> residuals;
   const EvaluationRequest request{true, nullptr};
   for (int iteration = 1; iteration <= settings.max_iterations; ++iteration) {
-    ev = problem.evaluate(u, t_new, request);
-    const double norm = ev.residual.norm();
+    // Where the last two residuals say this one will pass the tolerance, the residual alone
+    // (the tangent of the iteration that converges is never used): a tangent costs about four
+    // residuals in the beam kernel; a wrong guess costs one residual more.
+    const bool likely_converged =
+        ev.force_scale > 0.0 &&
+        converges_next(residuals,
+                       std::max(settings.residual_tolerance * ev.force_scale, ev.residual_floor));
+    ev = problem.evaluate(u, t_new, likely_converged ? EvaluationRequest{} : request);
+    double norm = ev.residual.norm();
+    if (likely_converged && std::isfinite(norm) &&
+        !(norm <= settings.residual_tolerance * ev.force_scale || norm <= ev.residual_floor)) {
+      ev = problem.evaluate(u, t_new, request);
+      norm = ev.residual.norm();
+    }
     out.iterations = iteration;
     out.residual = norm;
     spdlog::debug("    newton {:2d}  residual {:.3e}  force scale {:.3e}", iteration, norm,
@@ -178,6 +203,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   double step = state.step > 0.0 ? std::min(state.step, max_step) : max_step;
   int easy_in_a_row = state.easy_in_a_row;
   int steady_in_a_row = state.steady_in_a_row;
+  int steady_sum = state.steady_iterations_sum;
   int increment = state.increment;
   int cutbacks_here = 0;
   int total_cutbacks = state.total_cutbacks;
@@ -265,6 +291,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       ++total_cutbacks;
       easy_in_a_row = 0;
       steady_in_a_row = 0;
+      steady_sum = 0;
       step *= 0.5;
       if (step < settings.min_step) {
         throw SolverError(fmt::format(
@@ -283,25 +310,39 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     u_committed = u;
     const int cutbacks = cutbacks_here;
     cutbacks_here = 0;
-    const bool steady = cutbacks == 0 && step_iterations <= settings.steady_iterations;
-    steady_in_a_row = steady ? steady_in_a_row + 1 : 0;
+    bool steady_window_ends = false; // SteadyRule::mean: a window is full
+    if (settings.steady_rule == SolverSettings::SteadyRule::mean) {
+      steady_in_a_row = cutbacks == 0 ? steady_in_a_row + 1 : 0;
+      steady_sum = cutbacks == 0 ? steady_sum + step_iterations : 0;
+      steady_window_ends =
+          settings.steady_increments > 0 && steady_in_a_row >= settings.steady_increments;
+    } else {
+      const bool steady = cutbacks == 0 && step_iterations <= settings.steady_iterations;
+      steady_in_a_row = steady ? steady_in_a_row + 1 : 0;
+    }
     bool grow = false;
     if (step_iterations <= settings.easy_iterations) {
       grow = ++easy_in_a_row >= 2;
     } else {
       easy_in_a_row = 0;
-      grow = settings.steady_increments > 0 && steady_in_a_row >= settings.steady_increments;
+      if (settings.steady_rule == SolverSettings::SteadyRule::in_a_row)
+        grow = settings.steady_increments > 0 && steady_in_a_row >= settings.steady_increments;
     }
-    if (grow) {
-      step = std::min(step * settings.growth, max_step);
+    if (steady_window_ends &&
+        steady_sum <= static_cast<long long>(settings.steady_iterations) * steady_in_a_row)
+      grow = true;
+    if (grow || steady_window_ends) {
       steady_in_a_row = 0;
+      steady_sum = 0;
     }
+    if (grow) step = std::min(step * settings.growth, max_step);
     state.load_factor = t;
     // At the end, the step the path was going at (for a restart that takes it further).
     state.step = t < 1.0 - 1e-12 ? step : step_unclamped;
     state.increment = increment;
     state.easy_in_a_row = easy_in_a_row;
     state.steady_in_a_row = steady_in_a_row;
+    state.steady_iterations_sum = steady_sum;
     state.total_cutbacks = total_cutbacks;
     state.line_search_kept = kept;
     state.unknowns = u_committed;

@@ -117,6 +117,15 @@ struct SolverSettings {
   int steady_increments = 10;
   /// See steady_increments: the most iterations of a steady increment's first solve.
   int steady_iterations = 8;
+  /// How steady_increments and steady_iterations combine: `in_a_row` (every one of
+  /// steady_increments increments in a row within steady_iterations) or `mean` (windows of
+  /// steady_increments increments without a cut-back: the step grows at a window's end when
+  /// their first solves took at most steady_iterations on average). Where every increment
+  /// costs about steady_iterations whatever its step (large samples: each increment meets
+  /// contact events in proportion to the fibres), one increment above it in ten resets
+  /// `in_a_row`, and the step stays where the last cut-back left it.
+  enum class SteadyRule { in_a_row, mean };
+  SteadyRule steady_rule = SteadyRule::in_a_row;
   /// The linear solver the caller makes for this path: "symmetric_part" (make_direct_solver
   /// with UnsymmetricMethod::symmetric_part: symmetric tangents factorized, unsymmetric ones
   /// solved by GMRES around the Cholesky factorization of their symmetric part), "direct"
@@ -127,6 +136,11 @@ struct SolverSettings {
   /// (resolve_linear_solver: "iterative" for large problems, "direct" otherwise).
   std::string linear_solver = "auto";
 };
+
+/// The case file's name of a steady rule (`loading.steady_rule`).
+inline const char* to_string(SolverSettings::SteadyRule rule) {
+  return rule == SolverSettings::SteadyRule::mean ? "mean" : "in_a_row";
+}
 
 /// What the driver reports after each converged increment.
 struct IncrementReport {
@@ -142,14 +156,15 @@ struct IncrementReport {
 /// Where the driver stands between two increments: all it needs to go on exactly as it would
 /// have (a restart from a checkpoint continues bit for bit from it).
 struct SolverState {
-  double origin = 0.0;      ///< load factor the path started from (no secant from that state)
-  double load_factor = 0.0; ///< t of the last converged increment
-  double step = 0.0;        ///< the next step to try (at t = 1: the last one before it was
-                            ///< shortened to end there); <= 0: 1 / increments
-  int increment = 0;        ///< converged increments so far
-  int easy_in_a_row = 0;    ///< easy increments in a row just before (step growth)
-  int steady_in_a_row = 0;  ///< steady ones (SolverSettings::steady_increments) since a growth
-  int total_cutbacks = 0;   ///< cut-backs so far
+  double origin = 0.0;           ///< load factor the path started from (no secant from that state)
+  double load_factor = 0.0;      ///< t of the last converged increment
+  double step = 0.0;             ///< the next step to try (at t = 1: the last one before it was
+                                 ///< shortened to end there); <= 0: 1 / increments
+  int increment = 0;             ///< converged increments so far
+  int easy_in_a_row = 0;         ///< easy increments in a row just before (step growth)
+  int steady_in_a_row = 0;       ///< steady ones (SolverSettings::steady_increments) since a growth
+  int steady_iterations_sum = 0; ///< their first solves' iterations (SteadyRule::mean)
+  int total_cutbacks = 0;        ///< cut-backs so far
   /// The line search has been turned on for the rest of the path
   /// (SolverSettings::keep_line_search).
   bool line_search_kept = false;

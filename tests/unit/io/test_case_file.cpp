@@ -133,6 +133,7 @@ TEST(CaseFile, ValidCaseResolvesDefaults) {
   EXPECT_EQ(spec.loading.line_search, defaults.line_search);
   EXPECT_EQ(spec.loading.easy_iterations, defaults.easy_iterations);
   EXPECT_EQ(spec.loading.steady_iterations, defaults.steady_iterations);
+  EXPECT_EQ(spec.loading.steady_rule, defaults.steady_rule);
   EXPECT_EQ(spec.loading.growth, defaults.growth);
   // output: absent.
   EXPECT_EQ(spec.output.directory, "out");
@@ -168,6 +169,7 @@ loading:
   line_search: true
   easy_iterations: 3
   steady_iterations: 11
+  steady_rule: mean
   growth: 2
 output: {directory: results/here, every: 5}
 checkpoint: {every: 7, keep: 3}
@@ -183,6 +185,7 @@ checkpoint: {every: 7, keep: 3}
   EXPECT_TRUE(spec.loading.line_search);
   EXPECT_EQ(spec.loading.easy_iterations, 3);
   EXPECT_EQ(spec.loading.steady_iterations, 11);
+  EXPECT_EQ(spec.loading.steady_rule, solver::SolverSettings::SteadyRule::mean);
   EXPECT_DOUBLE_EQ(spec.loading.growth, 2.0);
   EXPECT_EQ(spec.output.directory, "results/here");
   EXPECT_EQ(spec.output.every, 5);

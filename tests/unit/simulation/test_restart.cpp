@@ -40,6 +40,7 @@ RunCheckpoint example() {
   r.solver.increment = 17;
   r.solver.easy_in_a_row = 1;
   r.solver.steady_in_a_row = 7;
+  r.solver.steady_iterations_sum = 41;
   r.solver.line_search_kept = true;
   r.solver.total_cutbacks = 4;
   r.solver.unknowns = vec({1.0, -0.0, std::numeric_limits<double>::denorm_min()});
@@ -131,6 +132,7 @@ TEST(RunCheckpoint, RoundTripsBitForBitThroughAFile) {
   EXPECT_EQ(b.solver.increment, a.solver.increment);
   EXPECT_EQ(b.solver.easy_in_a_row, a.solver.easy_in_a_row);
   EXPECT_EQ(b.solver.steady_in_a_row, a.solver.steady_in_a_row);
+  EXPECT_EQ(b.solver.steady_iterations_sum, a.solver.steady_iterations_sum);
   EXPECT_EQ(b.solver.line_search_kept, a.solver.line_search_kept);
   EXPECT_EQ(b.solver.total_cutbacks, a.solver.total_cutbacks);
   EXPECT_TRUE(same_bits(b.solver.unknowns, a.solver.unknowns));

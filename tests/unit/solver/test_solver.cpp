@@ -524,6 +524,7 @@ public:
   int size() const override { return 1; }
   Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
     Evaluation ev;
+    ++evaluations;
     const double x = u(0);
     const double y = x + shift_ - a_ * t;
     ev.residual = VecX::Constant(1, cycling_ ? y * y * y - 2 * y + 2 : std::pow(x, 5) - 1 - a_ * t);
@@ -541,6 +542,7 @@ public:
   }
   void commit(const VecX&, double) override {}
   int tangents = 0;
+  int evaluations = 0;
 
 private:
   bool cycling_;
@@ -548,6 +550,33 @@ private:
   double shift_; ///< x*
   SparseMatrix tangent_;
 };
+
+// The iteration whose residual passes the tolerance needs no tangent: where the last two
+// residuals fell fast enough to predict it, the solver asks for the residual alone. Same
+// path as with a tangent at every iteration; a guess that fails costs one residual more.
+TEST(IncrementalSolver, AsksNoTangentWhereTheResidualIsPredictedToConverge) {
+  ScalarProblem problem(false, 3.0); // u^5 = 1 + 3 t from u = 1
+  auto linear = make_direct_solver();
+  VecX u = VecX::Constant(1, 1.0);
+  SolverSettings s;
+  s.increments = 8;
+  int iterations = 0, increments = 0;
+  solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+    EXPECT_EQ(r.cutbacks, 0);
+    iterations += r.iterations;
+    ++increments;
+  });
+  EXPECT_EQ(increments, 8);
+  EXPECT_LE(std::abs(std::pow(u(0), 5) - 4.0), s.residual_tolerance); // the residual, at t = 1
+  // One evaluation per iteration, one with the tangent for the first increment's predictor
+  // (the later ones extrapolate), and one per wrong guess.
+  const int residual_only = problem.evaluations - problem.tangents;
+  const int wrong_guesses = problem.evaluations - iterations - 1;
+  EXPECT_GE(wrong_guesses, 0);
+  EXPECT_GT(residual_only - wrong_guesses, increments / 4) // increments that asked none
+      << problem.evaluations << " evaluations, " << problem.tangents << " tangents";
+  EXPECT_LT(problem.tangents, iterations);
+}
 
 // A solve that makes no progress gives up after 2 stall_iterations + 1 iterations, not after
 // max_iterations; one that makes slow but steady progress, after a first correction that
@@ -696,6 +725,112 @@ TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
   }
 }
 
+/// r = atan(x) for x = u - t - d (one unknown), its tangent in `tangent` when asked, and the
+/// load change of a move of t to the request's target with u held.
+Evaluation atan_evaluation(double x, double t, const EvaluationRequest& request,
+                           SparseMatrix& tangent) {
+  Evaluation ev;
+  ev.residual = VecX::Constant(1, std::atan(x));
+  ev.force_scale = 1.0;
+  ev.residual_floor = 1e-14;
+  if (request.tangent) {
+    tangent.resize(1, 1);
+    tangent.insert(0, 0) = 1.0 / (1.0 + x * x);
+    ev.tangent = &tangent;
+  }
+  if (request.load_target) ev.load_change = VecX::Constant(1, -(*request.load_target - t));
+  return ev;
+}
+
+/// r = atan(u - t - d) whose equilibrium jumps by `jump` (d grows) after every `period`-th
+/// committed increment, so that the first solves alternate between short and long runs
+/// whatever the step (as contact events do in a large sample); increments longer than
+/// `max_step` are refused (non-finite residual).
+class EventfulProblem final : public IncrementalProblem {
+public:
+  EventfulProblem(int period, double jump, double max_step)
+      : period_(period), jump_(jump), max_step_(max_step) {}
+  int size() const override { return 1; }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    Evaluation ev = atan_evaluation(u(0) - t - d_, t, request, tangent_);
+    const double target = request.load_target ? *request.load_target : t;
+    if (target - committed_t_ > max_step_ + 1e-12) ev.residual(0) = NAN;
+    return ev;
+  }
+  void commit(const VecX&, double t) override {
+    committed_t_ = t;
+    if (++commits_ % period_ == 0) d_ += jump_;
+  }
+
+private:
+  int period_;
+  double jump_, max_step_;
+  int commits_ = 2; // the first jump after the first increment
+  double d_ = 0.0, committed_t_ = 0.0;
+  SparseMatrix tangent_;
+};
+
+// Where one increment in a few takes longer than steady_iterations whatever the step, the
+// step left short by the first cut-backs never grows again with steady_rule in_a_row (no ten
+// steady increments in a row); with steady_rule mean it grows at the end of every window of
+// steady_increments increments whose first solves averaged at most steady_iterations, up to
+// the problem's limit; and a restart from a state saved within a window goes on as the
+// uninterrupted path does.
+TEST(IncrementalSolver, MeanSteadyRuleGrowsWhereSomeIncrementsAreLong) {
+  using Rule = SolverSettings::SteadyRule;
+  for (const Rule rule : {Rule::in_a_row, Rule::mean}) {
+    EventfulProblem problem(3, 1.0, 0.06);
+    auto linear = make_direct_solver();
+    SolverSettings s;
+    s.increments = 4;      // 0.25: cut back three times to 0.03125
+    s.easy_iterations = 1; // nothing is easy
+    s.steady_increments = 6;
+    s.steady_iterations = 4;
+    s.steady_rule = rule;
+    SolverState state = SolverState::start(VecX::Zero(1));
+    std::vector<int> iterations; // first solves of the increments without a cut-back
+    double last_t = 0.0, largest_step = 0.0;
+    solve_incrementally(problem, state, s, *linear, [&](const IncrementReport& r) {
+      if (r.cutbacks == 0) iterations.push_back(r.iterations);
+      largest_step = std::max(largest_step, r.load_factor - last_t);
+      last_t = r.load_factor;
+    });
+    EXPECT_EQ(last_t, 1.0);
+    std::string seen;
+    for (int n : iterations) seen += std::to_string(n) + " ";
+    ASSERT_GE(iterations.size(), 12u) << seen;
+    const int longest = *std::max_element(iterations.begin(), iterations.end());
+    const double mean = std::accumulate(iterations.begin(), iterations.end(), 0.0) /
+                        static_cast<double>(iterations.size());
+    EXPECT_GT(longest, s.steady_iterations) << seen; // some increments not steady
+    EXPECT_LE(mean, s.steady_iterations) << seen;    // but on average they are
+    if (rule == Rule::in_a_row)
+      EXPECT_NEAR(largest_step, 0.03125, 1e-12) << seen;
+    else
+      EXPECT_GT(largest_step, 0.04) << seen; // 0.03125 x 1.5
+    EXPECT_LE(largest_step, 0.06 + 1e-12);
+    if (rule == Rule::in_a_row) continue;
+    // Stopped after 8 increments (within a window: windows of 6 from the first cut-back) and
+    // gone on from the state: the same steps.
+    EventfulProblem again(3, 1.0, 0.06);
+    SolverState stopped = SolverState::start(VecX::Zero(1));
+    std::vector<double> steps[2];
+    auto record = [&](std::vector<double>& out, const SolverState& st) {
+      return [&out, &st](const IncrementReport&) { out.push_back(st.load_factor); };
+    };
+    solve_incrementally(again, stopped, s, *linear, record(steps[0], stopped),
+                        [&] { return stopped.increment == 8; });
+    ASSERT_EQ(stopped.increment, 8);
+    EXPECT_GT(stopped.steady_in_a_row, 0);
+    EXPECT_GT(stopped.steady_iterations_sum, 0);
+    EXPECT_TRUE(solve_incrementally(again, stopped, s, *linear, record(steps[0], stopped)));
+    EventfulProblem through(3, 1.0, 0.06);
+    SolverState whole = SolverState::start(VecX::Zero(1));
+    EXPECT_TRUE(solve_incrementally(through, whole, s, *linear, record(steps[1], whole)));
+    EXPECT_EQ(steps[0], steps[1]);
+  }
+}
+
 /// r = atan(u - t - d): its equilibrium moves by 2 d at every increment's start, whatever the
 /// step (as the contact elements built again move a sample's); from 2 or more away, Newton on
 /// atan overshoots and diverges, at any step.
@@ -704,18 +839,7 @@ public:
   int size() const override { return 1; }
   void begin_increment(const VecX&, double, const VecX*, double) override { d_ = -d_; }
   Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
-    Evaluation ev;
-    const double x = u(0) - t - d_;
-    ev.residual = VecX::Constant(1, std::atan(x));
-    ev.force_scale = 1.0;
-    ev.residual_floor = 1e-14;
-    if (request.tangent) {
-      tangent_.resize(1, 1);
-      tangent_.insert(0, 0) = 1.0 / (1.0 + x * x);
-      ev.tangent = &tangent_;
-    }
-    if (request.load_target) ev.load_change = VecX::Constant(1, -(*request.load_target - t));
-    return ev;
+    return atan_evaluation(u(0) - t - d_, t, request, tangent_);
   }
   void commit(const VecX&, double) override {}
 
