@@ -246,9 +246,10 @@ TEST(Compression, IterativeSolverGivesTheDirectHistory) {
 
 // The work of the load (trapezoid rule on the load against the height) against stored
 // energy plus friction and stabilization dissipation, within 1%, on a random sample
-// compressed by 60% in 60 increments (measured in session 12: 1.0053, 462 increments, 81
-// cut-backs, the stabilization 0.9% of the work; the path through the instabilities follows the
-// round-off: 0.9960, 356, 35 with the beam kernel one commit earlier, and 0.9825 with the
+// compressed by 60% in 60 increments (measured in session 17, with the step growth of
+// `loading.steady_rule: mean`: 0.9975, 304 increments, 31 cut-backs, the stabilization 0.8% of
+// the work; with `in_a_row`, the default before, session 12: 1.0053, 462 increments, 81
+// cut-backs, 0.9%; the path through the instabilities follows the round-off: 0.9960, 356, 35 with the beam kernel one commit earlier, and 0.9825 with the
 // kernel before that and ATLAS's BLAS, a path on which the line search came in at 86% of the
 // load; session 11: 0.9962, 358, 28 and 1.5%). Before the contacts percolate
 // the load is almost all viscous and the sums are tiny (at 30% the same sample balances within 3%,
@@ -256,8 +257,9 @@ TEST(Compression, IterativeSolverGivesTheDirectHistory) {
 //
 // The solver is `symmetric_part` (the default until session 16), the path these figures are
 // of. With the default `direct` (the LU for the friction tangents: other round-off) the same
-// sample takes another path through its instabilities and balances to 0.9786 (226 increments,
-// 14 cut-backs, the contact elements' rebuilds 2.1 times the work): the balance holds to the
+// sample takes another path through its instabilities and balances to 0.9776 (215 increments,
+// 15 cut-backs, the contact elements' rebuilds 1.7 times the work; with `in_a_row`: 0.9786,
+// 226, 14, 2.1 times): the balance holds to the
 // difference of the rebuilds' energy and what the solves after them release (docs/theory.md,
 // "Work balance, measured"), and which instabilities a path meets decides it. That one is
 // DISABLED_RandomSampleWorkBalanceOnTheDirectPath below, not yet within 1%.
@@ -281,7 +283,7 @@ TEST(Compression, RandomSampleWorkBalance) {
   expect_random_sample_balance("symmetric_part");
 }
 
-// Not yet (see above): 0.9786 on the direct solver's path.
+// Not yet (see above): 0.9776 on the direct solver's path.
 TEST(Compression, DISABLED_RandomSampleWorkBalanceOnTheDirectPath) {
   expect_random_sample_balance("direct");
 }
@@ -326,9 +328,9 @@ TEST(Compression, FreeLateralSidesCarryNoLateralLoad) {
   expect_free_lateral_sides(0.3, 30, 0.04);
 }
 
-// Not yet: at 60% (60 increments) the free sample cuts back 21 times (497 increments, about
-// 150 s in the developer build) and balances within 1.1% (0.989), against 0.4% confined
-// (RandomSampleWorkBalance).
+// Not yet: at 60% (60 increments) the free sample balances to 1.032 (session 17, `steady_rule:
+// mean`, about 120 s in the developer build; with `in_a_row` before: 21 cut-backs, 497
+// increments, 0.989), against 0.25% confined (RandomSampleWorkBalance).
 TEST(Compression, DISABLED_FreeLateralSidesWorkBalanceAt60) {
   expect_free_lateral_sides(0.6, 60, 1e-2);
 }

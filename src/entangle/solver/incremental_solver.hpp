@@ -125,7 +125,7 @@ struct SolverSettings {
   /// contact events in proportion to the fibres), one increment above it in ten resets
   /// `in_a_row`, and the step stays where the last cut-back left it.
   enum class SteadyRule { in_a_row, mean };
-  SteadyRule steady_rule = SteadyRule::in_a_row;
+  SteadyRule steady_rule = SteadyRule::mean;
   /// The linear solver the caller makes for this path: "symmetric_part" (make_direct_solver
   /// with UnsymmetricMethod::symmetric_part: symmetric tangents factorized, unsymmetric ones
   /// solved by GMRES around the Cholesky factorization of their symmetric part), "direct"

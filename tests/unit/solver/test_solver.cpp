@@ -705,6 +705,7 @@ TEST(IncrementalSolver, GrowsAgainAfterSteadyIncrementsThatAreNeverEasy) {
     s.easy_iterations = 2; // no first solve here is that short (3 or 4): never easy
     s.steady_increments = steady;
     s.steady_iterations = steady_iterations;
+    s.steady_rule = SolverSettings::SteadyRule::in_a_row; // (mean: the same here)
     int most_iterations = 0, fewest_iterations = 1000;
     double last_t = 0.0, largest_step = 0.0;
     solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
