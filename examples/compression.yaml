@@ -8,11 +8,13 @@
 # Stop:  Ctrl-C or SIGTERM (a checkpoint of the last converged increment is written);
 #        go on with  entangle run examples/compression.yaml --restart out/compression
 # The test suite runs this case to 0.5% only (tests/CMakeLists.txt). This is the study's sample
-# crimp90_seed1 (a test checks that they are the same case). Its whole run, in session 16 on a
-# machine about half as fast as session 12's, one thread, two to four runs sharing the two
-# cores, with the direct solver (the default since session 16): 30% strain in 2 minutes, 50% in
-# 7, 70% in 20, 90% in 26 (2179 increments, work balance 1.0008, stabilization 1.3% of the
-# work; docs/performance.md, "Session 16"). With `symmetric_part` (session 15's study) it took
+# crimp90_seed1 (a test checks that they are the same case). Its whole run, in session 17 on a
+# machine about half as fast as session 12's, one thread, nothing else running, with the
+# defaults of session 17 (`direct`, `loading.steady_rule: mean`): 90% in 12 minutes (730 s,
+# 1965 increments, work balance 1.0031, stabilization 1.2% of the work; docs/performance.md,
+# "Whole-run benchmark"). In session 16, with two to four runs sharing the cores and the step
+# rule `in_a_row`: 26 minutes (2179 increments, balance 1.0008, stabilization 1.3%); at 30%
+# strain after 2 minutes, 50% after 7, 70% after 20. With `symmetric_part` (session 15's study) it took
 # 42 minutes (2124 increments, balance 1.0108); with contact points every radius (session 12's
 # study) 13 minutes on session 12's machine (2101 increments, balance 1.0091).
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
