@@ -112,18 +112,19 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
   double first_energy = 0.0;
   std::vector<double> residuals;
   const EvaluationRequest request{true, nullptr};
+  // Converged: ||r|| <= tol * force scale, or at the round-off floor.
+  auto tolerance_of = [&settings](const Evaluation& e) {
+    return std::max(settings.residual_tolerance * e.force_scale, e.residual_floor);
+  };
   for (int iteration = 1; iteration <= settings.max_iterations; ++iteration) {
     // Where the last two residuals say this one will pass the tolerance, the residual alone
     // (the tangent of the iteration that converges is never used): a tangent costs about four
     // residuals in the beam kernel; a wrong guess costs one residual more.
     const bool likely_converged =
-        ev.force_scale > 0.0 &&
-        converges_next(residuals,
-                       std::max(settings.residual_tolerance * ev.force_scale, ev.residual_floor));
+        ev.force_scale > 0.0 && converges_next(residuals, tolerance_of(ev));
     ev = problem.evaluate(u, t_new, likely_converged ? EvaluationRequest{} : request);
     double norm = ev.residual.norm();
-    if (likely_converged && std::isfinite(norm) &&
-        !(norm <= settings.residual_tolerance * ev.force_scale || norm <= ev.residual_floor)) {
+    if (likely_converged && std::isfinite(norm) && !(norm <= tolerance_of(ev))) {
       ev = problem.evaluate(u, t_new, request);
       norm = ev.residual.norm();
     }
@@ -132,7 +133,7 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     spdlog::debug("    newton {:2d}  residual {:.3e}  force scale {:.3e}", iteration, norm,
                   ev.force_scale);
     if (!std::isfinite(norm)) return {false, iteration, norm, "non-finite residual"};
-    if (norm <= settings.residual_tolerance * ev.force_scale || norm <= ev.residual_floor) {
+    if (norm <= tolerance_of(ev)) {
       out.converged = true;
       return out;
     }

@@ -110,8 +110,9 @@ struct SolverSettings {
   int easy_iterations =
       4; ///< increments whose first solve converges within this many iterations are easy
   double growth = 1.5; ///< step growth after two easy increments in a row
-  /// The step grows too after this many converged increments in a row without a cut-back
-  /// whose first solve took at most steady_iterations (0: never). A step left short by a
+  /// The step grows too after this many converged increments without a cut-back whose first
+  /// solves took at most steady_iterations (on average or each: steady_rule; 0: never). A step
+  /// left short by a
   /// cut-back is tried longer again even where each increment costs a few iterations at any
   /// step (the problem's parameters rebuilt at every increment's start: contact elements).
   int steady_increments = 10;
@@ -162,7 +163,7 @@ struct SolverState {
                                  ///< shortened to end there); <= 0: 1 / increments
   int increment = 0;             ///< converged increments so far
   int easy_in_a_row = 0;         ///< easy increments in a row just before (step growth)
-  int steady_in_a_row = 0;       ///< steady ones (SolverSettings::steady_increments) since a growth
+  int steady_in_a_row = 0;       ///< steady ones since a growth (SteadyRule::mean: the window's)
   int steady_iterations_sum = 0; ///< their first solves' iterations (SteadyRule::mean)
   int total_cutbacks = 0;        ///< cut-backs so far
   /// The line search has been turned on for the rest of the path
