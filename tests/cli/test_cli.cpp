@@ -629,6 +629,8 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
     EXPECT_GE(meta["time_split_s"].value(key, -1.0), 0.0) << key;
   EXPECT_GT(meta["linear_solver_calls"].value("factorizations", 0), 0);
   EXPECT_GT(meta.value("peak_memory_mib", 0.0), 1.0);
+  EXPECT_EQ(meta.value("energy_rejections", -1), 0) << "the energy check is off by default";
+  EXPECT_NE(read_file(out / "case.resolved.yaml").find("max_energy_loss: 0"), std::string::npos);
 }
 
 // The linear solvers reach the same end, to the Krylov tolerance: `direct` (every tangent
@@ -720,6 +722,14 @@ TEST_F(CliTest, CompressionNeedsASample) {
   EXPECT_NE(r.err.find("compression: a compression test needs a periodic sample"),
             std::string::npos)
       << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+}
+
+TEST_F(CliTest, EnergyCheckOutOfRange) {
+  write("case.yaml", std::string(kCompressionCase));
+  const Result r = run("run case.yaml -o out --set compression.max_energy_loss=1");
+  EXPECT_EQ(r.exit_code, 2);
+  EXPECT_NE(r.err.find("max_energy_loss"), std::string::npos) << r.err;
   EXPECT_FALSE(fs::exists(path("out")));
 }
 
@@ -874,6 +884,32 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
 
 // With free lateral sides the lateral lengths and their rate are in the checkpoint: a run
 // stopped and restarted writes the same rows (all but the wall time) as one that did not stop.
+// With the energy check (compression.max_energy_loss) and the line search from the start, the
+// random sample by 60%: the check cuts back increments on both sides of the restart (it reads
+// the work done from the restored accumulators), and the restart gives the same rows.
+TEST_F(CliTest, RestartWithTheEnergyCheckContinuesBitForBit) {
+  write("case.yaml", kRestartCase);
+  const std::string options = " --threads 1 -q --set loading.line_search=true --set "
+                              "compression.max_energy_loss=1e-3 --set compression.strain=0.6 "
+                              "--set compression.increments=60";
+  ASSERT_EQ(run("run case.yaml -o straight" + options).exit_code, 0);
+  const nlohmann::json straight =
+      nlohmann::json::parse(read_file(path("straight") / "metadata.json"));
+  const std::string expected = read_file(path("straight") / "history.csv");
+  ASSERT_GE(lines_of(expected).size(), 301u);
+  ASSERT_EQ(run("run case.yaml -o part --stop-after 300" + options).exit_code, 0);
+  const int before = nlohmann::json::parse(read_file(path("part") / "metadata.json"))
+                         .value("energy_rejections", -1);
+  ASSERT_EQ(run("run case.yaml --restart part" + options).exit_code, 0);
+  const int after = nlohmann::json::parse(read_file(path("part") / "metadata.json"))
+                        .value("energy_rejections", -1);
+  EXPECT_GT(before, 0);
+  EXPECT_GT(after, 0);
+  EXPECT_EQ(before + after, straight.value("energy_rejections", -1));
+  EXPECT_EQ(without_last_column(read_file(path("part") / "history.csv")),
+            without_last_column(expected));
+}
+
 TEST_F(CliTest, RestartWithFreeLateralSidesContinuesBitForBit) {
   std::string text = kRestartCase;
   const std::string held = "compression: {axis: z, strain: 0.1, increments: 40}";

@@ -249,11 +249,12 @@ TEST(Compression, IterativeSolverGivesTheDirectHistory) {
 // compressed by 60% in 60 increments (measured in session 17, with the step growth of
 // `loading.steady_rule: mean`: 0.9975, 304 increments, 31 cut-backs, the stabilization 0.8% of
 // the work; with `in_a_row`, the default before, session 12: 1.0053, 462 increments, 81
-// cut-backs, 0.9%; the path through the instabilities follows the round-off: 0.9960, 356, 35 with the beam kernel one commit earlier, and 0.9825 with the
-// kernel before that and ATLAS's BLAS, a path on which the line search came in at 86% of the
-// load; session 11: 0.9962, 358, 28 and 1.5%). Before the contacts percolate
-// the load is almost all viscous and the sums are tiny (at 30% the same sample balances within 3%,
-// the trapezoid rule's first step, from a load of 0 to the viscous one, weighing in).
+// cut-backs, 0.9%; the path through the instabilities follows the round-off: 0.9960, 356, 35 with
+// the beam kernel one commit earlier, and 0.9825 with the kernel before that and ATLAS's BLAS, a
+// path on which the line search came in at 86% of the load; session 11: 0.9962, 358, 28 and 1.5%).
+// Before the contacts percolate the load is almost all viscous and the sums are tiny (at 30% the
+// same sample balances within 3%, the trapezoid rule's first step, from a load of 0 to the viscous
+// one, weighing in).
 //
 // The solver is `symmetric_part` (the default until session 16), the path these figures are
 // of. With the default `direct` (the LU for the friction tangents: other round-off) the same
@@ -286,6 +287,61 @@ TEST(Compression, RandomSampleWorkBalance) {
 // Not yet (see above): 0.9776 on the direct solver's path.
 TEST(Compression, DISABLED_RandomSampleWorkBalanceOnTheDirectPath) {
   expect_random_sample_balance("direct");
+}
+
+// With the line search from the start, Newton converges at long steps through a sample's
+// instabilities, where the energy the fibres release in a snap is then found nowhere (the
+// viscous term, of force (c / dt) w (x - x_a), is weak at long steps). The energy check
+// (FibreProblem::set_energy_check, compression.max_energy_loss) cuts back an increment that
+// takes what the path has lost beyond max_loss times the work done and itself lost more than
+// FibreProblem::kEnergyLossShare of that, until the viscous term takes the energy. Checked
+// against this harness's own bookkeeping (the trapezoid rule on the load, the energies and
+// dissipations of the rows): with the check, no increment longer than the check's floor does
+// both; without it, some do on this sample.
+TEST(Compression, EnergyCheckCutsBackIncrementsThatLoseEnergy) {
+  constexpr double kMaxLoss = 2e-3;
+  const double share = model::FibreProblem::kEnergyLossShare;
+  for (const double max_loss : {0.0, kMaxLoss}) {
+    const auto run =
+        compress(small_sample(), beam::Material{1e4, 0.3}, 0.6, 60, 0.2, 1e-3, true, false,
+                 "direct", {}, false, [&](model::FibreProblem& problem, solver::SolverSettings& s) {
+                   s.line_search = true;
+                   problem.set_energy_check(max_loss, s.line_search_step);
+                 });
+    ASSERT_FALSE(run.rows.empty());
+    ASSERT_NEAR(run.rows.back().t, 1.0, 1e-12);
+    const auto lost_by = [](const CompressionRow& r) {
+      return r.work - r.elastic - r.friction - r.stabilization;
+    };
+    int losing = 0;
+    double worst = 0.0;
+    for (std::size_t i = 1; i < run.rows.size(); ++i) {
+      const auto& a = run.rows[i - 1];
+      const auto& b = run.rows[i];
+      if (b.t - a.t <= solver::SolverSettings{}.line_search_step) continue;
+      const double lost = lost_by(b) - lost_by(a);
+      const double slack = 1e-9 * b.work;
+      if (lost > share * kMaxLoss * b.work + slack && lost_by(b) > kMaxLoss * b.work + slack)
+        ++losing;
+      worst = std::max(worst, lost_by(b) / b.work);
+    }
+    const auto& end = run.rows.back();
+    std::printf("[ energy check %.0e ] %zu increments, %d cut-backs, %d increments beyond the "
+                "check, the most lost %.4f of the work, balance at 60%% %.5f, stabilization / "
+                "work %.4f\n",
+                max_loss, run.rows.size(), run.cutbacks, losing, worst,
+                (end.elastic + end.friction + end.stabilization) / end.work,
+                end.stabilization / end.work);
+    if (max_loss > 0.0) {
+      EXPECT_EQ(losing, 0);
+      // Measured (session 18): 1.0045 at 60%, against 0.9606 without the check on the same
+      // solver and line search, and 0.9776 on the default path (no line search before a
+      // failure; DISABLED_RandomSampleWorkBalanceOnTheDirectPath).
+      EXPECT_NEAR((end.elastic + end.friction + end.stabilization) / end.work, 1.0, 1e-2);
+    } else {
+      EXPECT_GT(losing, 0);
+    }
+  }
 }
 
 // Free lateral sides (compression.lateral: free): the random sample compressed by 30% in 30

@@ -316,7 +316,7 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
 }
 
 void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has_increments) {
-  node.expect_keys({"axis", "strain", "lateral", "increments", "stabilization"});
+  node.expect_keys({"axis", "strain", "lateral", "increments", "stabilization", "max_energy_loss"});
   if (!spec.sample)
     node.fail("a compression test needs a periodic sample: give a sample: block (generated or "
               "from a file)");
@@ -335,6 +335,8 @@ void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has
     spec.loading.increments = 200;
   }
   c.stabilization = node.get_double("stabilization", c.stabilization, Range::non_negative());
+  c.max_energy_loss =
+      node.get_double("max_energy_loss", c.max_energy_loss, Range::half_open(0.0, 1.0));
   spec.compression = c;
 }
 
@@ -541,6 +543,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["strain"] = number(c.strain);
     n["lateral"] = c.lateral;
     n["stabilization"] = number(c.stabilization);
+    n["max_energy_loss"] = number(c.max_energy_loss);
     root["compression"] = n;
   }
   if (spec.contact.enabled) {

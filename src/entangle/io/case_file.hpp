@@ -57,6 +57,10 @@ struct CompressionSpec {
   double strain = 0.9;              ///< final nominal strain, 1 - H / H0
   std::string lateral = "confined"; ///< lateral box sides held
   double stabilization = 1e-3;      ///< viscosity in units of E I / H0^4 (0: none)
+  /// Energy check: an increment that loses energy (an instability crossed in one step) and
+  /// takes what the path has lost beyond this fraction of the work done is cut back, down to
+  /// loading.line_search_step (model::FibreProblem::set_energy_check; 0: no check).
+  double max_energy_loss = 0.0;
 };
 
 /// A whole case, resolved (every default filled in).

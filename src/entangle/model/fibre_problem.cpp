@@ -257,7 +257,39 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
       return Verdict::reject;
     }
   }
-  return lateral_free() ? balance_lateral(u, t) : Verdict::accept;
+  const Verdict verdict = lateral_free() ? balance_lateral(u, t) : Verdict::accept;
+  return verdict == Verdict::accept ? check_energy(t, pass, outputs) : verdict;
+}
+
+solver::IncrementalProblem::Verdict
+FibreProblem::check_energy(double t, const Pass& pass,
+                           const std::vector<contact::ContactOutput>& outputs) {
+  if (!(max_energy_loss_ > 0.0) || !boundary_.periodicity() ||
+      t - t_start_ <= energy_check_min_step_)
+    return Verdict::accept;
+  // The increment's work on the box, as the history's external_work counts it: the box force
+  // conjugate to each length, trapezoid rule (lengths held: no work).
+  const Vec3 l = lengths(t);
+  double work = 0.0;
+  for (int k = 0; k < 3; ++k)
+    work += 0.5 * (box_force_(k) + pass.box_force(k)) * (l(k) - committed_box_(k));
+  double friction = 0.0;
+  for (const auto& o : outputs) friction += o.dissipation;
+  const double stored = pass.beam_energy + pass.contact_energy - energy_;
+  const double lost = work - stored - friction - pass.stabilization_work;
+  // What the path lost before, as the history's columns count it.
+  const double lost_before =
+      work_done_ - energy_ - (contact_ ? contact_->dissipation() : 0.0) - stabilization_work_;
+  const double work_done = work_done_ + work;
+  if (!(lost > kEnergyLossShare * max_energy_loss_ * work_done) ||
+      !(lost_before + lost > max_energy_loss_ * work_done))
+    return Verdict::accept;
+  ++energy_rejections_;
+  rejection_ = fmt::format("the increment lost {:.3e} of energy (work {:.3e}, stored {:.3e}, "
+                           "dissipated {:.3e}), the path {:.3g} of its work",
+                           lost, work, stored, friction + pass.stabilization_work,
+                           (lost_before + lost) / work_done);
+  return Verdict::reject;
 }
 
 Vec3 FibreProblem::box_force_at(const VecX& u, double t) {

@@ -116,6 +116,25 @@ public:
   /// max(|axial box force|, force floor) (docs/theory.md, "Free lateral sides").
   void set_lateral_tolerance(double tolerance) { lateral_tolerance_ = tolerance; }
   double lateral_tolerance() const { return lateral_tolerance_; }
+  /// Energy check of a periodic box's increments. An increment whose external work (trapezoid
+  /// rule on the box forces against the box lengths) exceeds the change of the elastic energy
+  /// plus the friction and stabilization dissipation has lost energy: an instability crossed in
+  /// one step, whose energy the viscous term (weak at long steps) did not take. It is rejected
+  /// (the step is cut back, so that the viscous term takes that energy at shorter steps) where
+  /// it takes what the path has lost so far beyond `max_loss` times the work done (`work_done`
+  /// plus this increment's) and itself lost more than kEnergyLossShare of that, while the step
+  /// is longer than `min_step`. 0: no check.
+  void set_energy_check(double max_loss, double min_step) {
+    max_energy_loss_ = max_loss;
+    energy_check_min_step_ = min_step;
+  }
+  /// set_energy_check: the share of the allowed loss an increment must lose to be rejected
+  /// (smaller losses pass, so that a path at the limit does not creep).
+  static constexpr double kEnergyLossShare = 0.2;
+  /// The external work done up to the committed state (the caller's account of it).
+  void set_work_done(double work) { work_done_ = work; }
+  /// Increments the energy check rejected so far.
+  int energy_rejections() const { return energy_rejections_; }
   /// Whether the lateral box lengths are unknowns.
   bool lateral_free() const;
   /// Lateral Newton steps of the whole run so far.
@@ -223,6 +242,9 @@ private:
   double lateral_imbalance(const VecX& u, double t, Vec3& force);
   /// The lateral step of adapt().
   Verdict balance_lateral(const VecX& u, double t);
+  /// set_energy_check: accept, or reject (rejection_ says why) the converged state x at t.
+  Verdict check_energy(double t, const Pass& pass,
+                       const std::vector<contact::ContactOutput>& outputs);
 
   const FibreModel& model_;
   const BoundaryConditions& boundary_;
@@ -250,6 +272,10 @@ private:
   Vec3 committed_box_ = Vec3::Ones();
   Vec3 committed_rate_ = Vec3::Zero();
   double lateral_tolerance_ = 1e-5;
+  double max_energy_loss_ = 0.0;
+  double energy_check_min_step_ = 0.0;
+  double work_done_ = 0.0;
+  int energy_rejections_ = 0;
   int lateral_updates_ = 0; ///< in this increment
   int total_lateral_updates_ = 0;
   std::unique_ptr<solver::LinearSolver> lateral_solver_;

@@ -377,6 +377,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     // height, so that the dissipated fraction of the work is about twice the factor early on.
     problem.set_stabilization(spec.compression->stabilization * spec.material.young_modulus *
                               std::numbers::pi * std::pow(r_min, 4) / (4.0 * std::pow(h0, 4)));
+    problem.set_energy_check(spec.compression->max_energy_loss, spec.loading.line_search_step);
   }
 
   solver::SolverState solver_state = solver::SolverState::start(problem.initial_unknowns());
@@ -404,7 +405,10 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
       throw InputError(fmt::format("{}: {} does not fit the case: compression accumulators {}",
                                    spec.file, restart_file,
                                    compression ? "missing" : "for a case without compression"));
-    if (compression) compression->restore(*restart->compression);
+    if (compression) {
+      compression->restore(*restart->compression);
+      problem.set_work_done(compression->external_work());
+    }
     wall_time_before = restart->wall_time;
   }
 
@@ -547,6 +551,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     std::string row = fmt::format("{},{:.17g}", r.increment, r.load_factor);
     if (compression) {
       const Compression::Row c = compression->update(problem);
+      problem.set_work_done(compression->external_work());
       row += fmt::format(",{:.17g},{:.17g},{:.17g},{:.17g},{:.17g},{:.17g}", c.strain, c.height,
                          c.volume_fraction, c.volume_fraction_actual, c.force, c.stress);
       row += fmt::format(",{:.17g},{:.17g},{:.17g},{:.17g}", c.lateral_length[0],
@@ -687,6 +692,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                                    {"krylov_inexact", l.krylov_inexact},
                                    {"diagonal_shifts", l.shifts}};
     meta["peak_memory_mib"] = peak_memory_mib();
+    // This session's increments cut back by compression.max_energy_loss.
+    meta["energy_rejections"] = problem.energy_rejections();
   }
   meta["fibres"] = model.fibres().size();
   meta["nodes"] = model.n_nodes();

@@ -43,13 +43,16 @@ struct CompressionRun {
 /// loading.linear_solver ("direct", the default for these sizes, "symmetric_part" or "iterative").
 /// The external work counts the lateral box forces'. `at_end`, if given, is handed the problem and
 /// the free unknowns of the last converged increment; `predict_elements` is the case key
-/// contact.predict_elements.
+/// contact.predict_elements; `configure`, if given, is handed the problem and the solver's
+/// settings before the run (the work done is handed to the problem at every increment, for
+/// FibreProblem::set_energy_check).
 inline CompressionRun
 compress(const sample::Sample& sample, const beam::Material& material, double strain,
          int increments, double mu, double stabilization, bool contact = true,
          bool lateral_free = false, const std::string& linear_solver = "direct",
          const std::function<void(model::FibreProblem&, const VecX&)>& at_end = {},
-         bool predict_elements = false) {
+         bool predict_elements = false,
+         const std::function<void(model::FibreProblem&, solver::SolverSettings&)>& configure = {}) {
   const model::FibreModel model(sample::fibre_geometries(sample), material,
                                 sample::fibre_links(sample));
   model::Periodicity periodicity = sample::periodic_conditions(sample, model, 2, strain);
@@ -71,6 +74,7 @@ compress(const sample::Sample& sample, const beam::Material& material, double st
   solver::SolverSettings settings;
   settings.increments = increments;
   settings.max_iterations = 30;
+  if (configure) configure(problem, settings);
   // As the run makes them (simulation/run.cpp).
   std::unique_ptr<solver::LinearSolver> linear = solver::make_direct_solver(
       linear_solver == "direct" ? solver::UnsymmetricMethod::lu
@@ -101,6 +105,7 @@ compress(const sample::Sample& sample, const beam::Material& material, double st
         previous_lengths = l;
         previous_box_force = problem.box_force();
         run.cutbacks = report.total_cutbacks;
+        problem.set_work_done(work);
         row.work = work;
         row.elastic = problem.elastic_energy();
         row.stabilization = problem.stabilization_work();
