@@ -631,6 +631,8 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   EXPECT_GT(meta.value("peak_memory_mib", 0.0), 1.0);
   EXPECT_EQ(meta.value("energy_rejections", -1), 0) << "the energy check is off by default";
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("max_energy_loss: 0"), std::string::npos);
+  EXPECT_NE(read_file(out / "case.resolved.yaml").find("energy_check_min_step: 1e-05"),
+            std::string::npos);
 }
 
 // The linear solvers reach the same end, to the Krylov tolerance: `direct` (every tangent
@@ -730,6 +732,10 @@ TEST_F(CliTest, EnergyCheckOutOfRange) {
   const Result r = run("run case.yaml -o out --set compression.max_energy_loss=1");
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("max_energy_loss"), std::string::npos) << r.err;
+  EXPECT_FALSE(fs::exists(path("out")));
+  const Result step = run("run case.yaml -o out --set compression.energy_check_min_step=-1e-5");
+  EXPECT_EQ(step.exit_code, 2);
+  EXPECT_NE(step.err.find("energy_check_min_step"), std::string::npos) << step.err;
   EXPECT_FALSE(fs::exists(path("out")));
 }
 

@@ -316,7 +316,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
 }
 
 void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has_increments) {
-  node.expect_keys({"axis", "strain", "lateral", "increments", "stabilization", "max_energy_loss"});
+  node.expect_keys({"axis", "strain", "lateral", "increments", "stabilization", "max_energy_loss",
+                    "energy_check_min_step"});
   if (!spec.sample)
     node.fail("a compression test needs a periodic sample: give a sample: block (generated or "
               "from a file)");
@@ -337,6 +338,8 @@ void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has
   c.stabilization = node.get_double("stabilization", c.stabilization, Range::non_negative());
   c.max_energy_loss =
       node.get_double("max_energy_loss", c.max_energy_loss, Range::half_open(0.0, 1.0));
+  c.energy_check_min_step =
+      node.get_double("energy_check_min_step", c.energy_check_min_step, Range::half_open(0.0, 1.0));
   spec.compression = c;
 }
 
@@ -544,6 +547,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["lateral"] = c.lateral;
     n["stabilization"] = number(c.stabilization);
     n["max_energy_loss"] = number(c.max_energy_loss);
+    n["energy_check_min_step"] = number(c.energy_check_min_step);
     root["compression"] = n;
   }
   if (spec.contact.enabled) {

@@ -59,8 +59,10 @@ struct CompressionSpec {
   double stabilization = 1e-3;      ///< viscosity in units of E I / H0^4 (0: none)
   /// Energy check: an increment that loses energy (an instability crossed in one step) and
   /// takes what the path has lost beyond this fraction of the work done is cut back, down to
-  /// loading.line_search_step (model::FibreProblem::set_energy_check; 0: no check).
+  /// energy_check_min_step (model::FibreProblem::set_energy_check; 0: no check).
   double max_energy_loss = 0.0;
+  /// The energy check cuts back no step of this load-factor length or shorter.
+  double energy_check_min_step = 1e-5;
 };
 
 /// A whole case, resolved (every default filled in).

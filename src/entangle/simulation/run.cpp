@@ -377,7 +377,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     // height, so that the dissipated fraction of the work is about twice the factor early on.
     problem.set_stabilization(spec.compression->stabilization * spec.material.young_modulus *
                               std::numbers::pi * std::pow(r_min, 4) / (4.0 * std::pow(h0, 4)));
-    problem.set_energy_check(spec.compression->max_energy_loss, spec.loading.line_search_step);
+    problem.set_energy_check(spec.compression->max_energy_loss,
+                             spec.compression->energy_check_min_step);
   }
 
   solver::SolverState solver_state = solver::SolverState::start(problem.initial_unknowns());
