@@ -5,30 +5,40 @@
 # strain, work balance, stabilization share, the time split of metadata.json with the shares
 # of the time, peak memory) in bench/results/whole_runs.json.
 # Run it on an otherwise idle machine. STRAIN=0.9 for the whole test (about 10 minutes a run).
+# THREADS="1" runs one thread count only; SET="key=value ..." adds `--set` overrides to every
+# run (the summary records them), e.g. the energy check of docs/theory.md section 6:
+#   STRAIN=0.9 THREADS=1 SET="loading.line_search=true compression.max_energy_loss=5e-3" \
+#     NAME=whole_runs_energy_check bash bench/run_whole_runs.sh
+# NAME names the summary (bench/results/NAME.json; default whole_runs).
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
 
 strain=${STRAIN:-0.3}
 cores=$(nproc 2>/dev/null || echo 2)
+name=${NAME:-whole_runs}
+overrides=()
+for kv in ${SET:-}; do overrides+=(--set "$kv"); done
 cmake --preset release
 cmake --build build/release -j"$cores" --target entangle
 mkdir -p bench/results
 runs=()
-for threads in 1 "$cores"; do
-  out="bench/results/whole_run_t${threads}"
+for threads in ${THREADS:-1 $cores}; do
+  out="bench/results/${name}_t${threads}"
   rm -rf "$out"
   start=$(date +%s.%N)
   build/release/apps/entangle/entangle run examples/compression.yaml -o "$out" -q \
-    --threads "$threads" --set compression.strain="$strain" || true
+    --threads "$threads" --set compression.strain="$strain" "${overrides[@]}" || true
   end=$(date +%s.%N)
   runs+=("$out:$threads:$start:$end")
 done
-/usr/bin/python3 - "$strain" "${runs[@]}" <<'PY'
+/usr/bin/python3 - "$strain" "$name" "${SET:-}" "${runs[@]}" <<'PY'
 import csv, json, platform, sys
 strain = float(sys.argv[1])
+name = sys.argv[2]
 summary = {"case": "examples/compression.yaml", "strain_asked": strain,
+           "overrides": sys.argv[3].split(),
            "machine": platform.processor() or platform.machine(), "runs": []}
-for spec in sys.argv[2:]:
+for spec in sys.argv[4:]:
     folder, threads, start, end = spec.rsplit(":", 3)
     wall = float(end) - float(start)
     rows = list(csv.DictReader(open(f"{folder}/history.csv")))
@@ -55,7 +65,7 @@ for spec in sys.argv[2:]:
         "linear_solver_calls": meta.get("linear_solver_calls"),
         "peak_memory_mib": meta.get("peak_memory_mib"),
     })
-json.dump(summary, open("bench/results/whole_runs.json", "w"), indent=2)
+json.dump(summary, open(f"bench/results/{name}.json", "w"), indent=2)
 print(json.dumps(summary, indent=2))
 PY
-echo "results written to bench/results/whole_runs.json"
+echo "results written to bench/results/${name}.json"
