@@ -12,7 +12,10 @@
 # machine about half as fast as session 12's, one thread, nothing else running, with the
 # defaults of session 17 (`direct`, `loading.steady_rule: mean`): 90% in 12 minutes (730 s,
 # 1965 increments, work balance 1.0031, stabilization 1.2% of the work; docs/performance.md,
-# "Whole-run benchmark"). In session 16, with two to four runs sharing the cores and the step
+# "Whole-run benchmark"); on session 18's machine (1.7 times as fast) 431 s, and 264 s with the
+# faster option `--set loading.line_search=true --set compression.max_energy_loss=5e-3` (the
+# line search from the start, an energy check on its long steps: balance 0.9976 at 90%, within
+# 1.6% along the path; docs/theory.md section 6, "Energy check"). In session 16, with two to four runs sharing the cores and the step
 # rule `in_a_row`: 26 minutes (2179 increments, balance 1.0008, stabilization 1.3%); at 30%
 # strain after 2 minutes, 50% after 7, 70% after 20. With `symmetric_part` (session 15's study) it took
 # 42 minutes (2124 increments, balance 1.0108); with contact points every radius (session 12's

@@ -33,7 +33,9 @@ loading:
   growth: 1.5
   steady_increments: 10
   steady_iterations: 8
+  steady_rule: mean
   linear_solver: auto
+  linear_forcing: 0
 output:
   directory: .
   every: 10
@@ -45,6 +47,8 @@ compression:
   strain: 0.9
   lateral: confined
   stabilization: 0.1
+  max_energy_loss: 0
+  energy_check_min_step: 1e-05
 contact:
   enabled: true
   friction: 0.2
