@@ -300,13 +300,14 @@ TEST(Compression, DISABLED_RandomSampleWorkBalanceOnTheDirectPath) {
 // both; without it, some do on this sample.
 TEST(Compression, EnergyCheckCutsBackIncrementsThatLoseEnergy) {
   constexpr double kMaxLoss = 2e-3;
+  constexpr double kFloor = 1e-5; // compression.energy_check_min_step's default
   const double share = model::FibreProblem::kEnergyLossShare;
   for (const double max_loss : {0.0, kMaxLoss}) {
     const auto run =
         compress(small_sample(), beam::Material{1e4, 0.3}, 0.6, 60, 0.2, 1e-3, true, false,
                  "direct", {}, false, [&](model::FibreProblem& problem, solver::SolverSettings& s) {
                    s.line_search = true;
-                   problem.set_energy_check(max_loss, s.line_search_step);
+                   problem.set_energy_check(max_loss, kFloor);
                  });
     ASSERT_FALSE(run.rows.empty());
     ASSERT_NEAR(run.rows.back().t, 1.0, 1e-12);
@@ -318,7 +319,7 @@ TEST(Compression, EnergyCheckCutsBackIncrementsThatLoseEnergy) {
     for (std::size_t i = 1; i < run.rows.size(); ++i) {
       const auto& a = run.rows[i - 1];
       const auto& b = run.rows[i];
-      if (b.t - a.t <= solver::SolverSettings{}.line_search_step) continue;
+      if (b.t - a.t <= kFloor) continue;
       const double lost = lost_by(b) - lost_by(a);
       const double slack = 1e-9 * b.work;
       if (lost > share * kMaxLoss * b.work + slack && lost_by(b) > kMaxLoss * b.work + slack)
