@@ -318,8 +318,29 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     zone.min_distance = centre->distance;
     zone.a_i = std::max(0.0, mid_i - half_i);
     zone.b_i = std::min(ci.length(), mid_i + half_i);
-    const bool same_direction =
-        ci.derivative(centre->sigma_p).dot(cj.derivative(centre->sigma_q)) >= 0.0;
+    // Which way fibre j's part runs against fibre i's. Where the close part is long on both
+    // fibres (fibres along each other, or one wrapped round the other), the way the close pairs
+    // advance together along both: the tangents at the closest pair alone can point either
+    // way there (a crimped fibre's bend, a turn of a wrap), and a zone walked the wrong way
+    // pairs the wrong parts of the fibres in its intermediate geometry, its elements blind
+    // where the fibres press together. Elsewhere (a crossing: short along one fibre) the
+    // tangents at the closest approach.
+    bool same_direction = ci.derivative(centre->sigma_p).dot(cj.derivative(centre->sigma_q)) >= 0.0;
+    if (hi_i - lo_i >= 2.0 * min_half && hi_j - lo_j >= 2.0 * min_half) {
+      double mean_i = 0.0, mean_j = 0.0;
+      for (int m : members) {
+        mean_i += pairs[static_cast<std::size_t>(m)].sigma_p;
+        mean_j += pairs[static_cast<std::size_t>(m)].sigma_q;
+      }
+      mean_i /= static_cast<double>(members.size());
+      mean_j /= static_cast<double>(members.size());
+      double covariance = 0.0;
+      for (int m : members) {
+        const ClosePair& p = pairs[static_cast<std::size_t>(m)];
+        covariance += (p.sigma_p - mean_i) * (p.sigma_q - mean_j);
+      }
+      if (covariance != 0.0) same_direction = covariance > 0.0;
+    }
     const double j_lo = std::max(0.0, mid_j - half_j);
     const double j_hi = std::min(cj.length(), mid_j + half_j);
     zone.a_j = same_direction ? j_lo : j_hi;

@@ -126,6 +126,42 @@ TEST(Detection, FibresAtASmallAngleApartAreNotSeenAsPenetrating) {
   EXPECT_LT(smallest_gap(model, d), apart + 0.5 * std::sin(angle) * r);
 }
 
+// A crimped fibre along another: j runs along i (+x) over 0.2 at a surface gap of 0.8 r, but
+// its closest approach is a short kink where it doubles back (-x) while dipping to 0.05 r
+// (a bend of a crimped fibre; crimp120_seed3 of the study at 73% strain had such a pair, its
+// zone walked one way and the other at alternate rebuilds). The zone is long on both fibres
+// and the close pairs advance together along both: both intervals walked the same way,
+// whatever the tangents at the kink.
+TEST(Detection, ACrimpedFibreAlongAnotherIsWalkedTheWayItRuns) {
+  const double r = 0.01;
+  const std::vector<Vec3> crimped{Vec3(0.10, 0, 2.8 * r),  Vec3(0.25, 0, 2.8 * r),
+                                  Vec3(0.245, 0, 2.4 * r), Vec3(0.235, 0, 2.05 * r),
+                                  Vec3(0.225, 0, 2.4 * r), Vec3(0.26, 0, 2.8 * r),
+                                  Vec3(0.40, 0, 2.8 * r)};
+  const model::FibreModel model({{{Vec3(0, 0, 0), Vec3(0.6, 0, 0)}, 120, r}, {crimped, 80, r}},
+                                beam::Material{});
+  const Detection d = detect_contacts(model, model.reference(), std::nullopt, DetectionSettings{});
+  ASSERT_EQ(d.zones.size(), 1u);
+  const Zone& zone = d.zones[0];
+  expect_well_formed(model, d);
+  EXPECT_GT(zone.b_i - zone.a_i, 0.2);
+  EXPECT_GT(std::abs(zone.b_j - zone.a_j), 0.2);
+  // The kink's tangent points back along i: the tangents at the closest approach alone would
+  // walk j the other way.
+  EXPECT_LT(zone.min_distance, 2.1 * r);
+  EXPECT_LT(zone.a_j, zone.b_j);
+  // Where j runs straight over i, away from the kink, its elements see the 0.8 r gap (walked
+  // the other way, as the tangents at the kink had it before, fewer than five sampled it).
+  int straight = 0;
+  for (const auto& g : d.elements) {
+    const double x = 0.10 + g.abscissa_j; // along j's first straight part
+    if (x < 0.12 || x > 0.20) continue;
+    ++straight;
+    EXPECT_NEAR(gap_of(model, g), 0.8 * r, 0.02 * r);
+  }
+  EXPECT_GE(straight, 5);
+}
+
 TEST(Detection, FibreWrappedAroundAnother) {
   // B wraps half-way around A's axis (the z axis) at a distance 2r + gap: A's axis lies in
   // the normal plane of the intermediate geometry.
