@@ -15,7 +15,9 @@
 # "Whole-run benchmark"); on session 18's machine (1.7 times as fast) 431 s, and 264 s with the
 # faster option `--set loading.line_search=true --set compression.max_energy_loss=5e-3` (the
 # line search from the start, an energy check on its long steps: balance 0.9976 at 90%, within
-# 1.6% along the path; docs/theory.md section 6, "Energy check"). In session 16, with two to four runs sharing the cores and the step
+# 1.6% along the path; docs/theory.md section 6, "Energy check"). Since the zone rule of
+# session 19 (4622bce) its default path is another: 2069 increments, 14 443 Newton iterations,
+# balance 1.0039, stabilization 1.24%, 471 s in the study with another sample beside it. In session 16, with two to four runs sharing the cores and the step
 # rule `in_a_row`: 26 minutes (2179 increments, balance 1.0008, stabilization 1.3%); at 30%
 # strain after 2 minutes, 50% after 7, 70% after 20. With `symmetric_part` (session 15's study) it took
 # 42 minutes (2124 increments, balance 1.0108); with contact points every radius (session 12's

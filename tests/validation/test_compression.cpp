@@ -385,9 +385,10 @@ TEST(Compression, FreeLateralSidesCarryNoLateralLoad) {
   expect_free_lateral_sides(0.3, 30, 0.04);
 }
 
-// Not yet: at 60% (60 increments) the free sample balances to 1.032 (session 17, `steady_rule:
-// mean`, about 120 s in the developer build; with `in_a_row` before: 21 cut-backs, 497
-// increments, 0.989), against 0.25% confined (RandomSampleWorkBalance).
+// Not yet: at 60% (60 increments) the free sample balances to 0.968 (session 19, 420
+// increments, about 40 s in the developer build; session 17, before the zone rule of
+// 4622bce: 1.032; with `in_a_row` before: 21 cut-backs, 497 increments, 0.989), against 0.25%
+// confined (RandomSampleWorkBalance).
 TEST(Compression, DISABLED_FreeLateralSidesWorkBalanceAt60) {
   expect_free_lateral_sides(0.6, 60, 1e-2);
 }
