@@ -67,7 +67,8 @@ ContactOutput contact_element(const ContactInput& in, bool need_tangent) {
   const ContactVector b = g_normal.transpose() * n; // d gap / dq
   // The normal reaction pushes i along +N: residual contribution -p dgap/dq.
   out.force = -normal.pressure * b;
-  if (need_tangent) {
+  // Out of contact (gap >= 0) the element has no stiffness: the zero it was built with.
+  if (need_tangent && normal.stiffness != 0.0) {
     out.stiffness = normal.stiffness * (b * b.transpose());
     // The gap is -r |v| in each section's unknowns: -p d2gap/dq2 = p r / |v| J^T (I - vv^T) J.
     if (normal.pressure > 0.0) {

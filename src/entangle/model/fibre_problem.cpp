@@ -485,8 +485,10 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
                              (current.segment<3>(18 + 9 * node) + in.offset_j).cwiseProduct(f_j);
       }
       if (out.pressure > 0.0 && contact_->parameters().friction > 0.0) pass.symmetric = false;
-      if (tangent) assembler_->add(n_elements + static_cast<int>(k), out.stiffness.data());
-      if (dx) {
+      // Without pressure an element has no stiffness (contact::contact_element): nothing to add.
+      const bool stiff = out.pressure > 0.0;
+      if (tangent && stiff) assembler_->add(n_elements + static_cast<int>(k), out.stiffness.data());
+      if (dx && stiff) {
         contact::ContactVector dq;
         for (int m = 0; m < 36; ++m) dq(m) = (*dx)(dofs[static_cast<std::size_t>(m)]);
         const Vec3 offset_change = image.cwiseProduct(l_change);
