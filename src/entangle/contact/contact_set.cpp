@@ -162,16 +162,31 @@ ContactSet::missed_contact(const model::FibreModel& model, const VecX& state,
                                     std::to_string(overlap) + " radius)"};
 }
 
+double ContactSet::slide(std::size_t k, const ContactOutput& output) const {
+  if (!(output.pressure > 0.0)) return 0.0;
+  const Vec3& n = contacts_[k].geometry.normal;
+  Vec3 moved = output.separation - contacts_[k].detected_separation;
+  moved -= n.dot(moved) * n;
+  return moved.norm() / contacts_[k].radius;
+}
+
 double ContactSet::largest_slide(const std::vector<ContactOutput>& outputs) const {
   double largest = 0.0;
-  for (std::size_t k = 0; k < contacts_.size(); ++k) {
-    if (!(outputs[k].pressure > 0.0)) continue;
-    const Vec3& n = contacts_[k].geometry.normal;
-    Vec3 moved = outputs[k].separation - contacts_[k].detected_separation;
-    moved -= n.dot(moved) * n;
-    largest = std::max(largest, moved.norm() / contacts_[k].radius);
-  }
+  for (std::size_t k = 0; k < contacts_.size(); ++k)
+    largest = std::max(largest, slide(k, outputs[k]));
   return largest;
+}
+
+int ContactSet::patch_slid_zones(const std::vector<ContactOutput>& outputs, double slip) {
+  int marked = 0;
+  for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    Zone& zone = zones_[static_cast<std::size_t>(contacts_[k].geometry.zone)].zone;
+    if (!zone.patched && slide(k, outputs[k]) > slip) {
+      zone.patched = true;
+      ++marked;
+    }
+  }
+  return marked;
 }
 
 void ContactSet::commit(const std::vector<ContactOutput>& outputs) {

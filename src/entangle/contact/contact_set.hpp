@@ -110,6 +110,10 @@ public:
   /// problem builds the elements again (build) and solves the increment again
   /// (FibreProblem::adapt).
   double largest_slide(const std::vector<ContactOutput>& outputs) const;
+  /// Marks as patched (Zone::patched) the zones of the elements in contact whose particles
+  /// slid apart by more than `slip` radii (as largest_slide measures): their crossings are
+  /// sampled by patches of points from the next detection on. Returns how many it marked.
+  int patch_slid_zones(const std::vector<ContactOutput>& outputs, double slip);
   /// Detection from `state`; penalties, normals and friction histories from the current
   /// elements and zones (within an increment: the elements built again where the fibres are).
   void build(const model::FibreModel& model, const VecX& state,
@@ -135,6 +139,9 @@ public:
 private:
   /// The zones and normals of the set, to orient a new detection like them.
   std::vector<PreviousZone> previous_zones() const;
+  /// How far element k's particles slid apart tangentially since it was built (radii), 0 out
+  /// of contact.
+  double slide(std::size_t k, const ContactOutput& output) const;
   ContactParameters parameters_;
   double default_penalty_;
   std::vector<ActiveContact> contacts_;

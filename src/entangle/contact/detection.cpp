@@ -112,6 +112,27 @@ double smoothstep(double x) {
   return x * x * (3.0 - 2.0 * x);
 }
 
+/// The lattice of material abscissae on a fibre within (k + 1/2) spacings of sigma0: each beam
+/// element cut into the whole number of parts nearest to its length over the spacing, its
+/// nodes included. The same material points whatever sigma0 within an element's reach, so
+/// elements built on them again after a slide are the same elements.
+std::vector<double> lattice_near(const Curve& curve, double sigma0, int k, double spacing) {
+  const auto& arc = curve.fibre->arc_length;
+  const int e0 = curve.locate(sigma0).first;
+  const double reach = (k + 0.5) * spacing;
+  std::vector<double> out;
+  const int first = std::max(0, e0 - k - 1), last = std::min(curve.elements() - 1, e0 + k + 1);
+  for (int e = first; e <= last; ++e) {
+    const double a = arc[static_cast<std::size_t>(e)], b = arc[static_cast<std::size_t>(e) + 1];
+    const int parts = std::max(1, static_cast<int>(std::lround((b - a) / spacing)));
+    for (int q = e == first ? 0 : 1; q <= parts; ++q) {
+      const double sigma = q == parts ? b : a + (b - a) * q / parts;
+      if (std::abs(sigma - sigma0) <= reach) out.push_back(sigma);
+    }
+  }
+  return out;
+}
+
 struct ClosePair {
   int element_p, element_q; // global, p < q
   int fibre_p, fibre_q;
@@ -345,6 +366,8 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     const double j_hi = std::min(cj.length(), mid_j + half_j);
     zone.a_j = same_direction ? j_lo : j_hi;
     zone.b_j = same_direction ? j_hi : j_lo;
+    for (const auto& pz : previous)
+      if (pz.zone.patched && zone_overlap(pz.zone, zone) >= 0.0) zone.patched = true;
     const int zone_index = static_cast<int>(out.zones.size());
     out.zones.push_back(zone);
 
@@ -374,8 +397,9 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     if (hi_i - lo_i < 0.1 * (hi_j - lo_j)) walk_ai = walk_bi = mid_i;
     if (hi_j - lo_j < 0.1 * (hi_i - lo_i)) walk_aj = walk_bj = mid_j;
     struct Point {
-      double si, sj;        // abscissae on fibres i and j
-      bool closest = false; // on the element chords' closest approach
+      double si, sj;              // abscissae on fibres i and j
+      bool closest = false;       // on the element chords' closest approach
+      Vec3 normal = Vec3::Zero(); // a patch's point: its crossing's normal (else zero)
     };
     std::vector<Point> points;
     for (int k = 0; k < n_points; ++k) {
@@ -404,6 +428,7 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     // There the normal is the direction of the closest approach (where the chords' closest
     // points are inside both, the common perpendicular of seed 3.4; at a kink, the true one).
     const double reach = r_i + r_j + 0.1 * std::min(r_i, r_j);
+    std::vector<const ClosePair*> minima;
     for (int m : members) {
       const ClosePair& p = pairs[static_cast<std::size_t>(m)];
       if (p.distance > reach) continue;
@@ -415,7 +440,53 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
             (q.distance < p.distance || (q.distance == p.distance && o < m)))
           minimum = false;
       }
-      if (!minimum) continue;
+      if (minimum) minima.push_back(&p);
+    }
+    // Where the fibres cross at more than the parallel angle, the points of a line sample one
+    // path through the pairs of abscissae (s_i, s_j); the fibres slide across it in any
+    // direction, and frozen elements that lose sight of the crossing leave the fibres to
+    // overlap where none looks (a slide of a radius moves a crossing off them). A patch of
+    // (2k + 1)^2 points around each minimum, on a lattice of material points of both fibres
+    // (fixed along each fibre: built again after a slide, the elements are the same ones),
+    // replaces the line's points there (`crossing_patch` k, 0: none).
+    if (settings.crossing_patch > 0 && zone.patched) {
+      const int k = settings.crossing_patch;
+      std::vector<std::pair<double, double>> patch;
+      std::vector<Vec3> patch_normals;
+      for (const ClosePair* p : minima) {
+        const Vec3 cross =
+            ci.derivative(p->sigma_p).normalized().cross(cj.derivative(p->sigma_q).normalized());
+        if (cross.norm() < cos_parallel) continue;
+        // One normal for the patch: the direction of the chords' closest approach (their
+        // common perpendicular where it is inside both). Its points pair particles that do not
+        // face each other: the direction between those would tilt their normals off the
+        // crossing's.
+        const Vec3 d = ci.at(p->sigma_p) - cj.at(p->sigma_q) - shift;
+        const Vec3 normal =
+            d.norm() > 1e-12 * (r_i + r_j) ? Vec3(d.normalized()) : Vec3(cross.normalized());
+        const double half = (k + 0.5) * spacing;
+        std::erase_if(points, [&](const Point& q) {
+          return std::abs(q.si - p->sigma_p) <= half && std::abs(q.sj - p->sigma_q) <= half;
+        });
+        for (double si : lattice_near(ci, p->sigma_p, k, spacing))
+          for (double sj : lattice_near(cj, p->sigma_q, k, spacing)) {
+            patch.emplace_back(si, sj);
+            patch_normals.push_back(normal);
+          }
+      }
+      // Where two patches share a pair, the first one's (minima in the order of the pairs).
+      std::vector<std::size_t> order(patch.size());
+      std::iota(order.begin(), order.end(), std::size_t{0});
+      std::stable_sort(order.begin(), order.end(),
+                       [&](std::size_t a, std::size_t b) { return patch[a] < patch[b]; });
+      for (std::size_t n = 0; n < order.size(); ++n) {
+        if (n > 0 && patch[order[n]] == patch[order[n - 1]]) continue;
+        points.push_back(
+            {patch[order[n]].first, patch[order[n]].second, false, patch_normals[order[n]]});
+      }
+    }
+    for (const ClosePair* pm : minima) {
+      const ClosePair& p = *pm;
       std::size_t nearest = 0;
       double nearest_distance = INFINITY;
       for (std::size_t k = 0; k < points.size(); ++k) {
@@ -429,7 +500,7 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       if (seen > p.distance + settings.closest_tolerance * std::min(r_i, r_j))
         points[nearest] = {p.sigma_p, p.sigma_q, true};
     }
-    for (const auto& [si, sj, on_closest] : points) {
+    for (const auto& [si, sj, on_closest, patch_normal] : points) {
       const Vec3 xi = ci.at(si);
       const Vec3 xj = cj.at(sj) + shift;
       const Vec3* previous_normal = nullptr;
@@ -459,7 +530,10 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       if (ambiguous && n_centroids.dot(*previous_normal) < 0.0) n_centroids = -n_centroids;
       Vec3 normal = n_centroids;
       const double w = smoothstep((sine - cos_parallel) / (cos_crossing - cos_parallel));
-      if (w > 0.0 && sine > 0.0 && !on_closest) {
+      const bool in_patch = patch_normal.squaredNorm() > 0.0;
+      if (in_patch) {
+        normal = patch_normal;
+      } else if (w > 0.0 && sine > 0.0 && !on_closest) {
         cross /= sine;
         if (cross.dot(n_centroids) < 0.0) cross = -cross;
         normal = (w * cross + (1.0 - w) * n_centroids).normalized();
@@ -485,7 +559,7 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
         }
       }
       // The particles on the section borders, facing each other.
-      const Vec3 facing = d.dot(normal) > 0.0 ? d : Vec3(normal);
+      const Vec3 facing = !in_patch && d.dot(normal) > 0.0 ? d : Vec3(normal);
       const auto pi = border_particle(ci.at(si, 3), ci.at(si, 6), -facing, r_i);
       const auto pj = border_particle(cj.at(sj, 3), cj.at(sj, 6), facing, r_j);
       ContactElementGeometry g;

@@ -30,6 +30,10 @@ struct DetectionSettings {
   /// A zone's point nearest to a local minimum of the element chords' distance moves onto it
   /// when it sees the fibres further apart than the chords there by more than this (radii).
   double closest_tolerance = 0.05;
+  /// In a patched zone (Zone::patched), around each local minimum of the chords' distance
+  /// where the fibres cross at more than the parallel angle, a patch of (2k + 1)^2 points on
+  /// a lattice of material points of both fibres instead of the line's (0: none).
+  int crossing_patch = 0;
 };
 
 /// A zone (seed eq. 8): [a_i, b_i] x [a_j, b_j] in reference arc length, with the periodic
@@ -41,6 +45,10 @@ struct Zone {
   Eigen::Vector3i image = Eigen::Vector3i::Zero();
   double a_i = 0, b_i = 0, a_j = 0, b_j = 0;
   double min_distance = 0; ///< smallest axis distance found in it
+  /// Its crossings sampled by patches of points (DetectionSettings::crossing_patch): set on a
+  /// zone whose elements the fibres kept sliding past (ContactSet::patch_slid_zones), kept by
+  /// the zones that overlap it at later detections.
+  bool patched = false;
 };
 
 /// How much two zones share: the lengths their intervals overlap along fibre i plus along

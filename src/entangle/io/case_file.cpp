@@ -249,7 +249,8 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
   node.expect_keys({"enabled", "friction", "max_penetration", "penalty", "regularization",
                     "reversible_slip", "adapt_penalty", "follow_slip", "predict_elements",
                     "proximity", "point_spacing", "min_points", "self_exclusion",
-                    "parallel_angle_deg", "crossing_angle_deg", "closest_tolerance"});
+                    "parallel_angle_deg", "crossing_angle_deg", "closest_tolerance",
+                    "crossing_patch"});
   c.enabled = node.get_bool("enabled", true);
   c.friction = node.get_double("friction", c.friction, Range::non_negative());
   c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
@@ -270,6 +271,8 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
       node.get_double("crossing_angle_deg", d.crossing_angle_deg, Range::closed(0, 90));
   d.closest_tolerance =
       node.get_double("closest_tolerance", d.closest_tolerance, Range::non_negative());
+  d.crossing_patch =
+      static_cast<int>(node.get_int("crossing_patch", d.crossing_patch, Range::closed(0, 10)));
   if (d.crossing_angle_deg <= d.parallel_angle_deg)
     node.fail(fmt::format("crossing_angle_deg ({}) must be larger than parallel_angle_deg ({})",
                           d.crossing_angle_deg, d.parallel_angle_deg));
@@ -569,6 +572,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["parallel_angle_deg"] = number(c.detection.parallel_angle_deg);
     n["crossing_angle_deg"] = number(c.detection.crossing_angle_deg);
     n["closest_tolerance"] = number(c.detection.closest_tolerance);
+    n["crossing_patch"] = c.detection.crossing_patch;
     root["contact"] = n;
   }
   return root;

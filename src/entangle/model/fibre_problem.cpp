@@ -216,6 +216,12 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
       spdlog::debug("    contact elements kept: fibres slid {:.3g} radius past one of them, "
                     "{:.3g} before the last rebuild",
                     slide, last_slide_);
+      // Built again where the fibres slid to, the elements gave an equilibrium that slid as
+      // far: from the next detection on, patches of points sample those zones' crossings.
+      if (contact_->parameters().detection.crossing_patch > 0) {
+        const int marked = contact_->patch_slid_zones(outputs, follow_slip);
+        if (marked > 0) spdlog::debug("    {} zone(s) patched from the next detection on", marked);
+      }
     }
   }
   if (again) {

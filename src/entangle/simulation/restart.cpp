@@ -195,7 +195,7 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
     }
     for (const auto& z : p.contact->zones) {
       zi.insert(zi.end(), {z.zone.fibre_i, z.zone.fibre_j, z.zone.image(0), z.zone.image(1),
-                           z.zone.image(2), z.active ? 1 : 0});
+                           z.zone.image(2), (z.active ? 1 : 0) | (z.zone.patched ? 2 : 0)});
       zr.insert(zr.end(), {z.zone.a_i, z.zone.b_i, z.zone.a_j, z.zone.b_j, z.zone.min_distance,
                            z.penalty, z.max_penetration});
     }
@@ -315,7 +315,8 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
       z.zone.image = Eigen::Vector3i(to_int(c, i[2], "integers/zone_integers"),
                                      to_int(c, i[3], "integers/zone_integers"),
                                      to_int(c, i[4], "integers/zone_integers"));
-      z.active = i[5] != 0;
+      z.active = (i[5] & 1) != 0;
+      z.zone.patched = (i[5] & 2) != 0;
       z.zone.a_i = r[0];
       z.zone.b_i = r[1];
       z.zone.a_j = r[2];

@@ -91,5 +91,25 @@ TEST(ContactSet, LargestSlideIsTangentialInRadiiAndOnlyWhereInContact) {
   EXPECT_EQ(set.largest_slide(f.outputs), 0.0);
 }
 
+TEST(ContactSet, ZonesSlidPastArePatchedOnceAndKeepTheirFlagThroughACommit) {
+  Fixture f({0.01, 0.01, 0.0, 0.01});
+  // Zone 0: slid 0.2 r tangentially; zone 1: 0.06 r; zone 2: far, but not in contact;
+  // zone 3: 0.3 r along its normal only.
+  f.outputs[0].separation = Vec3(0.1, 0.0, 0.0);
+  f.outputs[1].separation = Vec3(0.0, 0.03, 0.0);
+  f.outputs[2].separation = Vec3(5.0, 0.0, 0.0);
+  f.outputs[3].separation = Vec3(0.0, 0.0, 0.15);
+  ContactSet set = f.set();
+  EXPECT_EQ(set.patch_slid_zones(f.outputs, 0.1), 1);
+  EXPECT_TRUE(set.zones()[0].zone.patched);
+  for (int z = 1; z < 4; ++z) EXPECT_FALSE(set.zones()[static_cast<std::size_t>(z)].zone.patched);
+  EXPECT_EQ(set.patch_slid_zones(f.outputs, 0.1), 0);  // already patched
+  EXPECT_EQ(set.patch_slid_zones(f.outputs, 0.05), 1); // zone 1 at a smaller slip
+  set.commit(f.outputs);
+  EXPECT_TRUE(set.committed_state().zones[0].zone.patched);
+  EXPECT_TRUE(set.committed_state().zones[1].zone.patched);
+  EXPECT_FALSE(set.committed_state().zones[2].zone.patched);
+}
+
 } // namespace
 } // namespace entangle::contact

@@ -162,6 +162,72 @@ TEST(Detection, ACrimpedFibreAlongAnotherIsWalkedTheWayItRuns) {
   EXPECT_GE(straight, 5);
 }
 
+// Two fibres crossing (at 90 and at 50 degrees), pressed 0.05 r into each other; then one
+// moves rigidly by 0.6 r along both (the crossing slides across the pairs of abscissae its
+// elements froze, off the line of a zone's points). In a zone marked for patches, a patch
+// around the crossing holds a pair of material points within a lattice step of the pair
+// that now touches, the line does not, and the patch built again in the new place is
+// largely the same material pairs (each a fixed element: built again, it adds no energy).
+TEST(Detection, ACrossingPatchKeepsTheMaterialPointsOfACrossingThatSlid) {
+  const double r = 0.01;
+  for (const double angle : {0.5 * pi, 50.0 * pi / 180.0}) {
+    const Vec3 t(std::cos(angle), std::sin(angle), 0.0);
+    const double z = 1.95 * r;
+    const model::FibreModel model({{{Vec3(-0.3, 0, 0), Vec3(0.3, 0, 0)}, 24, r},
+                                   {{Vec3(0, 0, z) - 0.3 * t, Vec3(0, 0, z) + 0.3 * t}, 24, r}},
+                                  beam::Material{});
+    DetectionSettings line;
+    line.point_spacing = 0.5;
+    DetectionSettings patch = line;
+    patch.crossing_patch = 2;
+    for (const double sign : {1.0, -1.0}) {
+      // Fibre j moved by d: the crossing is then at x = d_x - d_y cos/sin on i, and at
+      // -d_y / sin along j, from the middles.
+      const Vec3 d(0.6 * r, sign * 0.6 * r, 0.0);
+      const double si = 0.3 + d.x() - d.y() * std::cos(angle) / std::sin(angle);
+      const double sj = 0.3 - d.y() / std::sin(angle);
+      VecX slid = model.reference();
+      const auto& fj = model.fibres()[1];
+      for (int n = fj.first_node; n < fj.first_node + fj.n_nodes; ++n)
+        slid.segment<3>(model::dof_index(n, 0)) += d;
+      const auto nearest = [&](const Detection& det) {
+        double best = INFINITY;
+        for (const auto& g : det.elements)
+          best = std::min(best, std::max(std::abs(g.abscissa_i - si), std::abs(g.abscissa_j - sj)));
+        return best / r;
+      };
+      const Detection before_line = detect_contacts(model, model.reference(), std::nullopt, line);
+      // Patches only in a zone marked so (ContactSet::patch_slid_zones): not in this one yet.
+      ASSERT_EQ(before_line.zones.size(), 1u);
+      EXPECT_EQ(detect_contacts(model, model.reference(), std::nullopt, patch).elements.size(),
+                before_line.elements.size());
+      PreviousZone marked{before_line.zones[0], {}};
+      marked.zone.patched = true;
+      const Detection before =
+          detect_contacts(model, model.reference(), std::nullopt, patch, {marked});
+      const Detection after = detect_contacts(model, slid, std::nullopt, patch, {marked});
+      ASSERT_EQ(before.zones.size(), 1u);
+      EXPECT_TRUE(before.zones[0].patched);
+      ASSERT_EQ(after.zones.size(), 1u);
+      expect_well_formed(model, before);
+      EXPECT_NEAR(smallest_gap(model, before), -0.05 * r, 1e-9);
+      EXPECT_GE(before.elements.size(), 25u);
+      EXPECT_LE(nearest(before), 0.3) << "angle " << angle << " sign " << sign;
+      // The line: pairs of abscissae that advance together; one of the two slides is off it.
+      // The line: pairs of abscissae that advance together along both fibres; the crossing
+      // that moves forward along i and back along j leaves it.
+      if (sign > 0.0) {
+        EXPECT_GT(nearest(before_line), 0.5) << "angle " << angle;
+      }
+      int same = 0;
+      for (const auto& a : after.elements)
+        for (const auto& b : before.elements)
+          if (a.abscissa_i == b.abscissa_i && a.abscissa_j == b.abscissa_j) ++same;
+      EXPECT_GE(same, 9) << "angle " << angle << " sign " << sign;
+    }
+  }
+}
+
 TEST(Detection, FibreWrappedAroundAnother) {
   // B wraps half-way around A's axis (the z axis) at a distance 2r + gap: A's axis lies in
   // the normal plane of the intermediate geometry.

@@ -56,7 +56,7 @@ RunCheckpoint example() {
   r.problem.virial = Vec3(1.5, 2.5, 3.5);
   r.problem.stabilization_work = 1e-9;
   contact::ContactSetState set;
-  for (int z = 0; z < 2; ++z) {
+  for (int z = 0; z < 3; ++z) {
     contact::ZoneState zone;
     zone.zone.fibre_i = z;
     zone.zone.fibre_j = z + 3;
@@ -68,7 +68,8 @@ RunCheckpoint example() {
     zone.zone.min_distance = 0.03;
     zone.penalty = 123.0 + z;
     zone.max_penetration = 0.01 * z;
-    zone.active = z == 1;
+    zone.active = z >= 1;
+    zone.zone.patched = z != 1; // one flag, the other, both
     set.zones.push_back(zone);
   }
   for (int k = 0; k < 3; ++k) {
@@ -188,6 +189,7 @@ TEST(RunCheckpoint, RoundTripsBitForBitThroughAFile) {
     EXPECT_EQ(q.penalty, p.penalty);
     EXPECT_EQ(q.max_penetration, p.max_penetration);
     EXPECT_EQ(q.active, p.active);
+    EXPECT_EQ(q.zone.patched, p.zone.patched);
   }
   EXPECT_EQ(y.active_contacts, x.active_contacts);
   EXPECT_EQ(y.active_zones, x.active_zones);
