@@ -18,7 +18,6 @@ namespace entangle::model {
 namespace {
 /// Elements evaluated together before their results are summed in order.
 constexpr int kBlock = 1024;
-constexpr int kContactBlock = 256; // a contact element's output holds a 36 x 36 matrix
 } // namespace
 
 FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& boundary,
@@ -473,62 +472,42 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
     const Vec3 l_start = lengths(t_start_);
     const Vec3 l_change = dx ? Vec3(lengths(pass.t_next) - l_now) : Vec3::Zero();
     const auto& contacts = contact_->contacts();
-    const int n_contacts = static_cast<int>(contacts.size());
     if (pass.contact_out) pass.contact_out->assign(contacts.size(), contact::ContactOutput{});
-    // The kernels of a block on all threads, then their sums in a fixed order (as the beams').
-    struct Evaluated {
+    for (std::size_t k = 0; k < contacts.size(); ++k) {
       std::array<int, 36> dofs{};
-      contact::ContactInput in;
-      contact::ContactOutput out;
-    };
-    std::vector<Evaluated> evaluated(static_cast<std::size_t>(std::min(kContactBlock, n_contacts)));
-    for (int start = 0; start < n_contacts; start += kContactBlock) {
-      const int count = std::min(kContactBlock, n_contacts - start);
-#pragma omp parallel for schedule(static)
-      for (int i = 0; i < count; ++i) {
-        Evaluated& ev = evaluated[static_cast<std::size_t>(i)];
-        ev.in = contact_input(static_cast<std::size_t>(start + i), x, l_now, l_start, ev.dofs);
-        ev.out = contact::contact_element(ev.in, tangent || dx);
+      const contact::ContactInput in = contact_input(k, x, l_now, l_start, dofs);
+      const contact::ContactVector& current = in.current;
+      const contact::ContactOutput out = contact::contact_element(in, tangent || dx);
+      for (int m = 0; m < 36; ++m) f_int(dofs[static_cast<std::size_t>(m)]) += out.force(m);
+      pass.contact_energy += out.energy;
+      // Fibre j is met as its image x_j + offset_j: d energy / d L_k = image_k sum f_j,k.
+      const Vec3 image = contact_->image(static_cast<int>(k));
+      for (int node = 0; node < 2; ++node) {
+        const Vec3 f_i = out.force.segment<3>(9 * node);
+        const Vec3 f_j = out.force.segment<3>(18 + 9 * node);
+        pass.box_force += image.cwiseProduct(f_j);
+        if (pass.virial)
+          pass.virial_sum += current.segment<3>(9 * node).cwiseProduct(f_i) +
+                             (current.segment<3>(18 + 9 * node) + in.offset_j).cwiseProduct(f_j);
       }
-      for (int i = 0; i < count; ++i) {
-        const std::size_t k = static_cast<std::size_t>(start + i);
-        const Evaluated& ev = evaluated[static_cast<std::size_t>(i)];
-        const std::array<int, 36>& dofs = ev.dofs;
-        const contact::ContactInput& in = ev.in;
-        const contact::ContactVector& current = in.current;
-        const contact::ContactOutput& out = ev.out;
-        for (int m = 0; m < 36; ++m) f_int(dofs[static_cast<std::size_t>(m)]) += out.force(m);
-        pass.contact_energy += out.energy;
-        // Fibre j is met as its image x_j + offset_j: d energy / d L_k = image_k sum f_j,k.
-        const Vec3 image = contact_->image(static_cast<int>(k));
-        for (int node = 0; node < 2; ++node) {
-          const Vec3 f_i = out.force.segment<3>(9 * node);
-          const Vec3 f_j = out.force.segment<3>(18 + 9 * node);
-          pass.box_force += image.cwiseProduct(f_j);
-          if (pass.virial)
-            pass.virial_sum += current.segment<3>(9 * node).cwiseProduct(f_i) +
-                               (current.segment<3>(18 + 9 * node) + in.offset_j).cwiseProduct(f_j);
-        }
-        if (out.pressure > 0.0 && contact_->parameters().friction > 0.0) pass.symmetric = false;
-        // Without pressure an element has no stiffness (contact::contact_element): nothing to add.
-        const bool stiff = out.pressure > 0.0;
-        if (tangent && stiff)
-          assembler_->add(n_elements + static_cast<int>(k), out.stiffness.data());
-        if (dx && stiff) {
-          contact::ContactVector dq;
-          for (int m = 0; m < 36; ++m) dq(m) = (*dx)(dofs[static_cast<std::size_t>(m)]);
-          const Vec3 offset_change = image.cwiseProduct(l_change);
-          for (int node = 0; node < 2; ++node) dq.segment<3>(18 + 9 * node) += offset_change;
-          for (int c = 0; c < 36; ++c) {
-            if (dq(c) == 0.0) continue;
-            for (int r = 0; r < 36; ++r) {
-              const int fr = free_of(dofs[static_cast<std::size_t>(r)]);
-              if (fr >= 0) (*pass.coupled)(fr) += out.stiffness(r, c) * dq(c);
-            }
+      if (out.pressure > 0.0 && contact_->parameters().friction > 0.0) pass.symmetric = false;
+      // Without pressure an element has no stiffness (contact::contact_element): nothing to add.
+      const bool stiff = out.pressure > 0.0;
+      if (tangent && stiff) assembler_->add(n_elements + static_cast<int>(k), out.stiffness.data());
+      if (dx && stiff) {
+        contact::ContactVector dq;
+        for (int m = 0; m < 36; ++m) dq(m) = (*dx)(dofs[static_cast<std::size_t>(m)]);
+        const Vec3 offset_change = image.cwiseProduct(l_change);
+        for (int node = 0; node < 2; ++node) dq.segment<3>(18 + 9 * node) += offset_change;
+        for (int c = 0; c < 36; ++c) {
+          if (dq(c) == 0.0) continue;
+          for (int r = 0; r < 36; ++r) {
+            const int fr = free_of(dofs[static_cast<std::size_t>(r)]);
+            if (fr >= 0) (*pass.coupled)(fr) += out.stiffness(r, c) * dq(c);
           }
         }
-        if (pass.contact_out) (*pass.contact_out)[k] = out;
       }
+      if (pass.contact_out) (*pass.contact_out)[k] = out;
     }
     timings_.contact_assembly += contact_clock.seconds();
   }
