@@ -366,12 +366,8 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     const double j_hi = std::min(cj.length(), mid_j + half_j);
     zone.a_j = same_direction ? j_lo : j_hi;
     zone.b_j = same_direction ? j_hi : j_lo;
-    for (const auto& pz : previous)
-      if (pz.zone.patched && zone_overlap(pz.zone, zone) >= 0.0) zone.patched = true;
-    const int zone_index = static_cast<int>(out.zones.size());
-    out.zones.push_back(zone);
-
-    // The previous normals of this zone, if it persists.
+    // The previous normals of this zone, if it persists; its patches, if a zone it overlaps
+    // had them.
     const PreviousZone* previous_zone = nullptr;
     double shared = -1.0;
     for (const auto& pz : previous) {
@@ -380,7 +376,10 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
         shared = overlap;
         previous_zone = &pz;
       }
+      if (pz.zone.patched && overlap >= 0.0) zone.patched = true;
     }
+    const int zone_index = static_cast<int>(out.zones.size());
+    out.zones.push_back(zone);
 
     // Seed 3.3: N_c points on the intermediate geometry (eq. 9).
     const double zone_length = std::max(zone.b_i - zone.a_i, std::abs(zone.b_j - zone.a_j));
