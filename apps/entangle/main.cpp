@@ -55,6 +55,16 @@ void install_stop_handlers() {
   }
 }
 
+/// What an error that ends the program says: its text, or for an exhausted memory what that
+/// means and where the memory of large samples is measured.
+std::string error_text(const std::exception& e) {
+  if (dynamic_cast<const std::bad_alloc*>(&e) != nullptr)
+    return "out of memory (std::bad_alloc): the case needs more memory than this process may "
+           "use (the machine's, or a limit such as `ulimit -v`); smaller samples need less "
+           "(docs/performance.md, section \"Scale\", gives the memory of large ones)";
+  return e.what();
+}
+
 std::string join_command_line(int argc, char** argv) {
   std::string s;
   for (int i = 0; i < argc; ++i) {
@@ -173,6 +183,9 @@ int study(const char* argv0, const StudyArgs& a, bool quiet, const std::string& 
   } catch (const entangle::InputError& e) {
     spdlog::error("error: {}", e.what());
     return kExitInput;
+  } catch (const std::exception& e) {
+    spdlog::error("error: {}", error_text(e));
+    return 1;
   }
   if (a.check_only) {
     spdlog::info("{}: ok ({} sample{})", a.file.empty() ? "the default study" : a.file,
@@ -197,7 +210,7 @@ int study(const char* argv0, const StudyArgs& a, bool quiet, const std::string& 
     spdlog::error("error: {}", e.what());
     return kExitInput;
   } catch (const std::exception& e) {
-    spdlog::error("error: {}", e.what());
+    spdlog::error("error: {}", error_text(e));
     return 1;
   }
   if (summary.exit_status > entangle::simulation::kExitSignal || a.no_analysis)
@@ -341,6 +354,9 @@ int main(int argc, char** argv) {
   } catch (const entangle::InputError& e) {
     spdlog::error("error: {}", e.what());
     return kExitInput;
+  } catch (const std::exception& e) { // the sample's generation runs out of memory
+    spdlog::error("error: {}: {}", case_file, error_text(e));
+    return 1;
   }
   if (check->parsed()) {
     spdlog::info("{}: ok ({} fibre{}, {} boundary entr{})", case_file, spec.fibres.size(),
@@ -374,7 +390,7 @@ int main(int argc, char** argv) {
       spdlog::info("{}", entangle::io::stats_summary(spec.sample->sample, stats));
       spdlog::info("written: {0}/sample.json, {0}/sample.vtp, {0}/sample_stats.json", dir);
     } catch (const std::exception& e) {
-      spdlog::error("error: {}", e.what());
+      spdlog::error("error: {}", error_text(e));
       return 1;
     }
     return 0;
@@ -445,7 +461,7 @@ int main(int argc, char** argv) {
     spdlog::error("error: {}", e.what());
     return kExitInput;
   } catch (const std::exception& e) {
-    spdlog::error("error: {}", e.what());
+    spdlog::error("error: {}", error_text(e));
     return 1;
   }
   return 0;

@@ -116,13 +116,16 @@ protected:
     stream << text;
   }
 
-  /// Runs `entangle ARGS` in the folder, stdout and stderr to files.
-  Result run(const std::string& args) const {
+  /// Runs `entangle ARGS` in the folder, stdout and stderr to files; with `memory_kib` > 0,
+  /// under an address-space limit of that many KiB (`ulimit -v`), on one OpenMP thread.
+  Result run(const std::string& args, long memory_kib = 0) const {
     const fs::path out = dir_ / "stdout.txt";
     const fs::path err = dir_ / "stderr.txt";
+    const std::string limit =
+        memory_kib > 0 ? "ulimit -v " + std::to_string(memory_kib) + " && OMP_NUM_THREADS=1 " : "";
     const std::string command =
-        "cd " + shell_quote(dir_.string()) + " && " + shell_quote(ENTANGLE_BINARY) + " " + args +
-        " >" + shell_quote(out.string()) + " 2>" + shell_quote(err.string()) + " </dev/null";
+        "cd " + shell_quote(dir_.string()) + " && " + limit + shell_quote(ENTANGLE_BINARY) + " " +
+        args + " >" + shell_quote(out.string()) + " 2>" + shell_quote(err.string()) + " </dev/null";
     const int status = std::system(command.c_str());
     Result r;
     r.exit_code = WIFEXITED(status) ? WEXITSTATUS(status) : -1;
@@ -482,6 +485,46 @@ loading: {increments: 1, max_iterations: 3, min_step: 0.01}
   EXPECT_EQ(static_cast<int>(history.size()) - 1, meta.value("increments", -1));
   EXPECT_EQ(lines_of(read_file(out / "nodes.csv")).size(), 22u);
   EXPECT_TRUE(fs::is_regular_file(out / "fibres.pvd"));
+}
+
+TEST_F(CliTest, OutOfMemoryInTheSolverSavesTheLastConvergedStateAndSaysSo) {
+  // About 160 fibres (48 762 free unknowns) with the iterative solver: its incomplete LU
+  // reserves about 0.9 GiB at once, past a limit of 600 MB that the set-up (about 190 MiB)
+  // stays within.
+  write("case.yaml", R"(sample: {box: [2.05, 2.05, 2.05], radius: 0.015, volume_fraction: 0.02,
+         bending_angle_deg: [0, 90], seed: 1}
+contact: {friction: 0.2}
+compression: {strain: 0.9, increments: 200, stabilization: 0.1}
+loading: {linear_solver: iterative}
+checkpoint: {every: 0}
+)");
+  const Result r = run("run case.yaml -o out --threads 1", 600000);
+  EXPECT_EQ(r.exit_code, 3) << r.err;
+  EXPECT_NE(r.err.find("out of memory in the increment after 0"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("48762 free unknowns with the iterative linear solver"), std::string::npos)
+      << r.err;
+  const fs::path out = path("out");
+  const nlohmann::json meta = nlohmann::json::parse(read_file(out / "metadata.json"));
+  EXPECT_EQ(meta.value("exit_status", -1), 3);
+  EXPECT_FALSE(meta.value("completed", true));
+  EXPECT_NE(meta.value("message", "").find("out of memory"), std::string::npos);
+  // No increment converged: the reference state, its history's header and ParaView files.
+  EXPECT_EQ(meta.value("increments", -1), 0);
+  EXPECT_EQ(lines_of(read_file(out / "history.csv")).size(), 1u);
+  EXPECT_EQ(lines_of(read_file(out / "nodes.csv")).size(), 1u + meta.value("nodes", 0u));
+  EXPECT_TRUE(fs::is_regular_file(out / "fibres.pvd"));
+}
+
+TEST_F(CliTest, OutOfMemoryInTheSampleGenerationSaysSoAndWritesNothing) {
+  // About 3 000 fibres, 433 000 elements: the generator needs about 1.7 GiB.
+  write("case.yaml", R"(sample: {box: [8.4, 8.4, 8.4], radius: 0.015, volume_fraction: 0.02,
+         bending_angle_deg: [0, 90], seed: 1}
+)");
+  const Result r = run("generate case.yaml -o big", 400000);
+  EXPECT_EQ(r.exit_code, 1) << r.err;
+  EXPECT_NE(r.err.find("case.yaml: out of memory"), std::string::npos) << r.err;
+  EXPECT_EQ(lines_of(r.err).size(), 1u) << r.err;
+  EXPECT_FALSE(fs::exists(path("big")));
 }
 
 // ---- samples -------------------------------------------------------------------------------

@@ -12,6 +12,7 @@
 #include <filesystem>
 #include <fstream>
 #include <limits>
+#include <new>
 #include <numbers>
 
 #include <sys/resource.h>
@@ -625,6 +626,17 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   } catch (const SolverError& e) {
     summary.exit_status = kExitSolver;
     summary.message = e.what();
+  } catch (const std::bad_alloc&) {
+    // A large sample's tangent or its factorization (the iterative solver's incomplete LU
+    // reserves its fill at once) may not fit: the committed state is whole, as after a solver
+    // error (what the failed allocation would have held is freed by now).
+    summary.exit_status = kExitSolver;
+    summary.message = fmt::format(
+        "out of memory in the increment after {} (load factor {:.6g}): {} free unknowns with "
+        "the {} linear solver need more memory than this process may use (peak so far {:.0f} "
+        "MiB; docs/performance.md, section \"Scale\", gives the memory of large samples)",
+        summary.increments, summary.load_factor, boundary.n_free(), linear_choice,
+        peak_memory_mib());
   }
   if (loaded) {
     if (last_written != summary.increments) write_vtk(summary.increments, summary.load_factor);
