@@ -17,7 +17,10 @@
 # line search from the start, an energy check on its long steps: balance 0.9976 at 90%, within
 # 1.6% along the path; docs/theory.md section 6, "Energy check"). Since the zone rule of
 # session 19 (4622bce) its default path is another: 2069 increments, 14 443 Newton iterations,
-# balance 1.0039, stabilization 1.24%, 471 s in the study with another sample beside it. In session 16, with two to four runs sharing the cores and the step
+# balance 1.0039, stabilization 1.24%, 471 s in the study with another sample beside it; since
+# session 21 (the stall rule, loading.stall_iterations: 4 in compression tests) 2039
+# increments, 14 072 Newton iterations, balance 1.0059, stabilization 1.25%, 363 s alone on one
+# thread (docs/performance.md, "Session 21"). In session 16, with two to four runs sharing the cores and the step
 # rule `in_a_row`: 26 minutes (2179 increments, balance 1.0008, stabilization 1.3%); at 30%
 # strain after 2 minutes, 50% after 7, 70% after 20. With `symmetric_part` (session 15's study) it took
 # 42 minutes (2124 increments, balance 1.0108); with contact points every radius (session 12's

@@ -14,5 +14,7 @@ base:
   compression: {axis: z, strain: 0.9, lateral: confined, increments: 200, stabilization: 0.1}
   output: {every: 10}
   checkpoint: {every: 20}
+  loading:
+    stall_iterations: 4
 crimps_deg: [60, 90, 120]
 seeds: [1, 2, 3]

@@ -1269,7 +1269,9 @@ TEST_F(CliTest, StudyRunsItsSamplesAndTheAnalysisAndResumes) {
 
 TEST_F(CliTest, StudyReportsAFailedSampleAndGoesOn) {
   // The second sweep value allows one Newton iteration and no cut-back: its solver stops.
-  write("study.yaml", kStudy + "set: {loading.min_step: 0.1}\n"
+  // The first must converge without a cut-back at steps of 1% strain from the soft start,
+  // where Newton wanders for a dozen iterations: without the compression's stall rule.
+  write("study.yaml", kStudy + "set: {loading.min_step: 0.1, loading.stall_iterations: 0}\n"
                                "sweep: {key: loading.max_iterations, values: [25, 1]}\n");
   const Result r = run("study study.yaml -o out --jobs 2");
   ASSERT_EQ(r.exit_code, 3) << r.err;

@@ -396,6 +396,8 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
   if (auto c = root.find("compression")) {
     const auto l = root.find("loading");
     parse_compression(*c, spec, l && l->has("increments"));
+    if (!(l && l->has("stall_iterations")))
+      spec.loading.stall_iterations = kCompressionStallIterations;
   }
   if (spec.sample) {
     // Ends paired across the box are tied to their partners: no boundary entry may hold them.

@@ -65,6 +65,14 @@ struct CompressionSpec {
   double energy_check_min_step = 1e-5;
 };
 
+/// `loading.stall_iterations` of a compression test that does not give it: Newton's failed
+/// solves there are period-two cycles of the contact network from their fourth to sixth
+/// iteration on, and the rule stops them at their ninth to twelfth instead of their
+/// max_iterations-th (docs/performance.md, "Session 21"). Elsewhere the default stays 0: a
+/// free fibre turned through large rotations may wander for a dozen iterations before it
+/// converges (docs/theory.md, section 3).
+inline constexpr int kCompressionStallIterations = 4;
+
 /// A whole case, resolved (every default filled in).
 struct CaseSpec {
   std::string file;

@@ -93,6 +93,28 @@ TEST(SampleCase, CompressionLateralSides) {
             std::string::npos);
 }
 
+// loading.stall_iterations: kCompressionStallIterations in a compression test that does not
+// give it, what it gives otherwise (0 included), the solver's default (0) without compression;
+// the resolved case runs with the same value again.
+TEST(SampleCase, CompressionStopsStalledSolvesByDefault) {
+  const std::string base = "sample: {box: [0.5, 0.5, 0.5], seed: 3}\n";
+  const CaseSpec compressed = parse_text(base + "compression: {strain: 0.3}\n");
+  EXPECT_EQ(compressed.loading.stall_iterations, kCompressionStallIterations);
+  EXPECT_GT(kCompressionStallIterations, 0);
+  EXPECT_EQ(parse_text(base + "compression: {strain: 0.3}\nloading: {stall_iterations: 0}\n")
+                .loading.stall_iterations,
+            0);
+  EXPECT_EQ(parse_text(base + "compression: {strain: 0.3}\nloading: {stall_iterations: 7}\n")
+                .loading.stall_iterations,
+            7);
+  EXPECT_EQ(parse_text(base).loading.stall_iterations, solver::SolverSettings{}.stall_iterations);
+  EXPECT_EQ(solver::SolverSettings{}.stall_iterations, 0);
+  YAML::Emitter emitter;
+  emitter << to_yaml(
+      parse_text(base + "compression: {strain: 0.3}\nloading: {stall_iterations: 0}\n"));
+  EXPECT_EQ(parse_text(emitter.c_str()).loading.stall_iterations, 0);
+}
+
 TEST(CaseRamps, ParsedCheckedAndResolved) {
   const std::string text = R"(fibres:
   radius: 0.01

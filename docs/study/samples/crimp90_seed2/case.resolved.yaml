@@ -22,7 +22,7 @@ loading:
   increments: 200
   min_step: 1e-06
   max_iterations: 25
-  stall_iterations: 0
+  stall_iterations: 4
   residual_tolerance: 1e-08
   energy_tolerance: 1e-16
   line_search: false
@@ -66,3 +66,4 @@ contact:
   parallel_angle_deg: 15
   crossing_angle_deg: 30
   closest_tolerance: 0.05
+  crossing_patch: 0
