@@ -286,7 +286,7 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
                     "residual_tolerance", "energy_tolerance", "line_search",
                     "line_search_on_failure", "line_search_step", "keep_line_search",
                     "easy_iterations", "growth", "steady_increments", "steady_iterations",
-                    "steady_rule", "linear_solver", "linear_forcing"});
+                    "steady_rule", "step_recovery", "linear_solver", "linear_forcing"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
   s.max_iterations =
@@ -313,6 +313,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
                                   {"in_a_row", "mean"}) == "mean"
                       ? solver::SolverSettings::SteadyRule::mean
                       : solver::SolverSettings::SteadyRule::in_a_row;
+  s.step_recovery =
+      static_cast<int>(node.get_int("step_recovery", s.step_recovery, Range::closed(0, 1000000)));
   s.linear_solver = node.get_choice("linear_solver", s.linear_solver,
                                     {"auto", "symmetric_part", "direct", "reuse", "iterative"});
   s.linear_forcing = node.get_double("linear_forcing", s.linear_forcing, Range::closed(0.0, 0.5));
@@ -398,6 +400,7 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
     parse_compression(*c, spec, l && l->has("increments"));
     if (!(l && l->has("stall_iterations")))
       spec.loading.stall_iterations = kCompressionStallIterations;
+    if (!(l && l->has("step_recovery"))) spec.loading.step_recovery = kCompressionStepRecovery;
   }
   if (spec.sample) {
     // Ends paired across the box are tied to their partners: no boundary entry may hold them.
@@ -538,6 +541,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["steady_increments"] = s.steady_increments;
   root["loading"]["steady_iterations"] = s.steady_iterations;
   root["loading"]["steady_rule"] = solver::to_string(s.steady_rule);
+  root["loading"]["step_recovery"] = s.step_recovery;
   root["loading"]["linear_solver"] = s.linear_solver;
   root["loading"]["linear_forcing"] = number(s.linear_forcing);
   root["output"]["directory"] = spec.output.directory;

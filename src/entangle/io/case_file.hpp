@@ -73,6 +73,14 @@ struct CompressionSpec {
 /// converges (docs/theory.md, section 3).
 inline constexpr int kCompressionStallIterations = 4;
 
+/// `loading.step_recovery` of a compression test that does not give it: after a cut-back the
+/// step goes back to the one cut back once an increment has converged at the shorter step
+/// without one. Its failed solves meet local events (a snap-through, the contact network
+/// cycling) that one short increment has passed: the study to 90% in 11% fewer factorizations
+/// and 27% fewer increments, the work balance as before (docs/performance.md, "Session 22").
+/// Elsewhere the default stays 0 (not measured there).
+inline constexpr int kCompressionStepRecovery = 1;
+
 /// A whole case, resolved (every default filled in).
 struct CaseSpec {
   std::string file;

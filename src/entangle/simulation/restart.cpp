@@ -154,7 +154,10 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
                                    s.total_cutbacks,
                                    s.steady_in_a_row,
                                    s.line_search_kept ? 1 : 0,
-                                   s.steady_iterations_sum};
+                                   s.steady_iterations_sum,
+                                   s.recovery_wait,
+                                   s.recovering ? 1 : 0};
+  c.scalars["solver_recovery_step"] = s.recovery_step;
   c.reals["solver_unknowns"] = to_vector(s.unknowns);
   c.reals["solver_previous_unknowns"] = to_vector(s.previous_unknowns);
 
@@ -229,11 +232,12 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   s.load_factor = c.scalar("solver_load_factor");
   s.step = c.scalar("solver_step");
   s.previous_load_factor = c.scalar("solver_previous_load_factor");
-  // Three to five counters in the checkpoints of earlier versions (no steady increments
-  // counted, no line search kept, no steady iterations summed).
+  if (c.scalars.count("solver_recovery_step")) s.recovery_step = c.scalar("solver_recovery_step");
+  // Three to six counters in the checkpoints of earlier versions (no steady increments
+  // counted, no line search kept, no steady iterations summed, no step recovery).
   const auto& counters = c.integer_array("solver_counters");
-  if (counters.size() < 3 || counters.size() > 6)
-    bad(c, fmt::format("integers/solver_counters: {} values, expected 6", counters.size()));
+  if (counters.size() < 3 || counters.size() > 8 || counters.size() == 7)
+    bad(c, fmt::format("integers/solver_counters: {} values, expected 8", counters.size()));
   s.increment = to_int(c, counters[0], "integers/solver_counters");
   s.easy_in_a_row = to_int(c, counters[1], "integers/solver_counters");
   s.total_cutbacks = to_int(c, counters[2], "integers/solver_counters");
@@ -244,8 +248,14 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
                          counters[4]));
     s.line_search_kept = counters[4] == 1;
   }
-  if (counters.size() == 6)
+  if (counters.size() >= 6)
     s.steady_iterations_sum = to_int(c, counters[5], "integers/solver_counters");
+  if (counters.size() == 8) {
+    s.recovery_wait = to_int(c, counters[6], "integers/solver_counters");
+    if (counters[7] != 0 && counters[7] != 1)
+      bad(c, fmt::format("integers/solver_counters: recovering {}, expected 0 or 1", counters[7]));
+    s.recovering = counters[7] == 1;
+  }
   s.unknowns = to_vecx(c.real_array("solver_unknowns"));
   s.previous_unknowns = to_vecx(c.real_array("solver_previous_unknowns"));
   if (s.previous_unknowns.size() != 0 && s.previous_unknowns.size() != s.unknowns.size())

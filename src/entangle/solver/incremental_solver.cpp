@@ -208,6 +208,9 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   int increment = state.increment;
   int cutbacks_here = 0;
   int total_cutbacks = state.total_cutbacks;
+  double recovery_step = state.recovery_step;
+  int recovery_wait = state.recovery_wait;
+  bool recovering = state.recovering;
   VecX u = state.unknowns;
   VecX u_committed = u;
   VecX u_previous = state.previous_unknowns;      // the converged state before u_committed
@@ -288,6 +291,13 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     if (!outcome.converged) {
       spdlog::debug("    cut back: {}", outcome.why);
       u = u_committed;
+      if (cutbacks_here == 0) {
+        // The step this increment was first tried at: the one to go back to, unless it was
+        // one gone back to already.
+        recovery_step = recovering ? 0.0 : std::max(recovery_step, step_unclamped);
+        recovering = false;
+      }
+      recovery_wait = 0;
       ++cutbacks_here;
       ++total_cutbacks;
       easy_in_a_row = 0;
@@ -337,6 +347,20 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       steady_sum = 0;
     }
     if (grow) step = std::min(step * settings.growth, max_step);
+    recovering = false;
+    if (cutbacks == 0) ++recovery_wait;
+    if (settings.step_recovery > 0 && recovery_step > 0.0 &&
+        recovery_wait >= settings.step_recovery) {
+      if (recovery_step > step) {
+        step = std::min(recovery_step, max_step);
+        recovering = true;
+        // A new window for the growth rules from the step gone back to.
+        easy_in_a_row = 0;
+        steady_in_a_row = 0;
+        steady_sum = 0;
+      }
+      recovery_step = 0.0;
+    }
     state.load_factor = t;
     // At the end, the step the path was going at (for a restart that takes it further).
     state.step = t < 1.0 - 1e-12 ? step : step_unclamped;
@@ -345,6 +369,9 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     state.steady_in_a_row = steady_in_a_row;
     state.steady_iterations_sum = steady_sum;
     state.total_cutbacks = total_cutbacks;
+    state.recovery_step = recovery_step;
+    state.recovery_wait = recovery_wait;
+    state.recovering = recovering;
     state.line_search_kept = kept;
     state.unknowns = u_committed;
     state.previous_unknowns = u_previous;

@@ -127,6 +127,13 @@ struct SolverSettings {
   /// `in_a_row`, and the step stays where the last cut-back left it.
   enum class SteadyRule { in_a_row, mean };
   SteadyRule steady_rule = SteadyRule::mean;
+  /// After a cut-back, once this many increments in a row have converged without one, the
+  /// step goes back to the one that was cut back (if it is longer than the step then): the
+  /// solve that failed met an event (a snap-through, a contact network cycling) that the
+  /// shorter steps have passed. Once per cut-back: if the step gone back to is cut back too,
+  /// the path goes on from the shorter step with the growth rules alone. 0: never (the step
+  /// grows back by the growth rules only).
+  int step_recovery = 0;
   /// The linear solver the caller makes for this path: "symmetric_part" (make_direct_solver
   /// with UnsymmetricMethod::symmetric_part: symmetric tangents factorized, unsymmetric ones
   /// solved by GMRES around the Cholesky factorization of their symmetric part), "direct"
@@ -166,6 +173,12 @@ struct SolverState {
   int steady_in_a_row = 0;       ///< steady ones since a growth (SteadyRule::mean: the window's)
   int steady_iterations_sum = 0; ///< their first solves' iterations (SteadyRule::mean)
   int total_cutbacks = 0;        ///< cut-backs so far
+  /// SolverSettings::step_recovery: the step to go back to (0: none), the increments converged
+  /// without a cut-back since the last one, and whether the step is one gone back to (a
+  /// cut-back of it sets no step to go back to).
+  double recovery_step = 0.0;
+  int recovery_wait = 0;
+  bool recovering = false;
   /// The line search has been turned on for the rest of the path
   /// (SolverSettings::keep_line_search).
   bool line_search_kept = false;

@@ -170,6 +170,7 @@ loading:
   easy_iterations: 3
   steady_iterations: 11
   steady_rule: mean
+  step_recovery: 3
   growth: 2
 output: {directory: results/here, every: 5}
 checkpoint: {every: 7, keep: 3}
@@ -186,6 +187,7 @@ checkpoint: {every: 7, keep: 3}
   EXPECT_EQ(spec.loading.easy_iterations, 3);
   EXPECT_EQ(spec.loading.steady_iterations, 11);
   EXPECT_EQ(spec.loading.steady_rule, solver::SolverSettings::SteadyRule::mean);
+  EXPECT_EQ(spec.loading.step_recovery, 3);
   EXPECT_DOUBLE_EQ(spec.loading.growth, 2.0);
   EXPECT_EQ(spec.output.directory, "results/here");
   EXPECT_EQ(spec.output.every, 5);
@@ -746,6 +748,7 @@ void expect_same_spec(const CaseSpec& a, const CaseSpec& b) {
   EXPECT_EQ(a.loading.min_step, b.loading.min_step);
   EXPECT_EQ(a.loading.max_iterations, b.loading.max_iterations);
   EXPECT_EQ(a.loading.stall_iterations, b.loading.stall_iterations);
+  EXPECT_EQ(a.loading.step_recovery, b.loading.step_recovery);
   EXPECT_EQ(a.loading.residual_tolerance, b.loading.residual_tolerance);
   EXPECT_EQ(a.loading.energy_tolerance, b.loading.energy_tolerance);
   EXPECT_EQ(a.loading.line_search, b.loading.line_search);

@@ -93,26 +93,34 @@ TEST(SampleCase, CompressionLateralSides) {
             std::string::npos);
 }
 
-// loading.stall_iterations: kCompressionStallIterations in a compression test that does not
-// give it, what it gives otherwise (0 included), the solver's default (0) without compression;
-// the resolved case runs with the same value again.
-TEST(SampleCase, CompressionStopsStalledSolvesByDefault) {
+/// A `loading` key that a compression test defaults to `in_compression` when it does not give
+/// it: what a case gives is kept (0 included), the solver's default (0) holds without
+/// compression, and the resolved case runs with the same value again.
+void expect_compression_default(const std::string& key, int solver::SolverSettings::*member,
+                                int in_compression) {
   const std::string base = "sample: {box: [0.5, 0.5, 0.5], seed: 3}\n";
-  const CaseSpec compressed = parse_text(base + "compression: {strain: 0.3}\n");
-  EXPECT_EQ(compressed.loading.stall_iterations, kCompressionStallIterations);
-  EXPECT_GT(kCompressionStallIterations, 0);
-  EXPECT_EQ(parse_text(base + "compression: {strain: 0.3}\nloading: {stall_iterations: 0}\n")
-                .loading.stall_iterations,
-            0);
-  EXPECT_EQ(parse_text(base + "compression: {strain: 0.3}\nloading: {stall_iterations: 7}\n")
-                .loading.stall_iterations,
-            7);
-  EXPECT_EQ(parse_text(base).loading.stall_iterations, solver::SolverSettings{}.stall_iterations);
-  EXPECT_EQ(solver::SolverSettings{}.stall_iterations, 0);
+  const std::string compressed = base + "compression: {strain: 0.3}\n";
+  const auto given = [&](int value) {
+    return compressed + "loading: {" + key + ": " + std::to_string(value) + "}\n";
+  };
+  EXPECT_GT(in_compression, 0) << key;
+  EXPECT_EQ(parse_text(compressed).loading.*member, in_compression) << key;
+  EXPECT_EQ(parse_text(given(0)).loading.*member, 0) << key;
+  EXPECT_EQ(parse_text(given(7)).loading.*member, 7) << key;
+  EXPECT_EQ(solver::SolverSettings{}.*member, 0) << key;
+  EXPECT_EQ(parse_text(base).loading.*member, 0) << key;
   YAML::Emitter emitter;
-  emitter << to_yaml(
-      parse_text(base + "compression: {strain: 0.3}\nloading: {stall_iterations: 0}\n"));
-  EXPECT_EQ(parse_text(emitter.c_str()).loading.stall_iterations, 0);
+  emitter << to_yaml(parse_text(given(0)));
+  EXPECT_EQ(parse_text(emitter.c_str()).loading.*member, 0) << key;
+}
+
+// loading.stall_iterations (kCompressionStallIterations) and loading.step_recovery
+// (kCompressionStepRecovery): defaults of the compression test only.
+TEST(SampleCase, CompressionStopsStalledSolvesAndRecoversTheStepByDefault) {
+  expect_compression_default("stall_iterations", &solver::SolverSettings::stall_iterations,
+                             kCompressionStallIterations);
+  expect_compression_default("step_recovery", &solver::SolverSettings::step_recovery,
+                             kCompressionStepRecovery);
 }
 
 TEST(CaseRamps, ParsedCheckedAndResolved) {

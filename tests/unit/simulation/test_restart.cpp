@@ -42,6 +42,9 @@ RunCheckpoint example() {
   r.solver.steady_in_a_row = 7;
   r.solver.steady_iterations_sum = 41;
   r.solver.line_search_kept = true;
+  r.solver.recovery_step = 1.0 / 7.0;
+  r.solver.recovery_wait = 3;
+  r.solver.recovering = true;
   r.solver.total_cutbacks = 4;
   r.solver.unknowns = vec({1.0, -0.0, std::numeric_limits<double>::denorm_min()});
   r.solver.previous_unknowns = vec({0.5, 1e-300, -2.0});
@@ -135,6 +138,9 @@ TEST(RunCheckpoint, RoundTripsBitForBitThroughAFile) {
   EXPECT_EQ(b.solver.steady_in_a_row, a.solver.steady_in_a_row);
   EXPECT_EQ(b.solver.steady_iterations_sum, a.solver.steady_iterations_sum);
   EXPECT_EQ(b.solver.line_search_kept, a.solver.line_search_kept);
+  EXPECT_TRUE(same_bits(b.solver.recovery_step, a.solver.recovery_step));
+  EXPECT_EQ(b.solver.recovery_wait, a.solver.recovery_wait);
+  EXPECT_EQ(b.solver.recovering, a.solver.recovering);
   EXPECT_EQ(b.solver.total_cutbacks, a.solver.total_cutbacks);
   EXPECT_TRUE(same_bits(b.solver.unknowns, a.solver.unknowns));
   EXPECT_TRUE(same_bits(b.solver.previous_unknowns, a.solver.previous_unknowns));

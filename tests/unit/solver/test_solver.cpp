@@ -5,7 +5,9 @@
 #include <Eigen/Dense>
 
 #include <algorithm>
+#include <array>
 #include <cmath>
+#include <functional>
 #include <numeric>
 #include <random>
 #include <utility>
@@ -771,6 +773,31 @@ private:
   SparseMatrix tangent_;
 };
 
+/// The load factors of a path stopped after `stop_at` increments and gone on from its state
+/// ([0]; `at_stop` sees the state where it stopped) and of the same path run through ([1]), on
+/// problems made by `make` (one unknown, from 0).
+template <class MakeProblem>
+std::array<std::vector<double>, 2>
+stopped_and_through(const MakeProblem& make, const SolverSettings& s, int stop_at,
+                    const std::function<void(const SolverState&)>& at_stop) {
+  auto linear = make_direct_solver();
+  std::array<std::vector<double>, 2> steps;
+  auto record = [](std::vector<double>& out, const SolverState& st) {
+    return [&out, &st](const IncrementReport&) { out.push_back(st.load_factor); };
+  };
+  auto again = make();
+  SolverState stopped = SolverState::start(VecX::Zero(1));
+  solve_incrementally(again, stopped, s, *linear, record(steps[0], stopped),
+                      [&] { return stopped.increment == stop_at; });
+  EXPECT_EQ(stopped.increment, stop_at);
+  at_stop(stopped);
+  EXPECT_TRUE(solve_incrementally(again, stopped, s, *linear, record(steps[0], stopped)));
+  auto through = make();
+  SolverState whole = SolverState::start(VecX::Zero(1));
+  EXPECT_TRUE(solve_incrementally(through, whole, s, *linear, record(steps[1], whole)));
+  return steps;
+}
+
 // Where one increment in a few takes longer than steady_iterations whatever the step, the
 // step left short by the first cut-backs never grows again with steady_rule in_a_row (no ten
 // steady increments in a row); with steady_rule mean it grows at the end of every window of
@@ -813,23 +840,115 @@ TEST(IncrementalSolver, MeanSteadyRuleGrowsWhereSomeIncrementsAreLong) {
     if (rule == Rule::in_a_row) continue;
     // Stopped after 8 increments (within a window: windows of 6 from the first cut-back) and
     // gone on from the state: the same steps.
-    EventfulProblem again(3, 1.0, 0.06);
-    SolverState stopped = SolverState::start(VecX::Zero(1));
-    std::vector<double> steps[2];
-    auto record = [&](std::vector<double>& out, const SolverState& st) {
-      return [&out, &st](const IncrementReport&) { out.push_back(st.load_factor); };
-    };
-    solve_incrementally(again, stopped, s, *linear, record(steps[0], stopped),
-                        [&] { return stopped.increment == 8; });
-    ASSERT_EQ(stopped.increment, 8);
-    EXPECT_GT(stopped.steady_in_a_row, 0);
-    EXPECT_GT(stopped.steady_iterations_sum, 0);
-    EXPECT_TRUE(solve_incrementally(again, stopped, s, *linear, record(steps[0], stopped)));
-    EventfulProblem through(3, 1.0, 0.06);
-    SolverState whole = SolverState::start(VecX::Zero(1));
-    EXPECT_TRUE(solve_incrementally(through, whole, s, *linear, record(steps[1], whole)));
+    const auto steps = stopped_and_through([] { return EventfulProblem(3, 1.0, 0.06); }, s, 8,
+                                           [](const SolverState& stopped) {
+                                             EXPECT_GT(stopped.steady_in_a_row, 0);
+                                             EXPECT_GT(stopped.steady_iterations_sum, 0);
+                                           });
     EXPECT_EQ(steps[0], steps[1]);
   }
+}
+
+/// r = atan(u - t): an increment longer than `short_step` that overlaps the load factors
+/// [from, to] is refused (non-finite residual), as a sample's instability refuses a long step
+/// through it; elsewhere any step converges.
+class NarrowPassProblem final : public IncrementalProblem {
+public:
+  NarrowPassProblem(double from, double to, double short_step)
+      : from_(from), to_(to), short_step_(short_step) {}
+  int size() const override { return 1; }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    Evaluation ev = atan_evaluation(u(0) - t, t, request, tangent_);
+    const double target = request.load_target ? *request.load_target : t;
+    if (target - committed_t_ > short_step_ + 1e-12 && committed_t_ < to_ && target > from_)
+      ev.residual(0) = NAN;
+    return ev;
+  }
+  void commit(const VecX&, double t) override { committed_t_ = t; }
+
+private:
+  double from_, to_, short_step_;
+  double committed_t_ = 0.0;
+  SparseMatrix tangent_;
+};
+
+/// Settings where the step changes only by cut-backs and SolverSettings::step_recovery: no
+/// increment is easy, no window steady.
+SolverSettings recovery_settings(int recovery) {
+  SolverSettings s;
+  s.increments = 10; // 0.1
+  s.easy_iterations = 0;
+  s.steady_increments = 0;
+  s.step_recovery = recovery;
+  return s;
+}
+
+/// The steps of a path (load factor differences) and its cut-backs.
+struct StepRecord {
+  std::vector<double> steps;
+  int cutbacks = 0;
+};
+
+StepRecord record_steps(IncrementalProblem& problem, const SolverSettings& s) {
+  auto linear = make_direct_solver();
+  VecX u = VecX::Zero(1);
+  StepRecord out;
+  double last_t = 0.0;
+  solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+    out.steps.push_back(r.load_factor - last_t);
+    out.cutbacks = r.total_cutbacks;
+    last_t = r.load_factor;
+  });
+  EXPECT_EQ(last_t, 1.0);
+  return out;
+}
+
+// A pass of load factors that only steps of at most 0.03 get through: from 0.4 the step 0.1 is
+// cut back twice, to 0.025. Without step_recovery (and without the growth rules) the rest of
+// the path goes at 0.025; with step_recovery 2, once two increments have converged without a
+// cut-back after the one that was cut back, the step is 0.1 again.
+TEST(IncrementalSolver, StepRecoveryGoesBackToTheStepCutBack) {
+  NarrowPassProblem without_pass(0.42, 0.44, 0.03);
+  const StepRecord plain = record_steps(without_pass, recovery_settings(0));
+  NarrowPassProblem with_pass(0.42, 0.44, 0.03);
+  const StepRecord recovered = record_steps(with_pass, recovery_settings(2));
+  EXPECT_EQ(plain.cutbacks, 2);
+  EXPECT_EQ(recovered.cutbacks, 2);
+  // 0.1 four times, 0.025 through the pass and on to 1 (24 of them).
+  ASSERT_EQ(plain.steps.size(), 4u + 24u);
+  EXPECT_NEAR(plain.steps.back(), 0.025, 1e-12);
+  // 0.1 four times, 0.025 three times (the cut-back one and two more), then 0.1 from 0.475:
+  // 0.575 ... 0.975, and 0.025 to end at 1.
+  ASSERT_EQ(recovered.steps.size(), 4u + 3u + 5u + 1u);
+  for (std::size_t i = 4; i < 7; ++i) EXPECT_NEAR(recovered.steps[i], 0.025, 1e-12) << i;
+  for (std::size_t i = 7; i < 12; ++i) EXPECT_NEAR(recovered.steps[i], 0.1, 1e-12) << i;
+}
+
+// Where the pass is wider than the increments the recovery waits, the step gone back to is
+// cut back again, and then the path goes on at the short step: once per cut-back, not a
+// cut-back every few increments through the pass. A restart from a state saved while the
+// recovery waits goes on as the uninterrupted path does.
+TEST(IncrementalSolver, StepRecoveryIsTriedOncePerCutBack) {
+  NarrowPassProblem wide(0.42, 0.7, 0.03);
+  const StepRecord path = record_steps(wide, recovery_settings(2));
+  // 0.4 -> cut twice to 0.025; 0.425, 0.45, 0.475; back to 0.1 at 0.475: cut twice again;
+  // then 0.025 to the end.
+  EXPECT_EQ(path.cutbacks, 4);
+  EXPECT_NEAR(path.steps.back(), 0.025, 1e-12);
+  double largest_after = 0.0;
+  for (std::size_t i = 4; i < path.steps.size(); ++i)
+    largest_after = std::max(largest_after, path.steps[i]);
+  EXPECT_NEAR(largest_after, 0.025, 1e-12);
+
+  // Stopped after the cut-back increment and one more, while the recovery waits.
+  const auto steps = stopped_and_through([] { return NarrowPassProblem(0.42, 0.44, 0.03); },
+                                         recovery_settings(2), 6,
+                                         [](const SolverState& stopped) {
+                                           EXPECT_GT(stopped.recovery_step, 0.0);
+                                           EXPECT_EQ(stopped.recovery_wait, 1);
+                                         });
+  EXPECT_EQ(steps[0], steps[1]);
+  EXPECT_EQ(steps[1].size(), 13u);
 }
 
 /// r = atan(u - t - d): its equilibrium moves by 2 d at every increment's start, whatever the
