@@ -20,7 +20,10 @@
 # balance 1.0039, stabilization 1.24%, 471 s in the study with another sample beside it; since
 # session 21 (the stall rule, loading.stall_iterations: 4 in compression tests) 2039
 # increments, 14 072 Newton iterations, balance 1.0059, stabilization 1.25%, 363 s alone on one
-# thread (docs/performance.md, "Session 21"). In session 16, with two to four runs sharing the cores and the step
+# thread (docs/performance.md, "Session 21"); since session 22 (the step back to the one cut
+# back, loading.step_recovery: 1 in compression tests) 1119 increments, 10 116 Newton
+# iterations, balance 0.9987, stabilization 1.18%, 297 s in the study with another sample
+# beside it (docs/performance.md, "Session 22"). In session 16, with two to four runs sharing the cores and the step
 # rule `in_a_row`: 26 minutes (2179 increments, balance 1.0008, stabilization 1.3%); at 30%
 # strain after 2 minutes, 50% after 7, 70% after 20. With `symmetric_part` (session 15's study) it took
 # 42 minutes (2124 increments, balance 1.0108); with contact points every radius (session 12's

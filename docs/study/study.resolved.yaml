@@ -15,6 +15,6 @@ base:
   output: {every: 10}
   checkpoint: {every: 20}
   loading:
-    stall_iterations: 4
+    step_recovery: 1
 crimps_deg: [60, 90, 120]
 seeds: [1, 2, 3]

@@ -34,6 +34,7 @@ loading:
   steady_increments: 10
   steady_iterations: 8
   steady_rule: mean
+  step_recovery: 1
   linear_solver: auto
   linear_forcing: 0
 output:
