@@ -11,7 +11,7 @@
 ///
 /// Integration: one Gauss point along the axis (reduced integration: no shear or membrane
 /// locking, no zero-energy mode for this kinematics, second-order convergence) and the
-/// default 3 x 6 disk rule over the section.
+/// default seven-point disk rule over the section (exact to degree 5).
 ///
 /// Material: St Venant-Kirchhoff with the *section-mean axial split* (docs/theory.md): the 3D
 /// law acts on the strain whose axial component is replaced by its mean over the section,

@@ -57,8 +57,21 @@ std::vector<SectionPoint> disk_quadrature(int n_radial, int n_angular) {
   return points;
 }
 
+std::vector<SectionPoint> radon_disk_rule() {
+  std::vector<SectionPoint> points;
+  points.reserve(7);
+  points.push_back({0.0, 0.0, std::numbers::pi / 4.0});
+  const double r = std::sqrt(2.0 / 3.0);
+  for (int j = 0; j < 6; ++j) {
+    // Off the xi1 axis by half a step, as the polar rule (the rule is exact either way).
+    const double angle = std::numbers::pi * (j + 0.5) / 3.0;
+    points.push_back({r * std::cos(angle), r * std::sin(angle), std::numbers::pi / 8.0});
+  }
+  return points;
+}
+
 const std::vector<SectionPoint>& default_section_rule() {
-  static const std::vector<SectionPoint> rule = disk_quadrature(3, 6);
+  static const std::vector<SectionPoint> rule = radon_disk_rule();
   return rule;
 }
 

@@ -5,6 +5,7 @@
 #include <Eigen/Dense>
 
 #include <cmath>
+#include <cstdio>
 #include <numbers>
 #include <random>
 
@@ -138,6 +139,87 @@ TEST(BeamElement, RigidMotionChangesNoEnergyAndRotatesForce) {
     EXPECT_LT((out.stiffness - big_r * base.stiffness * big_r.transpose()).norm(),
               1e-10 * base.stiffness.norm());
   }
+}
+
+/// A straight reference along x (directors constant) when `bend` = 0; otherwise the directors
+/// turn by `bend` radians about the section direction e3 over the element (curvature
+/// bend / length in the x-y plane), the chord staying along x.
+ElementVector bent_reference(double length, double bend) {
+  ElementVector q;
+  const Eigen::Vector3d e1 = Eigen::Vector3d::UnitX();
+  const Eigen::Vector3d g1 = Eigen::Vector3d::UnitY();
+  const Eigen::Vector3d g2 = Eigen::Vector3d::UnitZ();
+  const Eigen::Matrix3d half = geometry::rotation_matrix(0.5 * bend * g2);
+  q << Eigen::Vector3d::Zero(), half.transpose() * g1, g2, length * e1, half * g1, g2;
+  return q;
+}
+
+double relative(const ElementMatrix& a, const ElementMatrix& b) {
+  return (a - b).norm() / b.norm();
+}
+
+TEST(BeamElement, SevenPointRuleEqualsThePolarRuleOnAStraightReference) {
+  // The energy of a strain quadratic in the section coordinates is a polynomial of degree 4
+  // there, which both rules integrate exactly: the element is the same to round-off.
+  const auto polar = disk_quadrature(3, 6);
+  const auto& radon = default_section_rule();
+  ASSERT_EQ(radon.size(), 7u);
+  std::mt19937 rng(5);
+  const double radius = 0.02;
+  const double length = 0.1;
+  const ElementVector straight = bent_reference(length, 0.0);
+  for (double nu : {0.0, 0.3, 0.49}) {
+    for (int trial = 0; trial < 3; ++trial) {
+      const ElementVector q = deformed(straight, rng, 0.1);
+      const ElementOutput a =
+          beam_element(straight, q, radius, some_material(nu), Need::tangent, radon);
+      const ElementOutput b =
+          beam_element(straight, q, radius, some_material(nu), Need::tangent, polar);
+      EXPECT_NEAR(a.energy, b.energy, 1e-12 * b.energy);
+      EXPECT_LT((a.force - b.force).norm(), 1e-12 * b.force.norm());
+      EXPECT_LT(relative(a.stiffness, b.stiffness), 1e-12);
+    }
+  }
+  // On a curved reference the metric's inverse varies across the section as a rational
+  // function and the rules differ by their quadrature errors, of high order in r kappa: an
+  // element bent to r kappa = 0.1 (a fibre of radius 0.015 curved to a radius of 0.15).
+  const double bend = 0.1 * length / radius;
+  const ElementVector curved = bent_reference(length, bend);
+  const ElementVector q = deformed(curved, rng, 0.05);
+  const ElementOutput a = beam_element(curved, q, radius, some_material(0.3), Need::tangent, radon);
+  const ElementOutput b = beam_element(curved, q, radius, some_material(0.3), Need::tangent, polar);
+  const ElementOutput fine =
+      beam_element(curved, q, radius, some_material(0.3), Need::tangent, disk_quadrature(5, 12));
+  std::printf("r kappa 0.1: energy %.3e %.3e, force %.3e %.3e, tangent %.3e %.3e "
+              "(seven points, polar 3 x 6, against 5 x 12)\n",
+              std::abs(a.energy - fine.energy) / fine.energy,
+              std::abs(b.energy - fine.energy) / fine.energy,
+              (a.force - fine.force).norm() / fine.force.norm(),
+              (b.force - fine.force).norm() / fine.force.norm(),
+              relative(a.stiffness, fine.stiffness), relative(b.stiffness, fine.stiffness));
+  EXPECT_LT(std::abs(a.energy - fine.energy), 1e-5 * fine.energy);
+  EXPECT_LT((a.force - fine.force).norm(), 1e-5 * fine.force.norm());
+  EXPECT_LT(relative(a.stiffness, fine.stiffness), 1e-5);
+}
+
+TEST(SectionQuadrature, SevenPointRuleIntegratesAllMonomialsToDegreeFive) {
+  // Integral over the unit disk of x^a y^b: 0 unless a and b are both even, then
+  // 2 Gamma((a+1)/2) Gamma((b+1)/2) / ((a + b + 2) Gamma((a+b)/2 + 1)).
+  const auto rule = radon_disk_rule();
+  for (int a = 0; a <= 6; ++a)
+    for (int b = 0; a + b <= 6; ++b) {
+      double sum = 0.0;
+      for (const auto& p : rule) sum += p.weight * std::pow(p.xi1, a) * std::pow(p.xi2, b);
+      const double exact = (a % 2 == 0 && b % 2 == 0)
+                               ? 2.0 * std::tgamma((a + 1) / 2.0) * std::tgamma((b + 1) / 2.0) /
+                                     ((a + b + 2) * std::tgamma((a + b) / 2.0 + 1.0))
+                               : 0.0;
+      if (a + b <= 5) {
+        EXPECT_NEAR(sum, exact, 1e-14) << "x^" << a << " y^" << b;
+      } else if (a % 2 == 0 && b % 2 == 0) {
+        EXPECT_GT(std::abs(sum - exact), 1e-6) << "degree 6 is beyond the rule: x^" << a;
+      }
+    }
 }
 
 TEST(SectionQuadrature, IntegratesMonomialsExactly) {
