@@ -14,7 +14,5 @@ base:
   compression: {axis: z, strain: 0.9, lateral: confined, increments: 200, stabilization: 0.1}
   output: {every: 10}
   checkpoint: {every: 20}
-  loading:
-    step_recovery: 1
 crimps_deg: [60, 90, 120]
 seeds: [1, 2, 3]
