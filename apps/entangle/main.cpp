@@ -40,17 +40,21 @@ extern "C" void on_stop_signal(int signal) {
   g_stop_signal = signal;
 }
 
-/// SIGINT and SIGTERM ask the run to stop after the increment in progress (with a checkpoint);
-/// the handler is reset by the first one, so that a second one stops the program at once. A
-/// signal ignored when the program started (SIGINT in a shell's background job) stays ignored.
+/// SIGINT and SIGTERM ask the run to stop after the increment in progress (with a checkpoint).
+/// SIGINT's handler is reset by the first one, so that a second Ctrl-C stops the program at
+/// once. SIGTERM's stays: the senders of SIGTERM send it more than once for one stop (GNU
+/// `timeout` signals the program and then its whole process group, a batch system may signal
+/// every process of a job), and a second one arriving after the first was handled would
+/// otherwise kill the run with nothing written; SIGKILL stops it at once. A signal ignored when
+/// the program started (SIGINT in a shell's background job) stays ignored.
 void install_stop_handlers() {
-  struct sigaction action {};
-  action.sa_handler = on_stop_signal;
-  sigemptyset(&action.sa_mask);
-  action.sa_flags = SA_RESTART | SA_RESETHAND;
   for (const int signal : {SIGINT, SIGTERM}) {
     struct sigaction previous {};
     if (sigaction(signal, nullptr, &previous) == 0 && previous.sa_handler == SIG_IGN) continue;
+    struct sigaction action {};
+    action.sa_handler = on_stop_signal;
+    sigemptyset(&action.sa_mask);
+    action.sa_flags = SA_RESTART | (signal == SIGINT ? SA_RESETHAND : 0);
     sigaction(signal, &action, nullptr);
   }
 }

@@ -1177,6 +1177,33 @@ TEST_F(CliTest, SigtermStopsWithACheckpointAndRestartContinues) {
             without_last_column(read_file(path("straight") / "history.csv")));
 }
 
+// SIGTERM twice, 1 ms apart, as GNU `timeout` sends it (to the program, then to its process
+// group): the second asks the same stop, it does not kill the run with nothing written (before
+// session 23 SIGTERM's handler was reset by the first one, and a 1000-fibre run under
+// `timeout -s TERM` stopped with neither its checkpoint nor metadata.json).
+TEST_F(CliTest, SigtermTwiceStopsOnceWithACheckpoint) {
+  write("case.yaml", kRestartCase);
+  const std::string command =
+      "cd " + shell_quote(dir_.string()) + " && (" + shell_quote(ENTANGLE_BINARY) +
+      " run case.yaml -o part --threads 1 -q 2>err.txt & pid=$!; i=0; while [ $i -lt 2000 ]; do "
+      "if [ -f part/history.csv ] && [ $(wc -l < part/history.csv) -ge 4 ]; then break; fi; "
+      "sleep 0.01; i=$((i+1)); done; kill -TERM $pid; sleep 0.001; kill -TERM $pid 2>/dev/null; "
+      "wait $pid; echo $? > rc.txt)";
+  ASSERT_EQ(std::system(command.c_str()), 0);
+  const int rc = std::stoi(read_file(path("rc.txt")));
+  ASSERT_TRUE(fs::exists(path("part") / "metadata.json")) << "rc " << rc;
+  const nlohmann::json meta = nlohmann::json::parse(read_file(path("part") / "metadata.json"));
+  if (rc == 0 && meta.value("completed", false))
+    GTEST_SKIP() << "the run ended before the signal came";
+  ASSERT_EQ(rc, 143) << read_file(path("err.txt"));
+  EXPECT_EQ(meta.value("signal", ""), "SIGTERM");
+  EXPECT_NE(meta.value("message", "").find("interrupted by SIGTERM"), std::string::npos);
+  const int stopped_at = meta.value("increments", -1);
+  EXPECT_GE(stopped_at, 3);
+  EXPECT_EQ(meta.value("checkpoint", ""), fmt_increment("checkpoints/checkpoint", stopped_at));
+  EXPECT_TRUE(fs::exists(path("part") / fmt_increment("checkpoints/checkpoint", stopped_at)));
+}
+
 // ---- entangle study --------------------------------------------------------------------
 
 // A reduced study: two small samples (crimps 60 and 90, seed 3) to 5%.
