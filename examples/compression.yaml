@@ -23,7 +23,10 @@
 # thread (docs/performance.md, "Session 21"); since session 22 (the step back to the one cut
 # back, loading.step_recovery: 1 in compression tests) 1119 increments, 10 116 Newton
 # iterations, balance 0.9987, stabilization 1.18%, 297 s in the study with another sample
-# beside it (docs/performance.md, "Session 22"). In session 16, with two to four runs sharing the cores and the step
+# beside it (docs/performance.md, "Session 22"); since session 23 (the beam kernel's seven-point
+# section rule, another round-off) 1197 increments, 10 556 Newton iterations, balance 0.9853,
+# stabilization 1.18%, 269.6 s alone on one thread (290.7 s for session 22's path measured the
+# same way; docs/performance.md, "Session 23"). In session 16, with two to four runs sharing the cores and the step
 # rule `in_a_row`: 26 minutes (2179 increments, balance 1.0008, stabilization 1.3%); at 30%
 # strain after 2 minutes, 50% after 7, 70% after 20. With `symmetric_part` (session 15's study) it took
 # 42 minutes (2124 increments, balance 1.0108); with contact points every radius (session 12's
