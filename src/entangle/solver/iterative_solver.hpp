@@ -30,7 +30,9 @@ struct IterativeSettings {
 };
 
 /// Solves A x = b by restarted flexible GMRES, right-preconditioned in two levels. The first
-/// is, by default (FirstLevel::ilut), an incomplete LU factorization of A with threshold
+/// is, by default (FirstLevel::ilut), an incomplete LU factorization of A (without its
+/// explicit zeros off the diagonal, as GMRES's products: the ordering then follows the entries
+/// that are there) with threshold
 /// dropping (fill and drop tolerance of the settings; its cost grows more slowly with the
 /// matrix than the complete factorization's, whose fronts grow with the separators of the
 /// contact network; `strong_pattern` is not used then and may be empty); or

@@ -28,7 +28,22 @@ public:
     lu_.umfpackControl()(UMFPACK_IRSTEP) = 0;
   }
 
-  bool factorize(const SparseMatrix& a, bool symmetric) override {
+  bool factorize(const SparseMatrix& given, bool symmetric) override {
+    // The factorizations take the matrix without its explicit zeros: the contact elements out
+    // of contact leave their blocks in the pattern (ContactSet keeps them for the increment)
+    // with zero values, and in the pattern they couple the fibres into the network whose
+    // separators make the fronts dense (docs/performance.md, "Session 24"). Their pattern
+    // changes as contacts open and close, and with it the symbolic analysis is redone (an
+    // entry kept once not zero until the pattern given changed cost more in fill than it
+    // saved in analyses). The diagonal stays, zero or not (SparseAssembler). The symmetric
+    // part's GMRES needs the whole pattern (structurally symmetric).
+    const bool split = !symmetric && unsymmetric_ == UnsymmetricMethod::symmetric_part;
+    if (!split) {
+      const ScopedTimer timer(stats_.factorization_seconds);
+      pruned_ = given;
+      pruned_.prune([](Eigen::Index r, Eigen::Index c, double v) { return v != 0.0 || r == c; });
+    }
+    const SparseMatrix& a = split ? given : pruned_;
     const std::uint64_t signature = detail::pattern_signature(a);
     mode_ = Mode::cholesky;
     if (!symmetric) {
@@ -217,6 +232,7 @@ private:
   std::vector<Eigen::Index> transpose_; ///< of split_pattern_
   SparseMatrix matrix_;                 ///< the unsymmetric matrix GMRES solves
   SparseMatrix symmetric_part_;
+  SparseMatrix pruned_; ///< the matrix given to factorize() without its explicit zeros
   int lu_only_for_ = 0; ///< unsymmetric factorizations left that go to LU directly
   int backoff_ = kBackoff;
   int split_attempts_ = 0; ///< Cholesky factorizations of the last symmetric part

@@ -60,7 +60,9 @@ enum class UnsymmetricMethod {
 
 /// Symmetric tangents: CHOLMOD supernodal Cholesky (AMD/METIS ordering chosen by CHOLMOD);
 /// when the matrix is not positive definite (buckling, a Newton iterate off equilibrium)
-/// the factorization falls back to UMFPACK LU for that call.
+/// the factorization falls back to UMFPACK LU for that call. Both factorize the matrix without
+/// its explicit zeros off the diagonal (the same matrix; its ordering, and the fill, from the
+/// entries that are there), the symbolic analysis redone when those change.
 ///
 /// Unsymmetric tangents (friction): UMFPACK LU, or with `symmetric_part` GMRES (flexible,
 /// without restart) to a relative residual of 1e-10 in at most 60 iterations, preconditioned

@@ -85,6 +85,52 @@ TEST(DirectSolver, CholeskyForPositiveDefiniteLuOtherwise) {
   EXPECT_EQ(solver->last_method(), "cholmod-supernodal");
 }
 
+/// tridiagonal(n, diagonal) with explicit zeros coupling every unknown to every fourth one
+/// beyond it (as contact elements out of contact leave zero blocks in a tangent's pattern),
+/// and `extra` in the first of them, (0, 4) and (4, 0).
+SparseMatrix with_explicit_zeros(int n, double diagonal, double extra) {
+  SparseMatrix a = tridiagonal(n, diagonal);
+  for (int i = 0; i < n; ++i)
+    for (int j = i + 4; j < n; j += 4) {
+      a.coeffRef(i, j) = 0.0;
+      a.coeffRef(j, i) = 0.0;
+    }
+  a.coeffRef(0, 4) = extra;
+  a.coeffRef(4, 0) = extra;
+  a.makeCompressed();
+  return a;
+}
+
+// The factorizations leave the explicit zeros out: the symbolic analysis follows the entries
+// that are not zero (a new one when one of them becomes zero or stops being), not the pattern
+// given; the solutions are those of the matrix given, with Cholesky and with LU.
+TEST(DirectSolver, FactorizesWithoutTheExplicitZeros) {
+  const int n = 40;
+  const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
+  for (const double diagonal : {2.5, 0.3}) { // positive definite (Cholesky), indefinite (LU)
+    auto solver = make_direct_solver();
+    const SparseMatrix zeros = with_explicit_zeros(n, diagonal, 0.0);
+    ASSERT_GT(zeros.nonZeros(), 3 * tridiagonal(n, diagonal).nonZeros());
+    ASSERT_TRUE(solver->factorize(zeros));
+    EXPECT_EQ(solver->last_method(), diagonal > 1.0 ? "cholmod-supernodal" : "umfpack-lu");
+    EXPECT_LT((zeros * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+    const long analyses = solver->stats().analyses;
+    // The same entries not zero in a pattern without the explicit zeros: no new analysis.
+    const SparseMatrix plain = tridiagonal(n, diagonal);
+    ASSERT_TRUE(solver->factorize(plain));
+    EXPECT_EQ(solver->stats().analyses, analyses);
+    EXPECT_LT((plain * solver->solve(b) - b).norm(), 1e-10 * b.norm());
+    // One explicit zero of the pattern given becomes an entry: a new analysis, and the
+    // solution holds it.
+    const SparseMatrix coupled = with_explicit_zeros(n, diagonal, -0.5);
+    ASSERT_TRUE(solver->factorize(coupled));
+    EXPECT_GT(solver->stats().analyses, analyses);
+    const VecX x = solver->solve(b);
+    EXPECT_LT((coupled * x - b).norm(), 1e-10 * b.norm());
+    EXPECT_GT((plain * x - b).norm(), 1e-3 * b.norm());
+  }
+}
+
 /// tridiagonal(n, diagonal) with antisymmetric parts +-skew on the off-diagonals every third
 /// row (like friction: unsymmetric in a few blocks only).
 SparseMatrix skewed(int n, double diagonal, double skew) {
@@ -343,6 +389,42 @@ TEST(IterativeSolver, IncompleteLuFirstLevelHoldsTheCouplings) {
       EXPECT_EQ(after.krylov_failures, 0);
     }
   }
+}
+
+// The incomplete LU takes the matrix without its explicit zeros: a pattern padded with zeros
+// that tie every chain to the others (as contact elements out of contact do) gives the same
+// ordering, the same incomplete factors and so the same GMRES iterations and solution as the
+// matrix without them.
+TEST(IterativeSolver, IncompleteLuIgnoresTheExplicitZeros) {
+  const SparseMatrix plain = coupled_chains(8, 40, 2.2, 0.3, 0.0);
+  const int n = static_cast<int>(plain.rows());
+  SparseMatrix padded = plain;
+  for (int i = 0; i < n; i += 3)
+    for (int j = (i + 17) % n; j < n; j += 29) {
+      if (plain.coeff(i, j) != 0.0) continue;
+      padded.coeffRef(i, j) = 0.0;
+      padded.coeffRef(j, i) = 0.0;
+    }
+  padded.makeCompressed();
+  ASSERT_GT(padded.nonZeros(), plain.nonZeros() + n / 2);
+  const VecX b = VecX::LinSpaced(n, 1.0, 2.0);
+  IterativeSettings settings{20, 60, 1e-10};
+  settings.ilut_fill = 2; // incomplete: GMRES has work to do
+  settings.ilut_drop_tolerance = 1e-3;
+  std::vector<long> iterations;
+  std::vector<VecX> solutions;
+  for (const SparseMatrix* a : std::array<const SparseMatrix*, 2>{&plain, &padded}) {
+    auto solver =
+        make_iterative_solver(SparseMatrix(), SparseMatrix(), make_direct_solver(), settings);
+    ASSERT_TRUE(solver->factorize(*a, true));
+    EXPECT_EQ(solver->last_method(), "gmres+ilut");
+    solutions.push_back(solver->solve(b));
+    EXPECT_LT((plain * solutions.back() - b).norm(), 1e-10 * b.norm());
+    iterations.push_back(solver->stats().krylov_iterations);
+  }
+  EXPECT_GT(iterations[0], 2);
+  EXPECT_EQ(iterations[1], iterations[0]);
+  EXPECT_LT((solutions[1] - solutions[0]).norm(), 1e-14 * solutions[0].norm());
 }
 
 // A tolerance out of reach of round-off (1e-20): GMRES stalls near 1e-16 of the right-hand
