@@ -29,6 +29,33 @@ inline std::uint64_t pattern_signature(const SparseMatrix& a) {
   return h;
 }
 
+/// `to` = `from` without its explicit zeros off the diagonal, in one pass (the diagonal is
+/// kept, zero or not): the matrix the factorizations take (DirectSolver, the iterative
+/// solver's incomplete LU). `from` must be compressed.
+inline void drop_explicit_zeros(const SparseMatrix& from, SparseMatrix& to) {
+  const Eigen::Index n = from.outerSize();
+  const int* outer = from.outerIndexPtr();
+  const int* inner = from.innerIndexPtr();
+  const double* value = from.valuePtr();
+  to.resize(from.rows(), from.cols());
+  to.resizeNonZeros(from.nonZeros());
+  int* to_outer = to.outerIndexPtr();
+  int* to_inner = to.innerIndexPtr();
+  double* to_value = to.valuePtr();
+  int kept = 0;
+  to_outer[0] = 0;
+  for (Eigen::Index c = 0; c < n; ++c) {
+    for (int k = outer[c]; k < outer[c + 1]; ++k) {
+      if (value[k] == 0.0 && inner[k] != c) continue;
+      to_inner[kept] = inner[k];
+      to_value[kept] = value[k];
+      ++kept;
+    }
+    to_outer[c + 1] = kept;
+  }
+  to.resizeNonZeros(kept);
+}
+
 /// Flexible GMRES (Saad 1993) for A x = b with the right preconditioner M^-1 = `precondition`,
 /// from x = 0, at most `max_iterations` iterations (no restart): modified Gram-Schmidt Arnoldi,
 /// Givens rotations. Returns the iterations taken and sets `x`, or returns -1 when the

@@ -16,6 +16,7 @@
 #include "entangle/core/error.hpp"
 #include "entangle/solver/incremental_solver.hpp"
 #include "entangle/solver/iterative_solver.hpp"
+#include "entangle/solver/krylov.hpp"
 #include "entangle/solver/linear_solver.hpp"
 #include "entangle/solver/sparse_assembler.hpp"
 
@@ -99,6 +100,39 @@ SparseMatrix with_explicit_zeros(int n, double diagonal, double extra) {
   a.coeffRef(4, 0) = extra;
   a.makeCompressed();
   return a;
+}
+
+// The one-pass copy without explicit zeros keeps every entry not zero and the diagonal (zero
+// or not), in order: what Eigen's prune with that rule leaves; into a matrix that held
+// another one before.
+TEST(DirectSolver, DropsTheExplicitZerosButTheDiagonal) {
+  std::mt19937 rng(11);
+  std::uniform_int_distribution<int> pick(0, 4);
+  const int n = 30;
+  std::vector<Eigen::Triplet<double>> t;
+  for (int i = 0; i < n; ++i)
+    for (int j = 0; j < n; ++j)
+      if (i == j || pick(rng) == 0) t.emplace_back(i, j, pick(rng) < 2 ? 0.0 : 1.0 + i - 0.5 * j);
+  SparseMatrix a(n, n);
+  a.setFromTriplets(t.begin(), t.end());
+  a.coeffRef(3, 3) = 0.0; // a zero diagonal entry stays
+  a.makeCompressed();
+  SparseMatrix expected = a;
+  expected.prune([](Eigen::Index r, Eigen::Index c, double v) { return v != 0.0 || r == c; });
+  ASSERT_LT(expected.nonZeros(), a.nonZeros());
+  SparseMatrix dropped = tridiagonal(2 * n, 1.0); // another size and pattern before
+  detail::drop_explicit_zeros(a, dropped);
+  ASSERT_EQ(dropped.rows(), n);
+  ASSERT_EQ(dropped.nonZeros(), expected.nonZeros());
+  EXPECT_TRUE(dropped.isCompressed());
+  for (Eigen::Index c = 0; c <= n; ++c)
+    EXPECT_EQ(dropped.outerIndexPtr()[c], expected.outerIndexPtr()[c]);
+  for (Eigen::Index k = 0; k < expected.nonZeros(); ++k) {
+    EXPECT_EQ(dropped.innerIndexPtr()[k], expected.innerIndexPtr()[k]);
+    EXPECT_EQ(dropped.valuePtr()[k], expected.valuePtr()[k]);
+  }
+  EXPECT_EQ(dropped.coeff(3, 3), 0.0);
+  EXPECT_EQ(Eigen::MatrixXd(dropped), Eigen::MatrixXd(a));
 }
 
 // The factorizations leave the explicit zeros out: the symbolic analysis follows the entries
