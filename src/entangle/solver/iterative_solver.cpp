@@ -39,16 +39,14 @@ public:
       throw std::invalid_argument("iterative solver: the matrix does not fit the strong pattern");
     if (coarse_basis_.cols() > 0 && coarse_basis_.rows() != a.rows())
       throw std::invalid_argument("iterative solver: the matrix does not fit the coarse basis");
-    if (!strong_level && a.isCompressed()) {
+    if (strong_level) {
+      matrix_ = a;
+    } else {
       // Without its explicit zeros (the blocks of contact elements out of contact): the
       // incomplete LU orders the unknowns by the pattern it is given (AMD), and GMRES
       // multiplies by fewer entries (DirectSolver::factorize, docs/performance.md).
       const ScopedTimer timer(strong_stats_.factorization_seconds);
       detail::drop_explicit_zeros(a, matrix_);
-    } else {
-      matrix_ = a;
-      if (!strong_level)
-        matrix_.prune([](Eigen::Index r, Eigen::Index c, double v) { return v != 0.0 || r == c; });
     }
     symmetric_ = symmetric;
     if (fallback_for_ > 0) {

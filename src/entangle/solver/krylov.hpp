@@ -31,8 +31,13 @@ inline std::uint64_t pattern_signature(const SparseMatrix& a) {
 
 /// `to` = `from` without its explicit zeros off the diagonal, in one pass (the diagonal is
 /// kept, zero or not): the matrix the factorizations take (DirectSolver, the iterative
-/// solver's incomplete LU). `from` must be compressed.
+/// solver's incomplete LU).
 inline void drop_explicit_zeros(const SparseMatrix& from, SparseMatrix& to) {
+  if (!from.isCompressed()) { // not what the assembler gives: a copy and Eigen's two passes
+    to = from;
+    to.prune([](Eigen::Index r, Eigen::Index c, double v) { return v != 0.0 || r == c; });
+    return;
+  }
   const Eigen::Index n = from.outerSize();
   const int* outer = from.outerIndexPtr();
   const int* inner = from.innerIndexPtr();

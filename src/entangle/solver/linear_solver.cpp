@@ -40,12 +40,7 @@ public:
     const bool split = !symmetric && unsymmetric_ == UnsymmetricMethod::symmetric_part;
     if (!split) {
       const ScopedTimer timer(stats_.factorization_seconds);
-      if (given.isCompressed()) {
-        detail::drop_explicit_zeros(given, pruned_);
-      } else {
-        pruned_ = given;
-        pruned_.prune([](Eigen::Index r, Eigen::Index c, double v) { return v != 0.0 || r == c; });
-      }
+      detail::drop_explicit_zeros(given, pruned_);
     }
     const SparseMatrix& a = split ? given : pruned_;
     const std::uint64_t signature = detail::pattern_signature(a);

@@ -112,7 +112,8 @@ TEST(DirectSolver, DropsTheExplicitZerosButTheDiagonal) {
   std::vector<Eigen::Triplet<double>> t;
   for (int i = 0; i < n; ++i)
     for (int j = 0; j < n; ++j)
-      if (i == j || pick(rng) == 0) t.emplace_back(i, j, pick(rng) < 2 ? 0.0 : 1.0 + i - 0.5 * j);
+      if ((i == j || pick(rng) == 0) && !(i == 0 && j == n - 1)) // (0, n - 1) inserted below
+        t.emplace_back(i, j, pick(rng) < 2 ? 0.0 : 1.0 + i - 0.5 * j);
   SparseMatrix a(n, n);
   a.setFromTriplets(t.begin(), t.end());
   a.coeffRef(3, 3) = 0.0; // a zero diagonal entry stays
@@ -132,6 +133,13 @@ TEST(DirectSolver, DropsTheExplicitZerosButTheDiagonal) {
     EXPECT_EQ(dropped.valuePtr()[k], expected.valuePtr()[k]);
   }
   EXPECT_EQ(dropped.coeff(3, 3), 0.0);
+  EXPECT_EQ(Eigen::MatrixXd(dropped), Eigen::MatrixXd(a));
+  // A matrix not compressed (an entry inserted): the same rule.
+  SparseMatrix uncompressed = a;
+  uncompressed.insert(0, n - 1) = 0.0;
+  ASSERT_FALSE(uncompressed.isCompressed());
+  detail::drop_explicit_zeros(uncompressed, dropped);
+  EXPECT_EQ(dropped.nonZeros(), expected.nonZeros());
   EXPECT_EQ(Eigen::MatrixXd(dropped), Eigen::MatrixXd(a));
 }
 
