@@ -26,6 +26,15 @@ public:
     // left of round-off, and UMFPACK's refinement (a residual with A and a solve per step, up
     // to 2) took about four fifths of the solve time (docs/performance.md, "Session 12").
     lu_.umfpackControl()(UMFPACK_IRSTEP) = 0;
+    // The tangents are structurally symmetric, their values nearly so (friction): UMFPACK's
+    // symmetric strategy (an ordering of A + A^T, diagonal pivots where they pass the
+    // threshold test, off the diagonal otherwise) without row scaling. Measured on the
+    // paper's sample (docs/performance.md, "Session 25"): 6.65 ms a factorization against 7.35
+    // over its first 400 increments; on twelve of its tangents from 5% to 90% strain alone,
+    // 23% faster, the solves' residuals the same. The threshold test keeps the pivoting
+    // stable without the scaling (DirectSolver.LuPivotsOffTheDiagonalOnBadlyScaledUnknowns).
+    lu_.umfpackControl()(UMFPACK_STRATEGY) = UMFPACK_STRATEGY_SYMMETRIC;
+    lu_.umfpackControl()(UMFPACK_SCALE) = UMFPACK_SCALE_NONE;
   }
 
   bool factorize(const SparseMatrix& given, bool symmetric) override {

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <numeric>
 #include <random>
@@ -174,6 +175,44 @@ TEST(DirectSolver, FactorizesWithoutTheExplicitZeros) {
 }
 
 /// tridiagonal(n, diagonal) with antisymmetric parts +-skew on the off-diagonals every third
+
+// The LU (UMFPACK's symmetric strategy, no row scaling) still pivots off the diagonal where
+// it must: a chain of unsymmetric 2 x 2 blocks (eps, 1; 2, 1), eps = 1e-10, coupled by 1e-2
+// to the next, structurally symmetric, every other block on unknowns a hundred times smaller
+// (as the beams' translations and directors). Its solution is as accurate as dense LU with
+// partial pivoting gives it; with the diagonal taken as pivot where it is 1e-10 of its column
+// (UMFPACK's pivot tolerances set to 1e-12) the error was 9e-9 against 3e-16.
+TEST(DirectSolver, LuPivotsOffTheDiagonalOnBadlyScaledUnknowns) {
+  const int blocks = 40;
+  const int n = 2 * blocks;
+  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(n, n);
+  for (int k = 0; k < blocks; ++k) {
+    const int i = 2 * k;
+    dense(i, i) = 1e-10;
+    dense(i, i + 1) = 1.0;
+    dense(i + 1, i) = 2.0;
+    dense(i + 1, i + 1) = 1.0;
+    if (i + 2 < n) {
+      dense(i + 1, i + 2) = 1e-2;
+      dense(i + 2, i + 1) = -1e-2;
+    }
+  }
+  VecX scale(n);
+  for (int i = 0; i < n; ++i) scale(i) = (i / 2) % 2 == 0 ? 1.0 : 1e-2;
+  dense = scale.asDiagonal() * dense * scale.asDiagonal();
+  const SparseMatrix a = dense.sparseView();
+  ASSERT_EQ(a.nonZeros(), 4 * blocks + 2 * (blocks - 1));
+  const VecX exact = VecX::LinSpaced(n, -1.0, 2.0);
+  const VecX b = a * exact;
+  const Eigen::PartialPivLU<Eigen::MatrixXd> reference(dense);
+  const double reference_error = (reference.solve(b) - exact).norm() / exact.norm();
+  auto solver = make_direct_solver();
+  ASSERT_TRUE(solver->factorize(a, false));
+  EXPECT_EQ(solver->last_method(), "umfpack-lu");
+  const double error = (solver->solve(b) - exact).norm() / exact.norm();
+  std::printf("[ lu ] relative error %.2e, dense partial pivoting %.2e\n", error, reference_error);
+  EXPECT_LT(error, 100.0 * reference_error + 1e-13);
+}
 /// row (like friction: unsymmetric in a few blocks only).
 SparseMatrix skewed(int n, double diagonal, double skew) {
   SparseMatrix a = tridiagonal(n, diagonal);
