@@ -4,6 +4,7 @@
 
 #include <array>
 #include <cmath>
+#include <cstddef>
 #include <stdexcept>
 
 namespace entangle::beam {
@@ -89,18 +90,43 @@ std::array<std::array<Entry, 2>, 6> nodal_map(double length) {
 
 } // namespace
 
+ElementReference element_reference(const ElementVector& reference, double radius,
+                                   const std::vector<SectionPoint>& rule) {
+  if (static_cast<int>(rule.size()) > kMaxSectionPoints)
+    throw std::invalid_argument("beam_element: section rule too large");
+  ElementReference out;
+  out.length = (reference.segment<3>(9) - reference.segment<3>(0)).norm();
+  // One Gauss point at the middle of the element (reduced integration along the axis).
+  const VecY y_ref = section_coordinates(reference, out.length);
+  out.points.resize(rule.size());
+  for (std::size_t p = 0; p < rule.size(); ++p) {
+    SectionPointReference& point = out.points[p];
+    point.xi1 = radius * rule[p].xi1;
+    point.xi2 = radius * rule[p].xi2;
+    const Eigen::Matrix3d big_g = base_vectors(y_ref, point.xi1, point.xi2);
+    point.metric = big_g.transpose() * big_g;
+    point.inverse_metric = point.metric.inverse();
+    point.weight =
+        out.length * rule[p].weight * radius * radius * std::sqrt(point.metric.determinant());
+  }
+  return out;
+}
+
 ElementOutput beam_element(const ElementVector& reference, const ElementVector& current,
                            double radius, const Material& material, Need need,
                            const std::vector<SectionPoint>& rule) {
-  const int n_points = static_cast<int>(rule.size());
+  return beam_element(element_reference(reference, radius, rule), current, material, need);
+}
+
+ElementOutput beam_element(const ElementReference& reference, const ElementVector& current,
+                           const Material& material, Need need) {
+  const int n_points = static_cast<int>(reference.points.size());
   if (n_points > kMaxSectionPoints)
     throw std::invalid_argument("beam_element: section rule too large");
-  const double length = (reference.segment<3>(9) - reference.segment<3>(0)).norm();
+  const double length = reference.length;
   const double lambda = material.lame_lambda();
   const double mu = material.shear_modulus();
   const double young = material.young_modulus;
-  // One Gauss point at the middle of the element (reduced integration along the axis).
-  const VecY y_ref = section_coordinates(reference, length);
   const VecY y_cur = section_coordinates(current, length);
 
   std::array<Vec6, kMaxSectionPoints> strain;
@@ -113,20 +139,19 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
   double weight_sum = 0.0;
   double axial_mean = 0.0;
   for (int p = 0; p < n_points; ++p) {
-    xi1[p] = radius * rule[p].xi1;
-    xi2[p] = radius * rule[p].xi2;
-    const Eigen::Matrix3d big_g = base_vectors(y_ref, xi1[p], xi2[p]);
-    const Eigen::Matrix3d metric_ref = big_g.transpose() * big_g;
+    const SectionPointReference& point = reference.points[static_cast<std::size_t>(p)];
+    xi1[p] = point.xi1;
+    xi2[p] = point.xi2;
     base[p] = base_vectors(y_cur, xi1[p], xi2[p]);
     const Eigen::Matrix3d metric = base[p].transpose() * base[p];
-    const Eigen::Matrix3d green = 0.5 * (metric - metric_ref);
+    const Eigen::Matrix3d green = 0.5 * (metric - point.metric);
     for (int a = 0; a < 6; ++a) {
       const int i = kVoigtPairs[a][0];
       const int j = kVoigtPairs[a][1];
       strain[p](a) = (i == j ? 1.0 : 2.0) * green(i, j);
     }
-    ginv[p] = metric_ref.inverse();
-    weight[p] = length * rule[p].weight * radius * radius * std::sqrt(metric_ref.determinant());
+    ginv[p] = point.inverse_metric;
+    weight[p] = point.weight;
     weight_sum += weight[p];
     axial_mean += weight[p] * strain[p](kAxial);
   }

@@ -46,8 +46,32 @@ struct ElementOutput {
   ElementMatrix stiffness = ElementMatrix::Zero();
 };
 
-/// Evaluates the element. `reference` is the stress-free state (its centroid chord gives the
-/// element length), `current` the current one, `radius` the section radius. Pure function.
+/// What an element's evaluation takes from its stress-free state, per section point: the
+/// reference metric G_ij, its inverse G^ij, the integration weight (length, section rule and
+/// sqrt(det G)) and the point's section coordinates (lengths). Computed once per element: the
+/// reference does not change along a run.
+struct SectionPointReference {
+  Eigen::Matrix3d metric;
+  Eigen::Matrix3d inverse_metric;
+  double weight = 0.0;
+  double xi1 = 0.0;
+  double xi2 = 0.0;
+};
+struct ElementReference {
+  double length = 0.0; ///< the centroid chord of the reference state
+  std::vector<SectionPointReference> points;
+};
+
+/// The reference part of an element: `reference` is the stress-free state (its centroid chord
+/// gives the element length), `radius` the section radius. Pure function.
+ElementReference element_reference(const ElementVector& reference, double radius,
+                                   const std::vector<SectionPoint>& rule = default_section_rule());
+
+/// Evaluates the element in the state `current` from its reference part. Pure function.
+ElementOutput beam_element(const ElementReference& reference, const ElementVector& current,
+                           const Material& material, Need need);
+
+/// The same from the stress-free state itself (element_reference, then beam_element).
 ElementOutput beam_element(const ElementVector& reference, const ElementVector& current,
                            double radius, const Material& material, Need need,
                            const std::vector<SectionPoint>& rule = default_section_rule());

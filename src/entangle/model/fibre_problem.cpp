@@ -39,6 +39,16 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
   for (const auto& e : elements)
     for (int node : {e.node_a, e.node_b})
       for (int k = 0; k < kDofsPerNode; ++k) element_global_dofs_.push_back(dof_index(node, k));
+  // The beam kernel's reference part, once: the stress-free state does not change.
+  const VecX& ref = model.reference();
+  beam_references_.reserve(elements.size());
+  for (std::size_t e = 0; e < elements.size(); ++e) {
+    const int* dofs = element_global_dofs_.data() + 18 * e;
+    beam::ElementVector q_ref;
+    for (int k = 0; k < 18; ++k) q_ref(k) = ref(dofs[k]);
+    beam_references_.push_back(beam::element_reference(
+        q_ref, model.fibres()[static_cast<std::size_t>(elements[e].fibre)].radius));
+  }
   build_assembler();
   // Round-off level of the residual. Positions are absolute, so the axial base vector
   // (x_b - x_a) / h carries an error of about eps |x| / h, hence a stress error of about
@@ -49,7 +59,6 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
     area_max = std::max(area_max, f.radius * f.radius * 3.141592653589793);
   double extent = 0.0;
   double h_min = std::numeric_limits<double>::infinity();
-  const VecX& ref = model.reference();
   for (int n = 0; n < model.n_nodes(); ++n)
     extent = std::max(extent, ref.segment<3>(dof_index(n, 0)).lpNorm<Eigen::Infinity>());
   for (const auto& e : elements)
@@ -412,8 +421,6 @@ VecX FibreProblem::full_state(const VecX& u, double t) const {
 
 void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
   const auto& elements = model_.elements();
-  const auto& fibres = model_.fibres();
-  const VecX& ref = model_.reference();
   const int n_elements = static_cast<int>(elements.size());
   const bool tangent = pass.tangent;
   const VecX* dx = pass.dx;
@@ -430,16 +437,10 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
     for (int i = 0; i < count; ++i) {
       const int e = start + i;
       const int* dofs = element_global_dofs_.data() + 18 * static_cast<std::size_t>(e);
-      beam::ElementVector q_ref;
       beam::ElementVector q;
-      for (int k = 0; k < 18; ++k) {
-        q_ref(k) = ref(dofs[k]);
-        q(k) = x(dofs[k]);
-      }
-      const double radius =
-          fibres[static_cast<std::size_t>(elements[static_cast<std::size_t>(e)].fibre)].radius;
-      block[static_cast<std::size_t>(i)] =
-          beam::beam_element(q_ref, q, radius, model_.material(), need);
+      for (int k = 0; k < 18; ++k) q(k) = x(dofs[k]);
+      block[static_cast<std::size_t>(i)] = beam::beam_element(
+          beam_references_[static_cast<std::size_t>(e)], q, model_.material(), need);
     }
     // Fixed-order sums: the result does not depend on the number of threads.
     for (int i = 0; i < count; ++i) {

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "entangle/beam/beam_element.hpp"
 #include "entangle/contact/contact_set.hpp"
 #include "entangle/geometry/periodic_box.hpp"
 #include "entangle/model/boundary.hpp"
@@ -248,7 +249,8 @@ private:
 
   const FibreModel& model_;
   const BoundaryConditions& boundary_;
-  std::vector<int> element_global_dofs_; ///< 18 per element
+  std::vector<int> element_global_dofs_;                ///< 18 per element
+  std::vector<beam::ElementReference> beam_references_; ///< per element (beam::element_reference)
   std::optional<contact::ContactSet> contact_;
   std::optional<geometry::PeriodicBox> box_; ///< a fixed box (no periodicity)
   VecX increment_start_; ///< full state at the start of the increment (friction slip)
