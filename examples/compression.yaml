@@ -26,9 +26,10 @@
 # beside it (docs/performance.md, "Session 22"); since session 23 (the beam kernel's seven-point
 # section rule, another round-off) 1197 increments, 10 556 Newton iterations, balance 0.9853,
 # stabilization 1.18%, 269.6 s alone on one thread (290.7 s for session 22's path measured the
-# same way; docs/performance.md, "Session 23"); since session 25 (UMFPACK's symmetric strategy)
-# 1349 increments, 11 502 Newton iterations, balance 0.9920, stabilization 1.60%, 234.4 s alone
-# on one thread (docs/performance.md, "Session 25"). In session 16, with two to four runs sharing the cores and the step
+# same way; docs/performance.md, "Session 23"); since session 25 (UMFPACK's symmetric strategy,
+# the contact kernel on nodal weights, the beam kernel's reference part once) 999 increments,
+# 9 475 Newton iterations, balance 0.9922, stabilization 1.15%, 170.4 s alone on one thread,
+# 159.7 s on two (docs/performance.md, "Session 25"). In session 16, with two to four runs sharing the cores and the step
 # rule `in_a_row`: 26 minutes (2179 increments, balance 1.0008, stabilization 1.3%); at 30%
 # strain after 2 minutes, 50% after 7, 70% after 20. With `symmetric_part` (session 15's study) it took
 # 42 minutes (2124 increments, balance 1.0108); with contact points every radius (session 12's
