@@ -93,7 +93,7 @@ std::array<std::array<Entry, 2>, 6> nodal_map(double length) {
 ElementReference element_reference(const ElementVector& reference, double radius,
                                    const std::vector<SectionPoint>& rule) {
   if (static_cast<int>(rule.size()) > kMaxSectionPoints)
-    throw std::invalid_argument("beam_element: section rule too large");
+    throw std::invalid_argument("element_reference: section rule too large");
   ElementReference out;
   out.length = (reference.segment<3>(9) - reference.segment<3>(0)).norm();
   // One Gauss point at the middle of the element (reduced integration along the axis).

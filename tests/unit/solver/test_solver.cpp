@@ -174,8 +174,6 @@ TEST(DirectSolver, FactorizesWithoutTheExplicitZeros) {
   }
 }
 
-/// tridiagonal(n, diagonal) with antisymmetric parts +-skew on the off-diagonals every third
-
 // The LU (UMFPACK's symmetric strategy, no row scaling) still pivots off the diagonal where
 // it must: a chain of unsymmetric 2 x 2 blocks (eps, 1; 2, 1), eps = 1e-10, coupled by 1e-2
 // to the next, structurally symmetric, every other block on unknowns a hundred times smaller
@@ -213,6 +211,8 @@ TEST(DirectSolver, LuPivotsOffTheDiagonalOnBadlyScaledUnknowns) {
   std::printf("[ lu ] relative error %.2e, dense partial pivoting %.2e\n", error, reference_error);
   EXPECT_LT(error, 100.0 * reference_error + 1e-13);
 }
+
+/// tridiagonal(n, diagonal) with antisymmetric parts +-skew on the off-diagonals every third
 /// row (like friction: unsymmetric in a few blocks only).
 SparseMatrix skewed(int n, double diagonal, double skew) {
   SparseMatrix a = tridiagonal(n, diagonal);
