@@ -880,6 +880,55 @@ def solver_stats(run):
         "message": run.metadata.get("message"),
         "final_active_contacts": col_last("active_contacts"),
         "final_contact_zones": col_last("contact_zones"),
+        "energy_losses": energy_losses(run),
+    }
+
+
+def energy_losses(run):
+    """Where the work balance goes, increment by increment: each increment's loss is its
+    external work less what it stored and dissipated (dW - dE - dD - dS, from the history's
+    cumulative columns; positive: energy found nowhere, as in an instability crossed in one
+    step). Returns the net loss over the work, the part of it in increments where the load
+    fell (a collapse of the sample's load), the largest single loss and the largest single
+    increment's share of the work; None where a column is missing or no work was done."""
+    h = run.history
+    names = ("external_work", "elastic_energy", "friction_dissipation", "stabilization_energy",
+             "force", "strain")
+    if any(h.get(k) is None for k in names):
+        return None
+    work, elastic, friction, stab, force, strain = (np.asarray(h[k], float) for k in names)
+    if not len(work) or not np.all(np.isfinite(work)) or not work[-1] > 0.0:
+        return None
+
+    def steps(c):
+        return np.diff(np.concatenate([[0.0], c]))
+
+    d_work = steps(work)
+    loss = d_work - steps(elastic) - steps(friction) - steps(stab)
+    if not np.all(np.isfinite(loss)):
+        return None
+    force_before = np.concatenate([[0.0], force[:-1]])
+    falling = force < force_before
+    rebuild = h.get("contact_rebuild_energy")
+    d_rebuild = steps(np.asarray(rebuild, float)) if rebuild is not None else None
+    increment = h.get("increment")
+    k = int(np.argmax(loss))
+    w = float(work[-1])
+    largest = {
+        "increment": int(increment[k]) if increment is not None else k + 1,
+        "strain": float(strain[k]),
+        "loss_fraction": float(loss[k]) / w,
+        "work_fraction": float(d_work[k]) / w,
+        "force_before": float(force_before[k]),
+        "force_after": float(force[k]),
+        "rebuild_fraction": float(d_rebuild[k]) / w if d_rebuild is not None else None,
+    }
+    return {
+        "net_loss_fraction": float(np.sum(loss)) / w,
+        "loss_where_load_fell_fraction": float(np.sum(loss[falling])) / w,
+        "increments_where_load_fell": int(np.count_nonzero(falling)),
+        "largest_increment_work_fraction": float(np.max(d_work)) / w,
+        "largest_loss": largest,
     }
 
 
@@ -1470,6 +1519,36 @@ def build_report(result, runs, figures):
                         "work balance (stored + dissipated) / work",
                         "contact rebuilds / work", "largest penetration (/ radius)",
                         "wall time (s)", "threads", "exit"], rows))
+    # ---- where the balance goes
+    B.append(("h", 2, "Where the work balance goes"))
+    B.append(("p", "Each increment's loss is its external work less what it stored and "
+                   "dissipated (elastic energy, friction, stabilization); positive losses are "
+                   "energy found nowhere, as when an instability is crossed in one step. A "
+                   "quasi-static solution has no path between two equilibria through a collapse "
+                   "of the load: what the sample releases there goes into friction, into the "
+                   "stabilization where the steps are short enough for it to act, or nowhere "
+                   "(docs/theory.md, \"Work balance, measured\")."))
+    rows = []
+    for smp in result["samples"]:
+        v = smp["solver"]
+        e = v.get("energy_losses")
+        if e is None:
+            rows.append([smp["name"], _f(v["work_balance"], "{:.4f}")] + ["-"] * 6)
+            continue
+        big = e["largest_loss"]
+        rows.append([smp["name"], _f(v["work_balance"], "{:.4f}"),
+                     _f(100.0 * e["net_loss_fraction"], "{:.2f}"),
+                     _f(100.0 * e["loss_where_load_fell_fraction"], "{:.2f}"),
+                     _f(e["increments_where_load_fell"]),
+                     f"{100.0 * big['loss_fraction']:.2f} at strain {big['strain']:.4f} "
+                     f"(increment {big['increment']}, load {big['force_before']:.4g} to "
+                     f"{big['force_after']:.4g})",
+                     _f(100.0 * big["work_fraction"], "{:.2f}"),
+                     _f(100.0 * e["largest_increment_work_fraction"], "{:.2f}")])
+    B.append(("table", ["sample", "work balance", "net loss (% of work)",
+                        "of it where the load fell (%)", "increments where the load fell",
+                        "largest loss of one increment (% of work)",
+                        "its work (% of work)", "largest work of one increment (%)"], rows))
     # ---- figures
     B.append(("h", 2, "Figures"))
     for name, caption in figures:

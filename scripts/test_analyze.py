@@ -345,6 +345,38 @@ class Fits(unittest.TestCase):
         self.assertEqual(v["wall_time_s"], 0.5 * n)
 
 
+    def test_energy_losses(self):
+        # write_run stores and dissipates 0.9 of the work at every row (elastic 0.5, friction
+        # 0.3, stabilization 0.1) and its work grows by |force| 1e-3 an increment: each
+        # increment loses a tenth of its own work, its rebuilds add a fifth of it
+        e = self.power["samples"][0]["solver"]["energy_losses"]
+        dw = np.abs(self.force)
+        self.assertAlmostEqual(e["net_loss_fraction"], 0.1, places=12)
+        fell = self.force < np.concatenate([[0.0], self.force[:-1]])
+        self.assertGreater(fell.sum(), 0)  # the noise and the three non-positive loads
+        self.assertEqual(e["increments_where_load_fell"], int(fell.sum()))
+        self.assertAlmostEqual(e["loss_where_load_fell_fraction"],
+                               0.1 * dw[fell].sum() / dw.sum(), places=12)
+        k = int(np.argmax(dw))
+        big = e["largest_loss"]
+        self.assertEqual(big["increment"], k + 1)
+        self.assertAlmostEqual(big["strain"], self.eps[k], places=12)
+        self.assertAlmostEqual(big["work_fraction"], dw[k] / dw.sum(), places=12)
+        self.assertAlmostEqual(big["loss_fraction"], 0.1 * dw[k] / dw.sum(), places=12)
+        self.assertAlmostEqual(big["rebuild_fraction"], 0.2 * dw[k] / dw.sum(), places=12)
+        self.assertAlmostEqual(big["force_after"], self.force[k], places=12)
+        self.assertAlmostEqual(e["largest_increment_work_fraction"], dw[k] / dw.sum(),
+                               places=12)
+
+    def test_energy_losses_need_the_energy_columns(self):
+        run = self.power_run()
+        del run.history["friction_dissipation"]
+        self.assertIsNone(analyze.energy_losses(run))
+
+    def power_run(self):
+        return analyze.Run(os.path.join(self.tmp, "power"), "power")
+
+
 class Pooling(unittest.TestCase):
     """The pooled fit has one prefactor per sample: samples on different parts
     of the curve with prefactors 100 apart still give the common exponent
@@ -565,6 +597,7 @@ class Study(unittest.TestCase):
         self.assertIn("eps* 0.96", md)
         self.assertIn("2/3", md)
         self.assertIn("Run times and solver", md)
+        self.assertIn("Where the work balance goes", md)
         self.assertEqual(page.count("src=\"data:image/png;base64,"), 6)
         self.assertNotIn("src=\"power_law.png\"", page)
         for e in self.entries:
