@@ -247,10 +247,10 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
 
 void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
   node.expect_keys({"enabled", "friction", "max_penetration", "penalty", "regularization",
-                    "reversible_slip", "adapt_penalty", "follow_slip", "predict_elements",
-                    "proximity", "point_spacing", "min_points", "self_exclusion",
-                    "parallel_angle_deg", "crossing_angle_deg", "closest_tolerance",
-                    "crossing_patch"});
+                    "reversible_slip", "adapt_penalty", "follow_slip", "max_slide",
+                    "predict_elements", "proximity", "point_spacing", "min_points",
+                    "self_exclusion", "parallel_angle_deg", "crossing_angle_deg",
+                    "closest_tolerance", "crossing_patch"});
   c.enabled = node.get_bool("enabled", true);
   c.friction = node.get_double("friction", c.friction, Range::non_negative());
   c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
@@ -259,6 +259,7 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
   c.reversible_slip = node.get_double("reversible_slip", c.reversible_slip, Range::positive());
   c.adapt_penalty = node.get_bool("adapt_penalty", c.adapt_penalty);
   c.follow_slip = node.get_double("follow_slip", c.follow_slip, Range::non_negative());
+  c.max_slide = node.get_double("max_slide", c.max_slide, Range::non_negative());
   c.predict_elements = node.get_bool("predict_elements", c.predict_elements);
   auto& d = c.detection;
   d.proximity = node.get_double("proximity", d.proximity, Range::positive());
@@ -570,6 +571,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["reversible_slip"] = number(c.reversible_slip);
     n["adapt_penalty"] = c.adapt_penalty;
     n["follow_slip"] = number(c.follow_slip);
+    n["max_slide"] = number(c.max_slide);
     n["predict_elements"] = c.predict_elements;
     n["proximity"] = number(c.detection.proximity);
     n["point_spacing"] = number(c.detection.point_spacing);

@@ -208,6 +208,13 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   // a rebuild costs a solve and leaves the elements no closer to the fibres.
   const double slide = contact_->largest_slide(outputs);
   const double follow_slip = contact_->parameters().follow_slip;
+  const double max_slide = contact_->parameters().max_slide;
+  if (max_slide > 0.0 && slide > max_slide && t - t_start_ > slide_check_min_step_) {
+    rejection_ = fmt::format("fibres slid {:.3g} radius past their contact elements (more than "
+                             "contact.max_slide = {:.3g})",
+                             slide, max_slide);
+    return Verdict::reject;
+  }
   if (follow_slip > 0.0 && slide > follow_slip) {
     if (follows_ == 0 || slide < kFollowContraction * last_slide_) {
       {

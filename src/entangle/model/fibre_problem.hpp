@@ -129,6 +129,9 @@ public:
     max_energy_loss_ = max_loss;
     energy_check_min_step_ = min_step;
   }
+  /// contact.max_slide cuts back no increment whose load-factor step is `min_step` or shorter
+  /// (it is kept): at such steps the stabilization's viscous force holds the fibres back.
+  void set_slide_check(double min_step) { slide_check_min_step_ = min_step; }
   /// set_energy_check: the share of the allowed loss an increment must lose to be rejected
   /// (smaller losses pass, so that a path at the limit does not creep).
   static constexpr double kEnergyLossShare = 0.2;
@@ -276,6 +279,7 @@ private:
   double lateral_tolerance_ = 1e-5;
   double max_energy_loss_ = 0.0;
   double energy_check_min_step_ = 0.0;
+  double slide_check_min_step_ = 0.0;
   double work_done_ = 0.0;
   int energy_rejections_ = 0;
   int lateral_updates_ = 0; ///< in this increment

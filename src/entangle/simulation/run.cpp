@@ -380,6 +380,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                               std::numbers::pi * std::pow(r_min, 4) / (4.0 * std::pow(h0, 4)));
     problem.set_energy_check(spec.compression->max_energy_loss,
                              spec.compression->energy_check_min_step);
+    problem.set_slide_check(spec.loading.line_search_step);
   }
 
   solver::SolverState solver_state = solver::SolverState::start(problem.initial_unknowns());

@@ -161,6 +161,27 @@ TEST(FibreProblem, BeamPatternAndCoarseBasisForTheIterativeSolver) {
         << "free unknown " << i;
 }
 
+/// Two straight fibres of radius r crossing at right angles with an overlap of a fifth of a
+/// radius, their end nodes held.
+struct CrossingFibres {
+  static constexpr double r = 0.05;
+  static std::vector<NodeCondition> held_ends(const FibreModel& model) {
+    std::vector<NodeCondition> conditions;
+    for (const auto& f : model.fibres())
+      for (int node : {f.first_node, f.first_node + f.n_nodes - 1}) {
+        NodeCondition c;
+        c.node = node;
+        c.prescribed.fill(true);
+        conditions.push_back(c);
+      }
+    return conditions;
+  }
+  const FibreModel model{{{{Vec3(0, 0.5, 0.5), Vec3(1, 0.5, 0.5)}, 10, r},
+                          {{Vec3(0.5, 0, 0.5 + 1.8 * r), Vec3(0.5, 1, 0.5 + 1.8 * r)}, 10, r}},
+                         beam::Material{1e4, 0.3}};
+  const BoundaryConditions bc{model, held_ends(model)};
+};
+
 // The contact energy that the contact elements' changes add at a fixed configuration
 // (FibreProblem::contact_rebuild_energy). Two straight fibres crossing with an overlap of a
 // fifth of a radius, held at their ends and never moved: no force does work, so all their
@@ -170,19 +191,9 @@ TEST(FibreProblem, BeamPatternAndCoarseBasisForTheIterativeSolver) {
 // energy. The next increment's elements, built again at the same state, are the same: it
 // stays.
 TEST(FibreProblem, CountsTheContactEnergyItsElementsChangesAdd) {
-  const double r = 0.05;
-  const FibreModel model({{{Vec3(0, 0.5, 0.5), Vec3(1, 0.5, 0.5)}, 10, r},
-                          {{Vec3(0.5, 0, 0.5 + 1.8 * r), Vec3(0.5, 1, 0.5 + 1.8 * r)}, 10, r}},
-                         beam::Material{1e4, 0.3});
-  std::vector<NodeCondition> conditions;
-  for (const auto& f : model.fibres())
-    for (int node : {f.first_node, f.first_node + f.n_nodes - 1}) {
-      NodeCondition c;
-      c.node = node;
-      c.prescribed.fill(true);
-      conditions.push_back(c);
-    }
-  const BoundaryConditions bc(model, conditions);
+  const CrossingFibres crossing;
+  const FibreModel& model = crossing.model;
+  const BoundaryConditions& bc = crossing.bc;
   contact::ContactParameters parameters;
   parameters.enabled = true;
   parameters.friction = 0.0;
@@ -201,6 +212,46 @@ TEST(FibreProblem, CountsTheContactEnergyItsElementsChangesAdd) {
   EXPECT_NEAR(problem.contact_rebuild_energy(), contact_energy, 1e-12 * contact_energy);
   EXPECT_NEAR(problem.elastic_energy() - problem.beam_energy(), contact_energy,
               1e-12 * contact_energy);
+}
+
+// contact.max_slide: a converged increment whose elements in contact the fibres slid past by
+// more than it is cut back (reject, saying why), except at steps no longer than the problem's
+// smallest checked one; within it the elements are built again and the increment solved again
+// (contact.follow_slip). The second fibre's free nodes moved 0.3 radius along the first.
+TEST(FibreProblem, CutsBackAnIncrementWhoseFibresSlidFarPastTheirContactElements) {
+  const CrossingFibres crossing;
+  const double r = CrossingFibres::r;
+  const FibreModel& model = crossing.model;
+  const BoundaryConditions& bc = crossing.bc;
+  const VecX u0 = bc.free_values(model.reference());
+  VecX x = model.reference();
+  const auto& second = model.fibres()[1];
+  for (int node = second.first_node + 1; node < second.first_node + second.n_nodes - 1; ++node)
+    x(dof_index(node, 0)) += 0.3 * r;
+  const VecX u1 = bc.free_values(x);
+  using Verdict = solver::IncrementalProblem::Verdict;
+  struct Case {
+    double max_slide, min_step;
+    Verdict verdict;
+  };
+  for (const Case& c : {Case{0.2, 0.0, Verdict::reject}, Case{0.5, 0.0, Verdict::redo},
+                        Case{0.0, 0.0, Verdict::redo}, Case{0.2, 0.5, Verdict::redo}}) {
+    contact::ContactParameters parameters;
+    parameters.enabled = true;
+    parameters.friction = 0.0;
+    parameters.adapt_penalty = false;
+    parameters.max_slide = c.max_slide;
+    FibreProblem problem(model, bc, parameters);
+    problem.set_slide_check(c.min_step);
+    problem.begin_increment(u0, 0.0, nullptr, 0.5);
+    EXPECT_EQ(problem.adapt(u0, 0.5), Verdict::accept) << "nothing slid";
+    EXPECT_EQ(problem.adapt(u1, 0.5), c.verdict)
+        << "max_slide " << c.max_slide << ", smallest checked step " << c.min_step;
+    if (c.verdict == Verdict::reject) {
+      EXPECT_NE(problem.rejection().find("contact.max_slide"), std::string::npos)
+          << problem.rejection();
+    }
+  }
 }
 
 } // namespace
