@@ -82,7 +82,9 @@ PvdEntries get_pvd(const io::Checkpoint& c, const std::string& name) {
 
 /// Keys a restart may change, as paths (a key.path, or a whole top-level block).
 const std::set<std::string>& changeable() {
-  static const std::set<std::string> keys{"loading", "output", "checkpoint", "compression.strain"};
+  // contact.max_slide controls the steps, as loading does, not the model.
+  static const std::set<std::string> keys{"loading", "output", "checkpoint", "compression.strain",
+                                          "contact.max_slide"};
   return keys;
 }
 

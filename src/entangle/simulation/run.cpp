@@ -280,7 +280,7 @@ RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options) {
   if (const auto d = case_difference(before, YAML::Load(resolved_yaml)))
     throw InputError(fmt::format(
         "{}: cannot restart from {}: the model differs, {} (a restart may change loading, "
-        "output, checkpoint and compression.strain only)",
+        "output, checkpoint, compression.strain and contact.max_slide only)",
         spec.file, plan.file, *d));
   const double t = plan.checkpoint.solver.load_factor;
   if (spec.compression) {

@@ -1,8 +1,8 @@
 /// @file
 /// The run's checkpoint contents (simulation/restart.hpp): everything round-trips bit for bit
 /// through an HDF5 file; a damaged or foreign checkpoint is an input error naming the entry;
-/// a restart may change the loading, output and checkpoint keys and the compression strain,
-/// nothing else.
+/// a restart may change the loading, output and checkpoint keys, the compression strain and
+/// contact.max_slide, nothing else.
 #include <gtest/gtest.h>
 #include <unistd.h>
 
@@ -268,7 +268,12 @@ contact: {enabled: true, friction: 0.2}
   b["output"]["directory"] = "elsewhere";
   b["checkpoint"]["every"] = 0;
   b["compression"]["strain"] = 0.9;
+  b["contact"]["max_slide"] = 0.5;
   EXPECT_FALSE(case_difference(a, b).has_value());
+  b = YAML::Clone(a);
+  b["contact"]["friction"] = "0.3";
+  EXPECT_EQ(case_difference(a, b).value_or(""),
+            "contact.friction: 0.2 in the checkpoint, 0.3 here");
   b = YAML::Clone(a);
   b["material"]["young_modulus"] = "20000";
   EXPECT_EQ(case_difference(a, b).value_or(""),
