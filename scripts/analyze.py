@@ -888,9 +888,10 @@ def energy_losses(run):
     """Where the work balance goes, increment by increment: each increment's loss is its
     external work less what it stored and dissipated (dW - dE - dD - dS, from the history's
     cumulative columns; positive: energy found nowhere, as in an instability crossed in one
-    step). Returns the net loss over the work, the part of it in increments where the load
-    fell (a collapse of the sample's load), the largest single loss and the largest single
-    increment's share of the work; None where a column is missing or no work was done."""
+    step). Returns the net loss over the work, the loss of the increments whose load fell
+    (however little: collapses among them) over the work, the largest single loss and the
+    largest single increment's share of the work; None where a column is missing or no work
+    was done."""
     h = run.history
     names = ("external_work", "elastic_energy", "friction_dissipation", "stabilization_energy",
              "force", "strain")
@@ -1546,7 +1547,8 @@ def build_report(result, runs, figures):
                      _f(100.0 * big["work_fraction"], "{:.2f}"),
                      _f(100.0 * e["largest_increment_work_fraction"], "{:.2f}")])
     B.append(("table", ["sample", "work balance", "net loss (% of work)",
-                        "of it where the load fell (%)", "increments where the load fell",
+                        "loss in increments whose load fell (% of work)",
+                        "increments whose load fell",
                         "largest loss of one increment (% of work)",
                         "its work (% of work)", "largest work of one increment (%)"], rows))
     # ---- figures

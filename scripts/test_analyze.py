@@ -368,6 +368,27 @@ class Fits(unittest.TestCase):
         self.assertAlmostEqual(e["largest_increment_work_fraction"], dw[k] / dw.sum(),
                                places=12)
 
+    def test_energy_losses_find_the_largest_loss(self):
+        # a loss of a hundredth of the work at an early row (small work, the load not the
+        # largest): the largest loss is there, and it adds to the net loss
+        run = self.power_run()
+        h = run.history
+        j = 10
+        w = h["external_work"][-1]
+        h["elastic_energy"][j:] -= 0.01 * w
+        e = analyze.energy_losses(run)
+        big = e["largest_loss"]
+        dw = np.abs(self.force)
+        self.assertEqual(big["increment"], j + 1)
+        self.assertAlmostEqual(big["loss_fraction"], 0.01 + 0.1 * dw[j] / dw.sum(), places=12)
+        self.assertAlmostEqual(big["force_before"], self.force[j - 1], places=12)
+        self.assertAlmostEqual(big["force_after"], self.force[j], places=12)
+        self.assertAlmostEqual(e["net_loss_fraction"], 0.11, places=12)
+        fell = self.force[j] < self.force[j - 1]
+        self.assertAlmostEqual(e["loss_where_load_fell_fraction"],
+                               0.1 * dw[self.force < np.concatenate([[0.0], self.force[:-1]])]
+                               .sum() / dw.sum() + (0.01 if fell else 0.0), places=12)
+
     def test_energy_losses_need_the_energy_columns(self):
         run = self.power_run()
         del run.history["friction_dissipation"]

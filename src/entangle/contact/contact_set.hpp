@@ -31,8 +31,8 @@ struct ContactParameters {
   /// A converged increment whose elements in contact the fibres slid past by more than this
   /// (radii, ContactSet::largest_slide) is cut back: frozen for its solve, its elements let the
   /// fibres pass where none looked, and the solve after a rebuild pushes them apart from far
-  /// out of equilibrium (docs/theory.md, "Work balance, measured"). Not below the problem's
-  /// smallest checked step (FibreProblem::set_slide_check). 0: never.
+  /// out of equilibrium (docs/theory.md, "Work balance, measured"). Not at steps of the
+  /// problem's smallest checked step or shorter (FibreProblem::set_slide_check). 0: never.
   double max_slide = 0.0;
   /// Each increment's elements built at the state the solver predicts for its end (its secant
   /// predictor, where it has one) rather than at the committed state: contacts that slide

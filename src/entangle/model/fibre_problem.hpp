@@ -130,7 +130,8 @@ public:
     energy_check_min_step_ = min_step;
   }
   /// contact.max_slide cuts back no increment whose load-factor step is `min_step` or shorter
-  /// (it is kept): at such steps the stabilization's viscous force holds the fibres back.
+  /// (it is kept): the run passes twice loading.line_search_step, so that no such cut-back
+  /// goes where the driver would try the line search instead (and keep it on).
   void set_slide_check(double min_step) { slide_check_min_step_ = min_step; }
   /// set_energy_check: the share of the allowed loss an increment must lose to be rejected
   /// (smaller losses pass, so that a path at the limit does not creep).

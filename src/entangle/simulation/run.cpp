@@ -368,6 +368,9 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     periodicity->box.lateral_free = spec.compression->lateral == "free";
   const model::BoundaryConditions boundary(model, io::node_conditions(spec), periodicity);
   model::FibreProblem problem(model, boundary, spec.contact);
+  // contact.max_slide cuts back no step that a cut-back would take below
+  // loading.line_search_step, where the driver would try the line search instead.
+  problem.set_slide_check(2.0 * spec.loading.line_search_step);
   std::optional<Compression> compression;
   if (spec.compression) {
     compression.emplace(model, periodicity->box);
@@ -380,7 +383,6 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                               std::numbers::pi * std::pow(r_min, 4) / (4.0 * std::pow(h0, 4)));
     problem.set_energy_check(spec.compression->max_energy_loss,
                              spec.compression->energy_check_min_step);
-    problem.set_slide_check(spec.loading.line_search_step);
   }
 
   solver::SolverState solver_state = solver::SolverState::start(problem.initial_unknowns());
