@@ -50,6 +50,10 @@ sample:
 # Contact points every half radius along a zone (the default is one radius): the contact
 # elements built again at each increment change the contact energy less, and the work
 # balance of the study's nine samples at 90% holds closer (docs/performance.md, "Session 15").
+# Off here as by default, `contact.max_slide: 0.5` cuts back the increments whose fibres slid
+# half a radius past their contact elements: the study's 60- and 90-degree samples then balance
+# within 0.6% at 90%, the 120-degree ones 1.2 to 3.4% above, in a third more time
+# (docs/performance.md, "Session 26"; `entangle analyze` shows where a run's balance goes).
 contact: {friction: 0.2, penalty: 1.5, regularization: 0.04, point_spacing: 0.5}
 compression:
   axis: z
