@@ -672,8 +672,8 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
     EXPECT_GE(meta["time_split_s"].value(key, -1.0), 0.0) << key;
   EXPECT_GT(meta["linear_solver_calls"].value("factorizations", 0), 0);
   EXPECT_GT(meta.value("peak_memory_mib", 0.0), 1.0);
-  EXPECT_EQ(meta.value("energy_rejections", -1), 0) << "the energy check is off by default";
-  EXPECT_NE(read_file(out / "case.resolved.yaml").find("max_energy_loss: 0"), std::string::npos);
+  EXPECT_GE(meta.value("energy_rejections", -1), 0) << "counted, the energy check on by default";
+  EXPECT_NE(read_file(out / "case.resolved.yaml").find("max_energy_loss: 0.01"), std::string::npos);
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("energy_check_min_step: 1e-05"),
             std::string::npos);
 }

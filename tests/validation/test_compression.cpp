@@ -272,7 +272,11 @@ TEST(Compression, IterativeSolverGivesTheDirectHistory) {
 // 0.904 to 1.048 with either rule and either solver (seed 8: 0.904 on all four, its snap-throughs'
 // energy lost at steps the viscous term does not hold; seeds 6 and 7 never percolate, the work
 // all viscous): one path within 1% says little of the next (docs/theory.md, "Work balance,
-// measured"). So the test is disabled with the other two until the balance holds across samples;
+// measured"). Session 27, with the compression test's defaults of then in this harness (the
+// line search from the start, the energy check at 1e-2, stall_iterations 4, step_recovery 1),
+// seeds 3 to 10: 0.9850, 0.9870, 0.9908, 1.0240, 1.0118, 1.0039, 0.9813, 0.9767 (seeds 5, 6, 7
+// and 9 barely percolate by 60%: the stabilization takes 40 to 100% of the work at this
+// factor). So the test is disabled with the other two until the balance holds across samples;
 // Compression.EnergyCheckCutsBackIncrementsThatLoseEnergy keeps the energy check's 1% on this
 // sample.
 void expect_random_sample_balance(const std::string& linear_solver) {

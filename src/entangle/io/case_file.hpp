@@ -59,8 +59,10 @@ struct CompressionSpec {
   double stabilization = 1e-3;      ///< viscosity in units of E I / H0^4 (0: none)
   /// Energy check: an increment that loses energy (an instability crossed in one step) and
   /// takes what the path has lost beyond this fraction of the work done is cut back, down to
-  /// energy_check_min_step (model::FibreProblem::set_energy_check; 0: no check).
-  double max_energy_loss = 0.0;
+  /// energy_check_min_step (model::FibreProblem::set_energy_check; 0: no check). 1e-2 by
+  /// default, with the line search from the start (kCompressionLineSearch): the study's nine
+  /// samples balance their work within 1% at 90% (docs/performance.md, "Session 27").
+  double max_energy_loss = 1e-2;
   /// The energy check cuts back no step of this load-factor length or shorter.
   double energy_check_min_step = 1e-5;
 };
@@ -80,6 +82,18 @@ inline constexpr int kCompressionStallIterations = 4;
 /// and 27% fewer increments, the work balance as before (docs/performance.md, "Session 22").
 /// Elsewhere the default stays 0 (not measured there).
 inline constexpr int kCompressionStepRecovery = 1;
+
+/// `loading.line_search` of a compression test that does not give it: the energy line search
+/// on every Newton correction from the first increment. Without it the path creeps through
+/// the instabilities of the contact network at steps down to a few hundredths of the longest
+/// until the line search comes in where a cut-back would go below `line_search_step` (and
+/// stays on, `keep_line_search`); when that happens decides the run's time. With it the
+/// study to 90% in 9 minutes against 15 and half the factorizations; the energy of the
+/// snap-throughs it crosses at long steps, lost to the work balance, is what the energy check
+/// (CompressionSpec::max_energy_loss, on by default with it) takes back: with both the study
+/// in 12 minutes, its nine samples within 1% in their work balance at 90% (docs/performance.md,
+/// "Session 27"). Elsewhere the default stays false.
+inline constexpr bool kCompressionLineSearch = true;
 
 /// A whole case, resolved (every default filled in).
 struct CaseSpec {

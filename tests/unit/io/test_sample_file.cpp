@@ -123,6 +123,21 @@ TEST(SampleCase, CompressionStopsStalledSolvesAndRecoversTheStepByDefault) {
                              kCompressionStepRecovery);
 }
 
+// loading.line_search (kCompressionLineSearch): on by default in a compression test only; what
+// a case gives is kept, and the resolved case runs with it again.
+TEST(SampleCase, CompressionSearchesTheLineByDefault) {
+  const std::string base = "sample: {box: [0.5, 0.5, 0.5], seed: 3}\n";
+  const std::string compressed = base + "compression: {strain: 0.3}\n";
+  EXPECT_TRUE(kCompressionLineSearch);
+  EXPECT_EQ(parse_text(compressed).loading.line_search, kCompressionLineSearch);
+  EXPECT_FALSE(parse_text(compressed + "loading: {line_search: false}\n").loading.line_search);
+  EXPECT_FALSE(solver::SolverSettings{}.line_search);
+  EXPECT_FALSE(parse_text(base).loading.line_search);
+  YAML::Emitter emitter;
+  emitter << to_yaml(parse_text(compressed + "loading: {line_search: false}\n"));
+  EXPECT_FALSE(parse_text(emitter.c_str()).loading.line_search);
+}
+
 TEST(CaseRamps, ParsedCheckedAndResolved) {
   const std::string text = R"(fibres:
   radius: 0.01
