@@ -29,7 +29,10 @@
 # same way; docs/performance.md, "Session 23"); since session 25 (UMFPACK's symmetric strategy,
 # the contact kernel on nodal weights, the beam kernel's reference part once) 999 increments,
 # 9 475 Newton iterations, balance 0.9922, stabilization 1.15%, 170.4 s alone on one thread,
-# 159.7 s on two (docs/performance.md, "Session 25"). In session 16, with two to four runs sharing the cores and the step
+# 159.7 s on two (docs/performance.md, "Session 25"); since session 27 (the line search from the
+# first increment and the energy check at 1e-2, the compression test's defaults) 367 increments,
+# 7 111 Newton iterations, balance 0.9931, stabilization 1.36%, 145.2 s on one thread beside
+# another run, against 173.8 s for the path of before (docs/performance.md, "Session 27"). In session 16, with two to four runs sharing the cores and the step
 # rule `in_a_row`: 26 minutes (2179 increments, balance 1.0008, stabilization 1.3%); at 30%
 # strain after 2 minutes, 50% after 7, 70% after 20. With `symmetric_part` (session 15's study) it took
 # 42 minutes (2124 increments, balance 1.0108); with contact points every radius (session 12's

@@ -25,7 +25,7 @@ loading:
   stall_iterations: 4
   residual_tolerance: 1e-08
   energy_tolerance: 1e-16
-  line_search: false
+  line_search: true
   line_search_on_failure: true
   line_search_step: 1e-05
   keep_line_search: true
@@ -48,7 +48,7 @@ compression:
   strain: 0.9
   lateral: confined
   stabilization: 0.1
-  max_energy_loss: 0
+  max_energy_loss: 0.01
   energy_check_min_step: 1e-05
 contact:
   enabled: true
@@ -59,6 +59,7 @@ contact:
   reversible_slip: 0.01
   adapt_penalty: true
   follow_slip: 0.1
+  max_slide: 0
   predict_elements: false
   proximity: 1
   point_spacing: 0.5
