@@ -342,8 +342,11 @@ void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has
     spec.loading.increments = 200;
   }
   c.stabilization = node.get_double("stabilization", c.stabilization, Range::non_negative());
+  // Without a viscous term a shorter step cannot take the energy an instability releases:
+  // the energy check's default is then off (a case may still ask for it).
   c.max_energy_loss =
-      node.get_double("max_energy_loss", c.max_energy_loss, Range::half_open(0.0, 1.0));
+      node.get_double("max_energy_loss", c.stabilization > 0.0 ? c.max_energy_loss : 0.0,
+                      Range::half_open(0.0, 1.0));
   c.energy_check_min_step =
       node.get_double("energy_check_min_step", c.energy_check_min_step, Range::half_open(0.0, 1.0));
   spec.compression = c;

@@ -61,7 +61,8 @@ struct CompressionSpec {
   /// takes what the path has lost beyond this fraction of the work done is cut back, down to
   /// energy_check_min_step (model::FibreProblem::set_energy_check; 0: no check). 1e-2 by
   /// default, with the line search from the start (kCompressionLineSearch): the study's nine
-  /// samples balance their work within 1% at 90% (docs/performance.md, "Session 27").
+  /// samples balance their work within 1% at 90% (docs/performance.md, "Session 27"). 0 by
+  /// default where `stabilization` is 0 (no viscous term for a shorter step to give it to).
   double max_energy_loss = 1e-2;
   /// The energy check cuts back no step of this load-factor length or shorter.
   double energy_check_min_step = 1e-5;

@@ -138,6 +138,20 @@ TEST(SampleCase, CompressionSearchesTheLineByDefault) {
   EXPECT_FALSE(parse_text(emitter.c_str()).loading.line_search);
 }
 
+// compression.max_energy_loss: 1e-2 by default, 0 by default without a stabilization (no
+// viscous term for shorter steps to give the energy to), what a case gives kept either way.
+TEST(SampleCase, EnergyCheckOnByDefaultWhereThereIsAViscousTerm) {
+  const std::string base = "sample: {box: [0.5, 0.5, 0.5], seed: 3}\n";
+  EXPECT_EQ(parse_text(base + "compression: {strain: 0.3}\n").compression->max_energy_loss, 1e-2);
+  EXPECT_EQ(parse_text(base + "compression: {stabilization: 0}\n").compression->max_energy_loss,
+            0.0);
+  EXPECT_EQ(parse_text(base + "compression: {stabilization: 0, max_energy_loss: 3e-3}\n")
+                .compression->max_energy_loss,
+            3e-3);
+  EXPECT_EQ(parse_text(base + "compression: {max_energy_loss: 0}\n").compression->max_energy_loss,
+            0.0);
+}
+
 TEST(CaseRamps, ParsedCheckedAndResolved) {
   const std::string text = R"(fibres:
   radius: 0.01
