@@ -674,6 +674,9 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   EXPECT_GT(meta.value("peak_memory_mib", 0.0), 1.0);
   EXPECT_GE(meta.value("energy_rejections", -1), 0) << "counted, the energy check on by default";
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("max_energy_loss: 0.01"), std::string::npos);
+  EXPECT_NE(read_file(out / "case.resolved.yaml").find("\n  line_search: true\n"),
+            std::string::npos)
+      << "the compression test's default";
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("energy_check_min_step: 1e-05"),
             std::string::npos);
 }
