@@ -34,6 +34,10 @@ TEST(CompressionSlow, PaperSampleBalancesItsWorkAt90) {
   const fs::path out =
       fs::temp_directory_path() / ("entangle_compression_slow_" + std::to_string(::getpid()));
   fs::remove_all(out);
+  struct Cleanup {
+    fs::path dir;
+    ~Cleanup() { fs::remove_all(dir); }
+  } cleanup{out}; // on failures too
   const std::string command = std::string(ENTANGLE_BINARY) + " -q run " + ENTANGLE_SOURCE_DIR +
                               "/examples/compression.yaml -o " + out.string() + " --threads 1";
   ASSERT_EQ(std::system(command.c_str()), 0) << command;
@@ -70,7 +74,6 @@ TEST(CompressionSlow, PaperSampleBalancesItsWorkAt90) {
   std::printf("[ paper's sample ] %zu increments, balance at 90%% %.5f, stabilization / work "
               "%.4f\n",
               rows.size(), stored / work, at(end, "stabilization_energy") / work);
-  fs::remove_all(out);
 }
 
 } // namespace
