@@ -26,6 +26,7 @@ find_package(OpenMP REQUIRED COMPONENTS CXX)
 find_package(PkgConfig REQUIRED)
 list(APPEND CMAKE_MODULE_PATH ${CMAKE_CURRENT_SOURCE_DIR}/cmake)
 find_package(SuiteSparseLibs REQUIRED)
+find_package(MumpsSeq REQUIRED)
 
 add_library(entangle_warnings INTERFACE)
 target_compile_options(entangle_warnings INTERFACE -Wall -Wextra -Wpedantic -Wshadow

@@ -7,11 +7,15 @@ packages=(
   build-essential cmake ninja-build pkg-config
   libeigen3-dev
   libsuitesparse-dev libmetis-dev
-  # ATLAS's BLAS (Debian's build for any x86-64, no choice of kernels at run time, so the
-  # same round-off on every machine): the alternatives system puts it behind libblas.so.3 in
-  # place of the reference BLAS; the factorizations at high strain take 36% less time
-  # (docs/performance.md, "Session 12"). Every run records its BLAS in metadata.json.
-  libatlas3-base
+  # MUMPS's sequential LU (docs/performance.md, "Session 28"): the library and its headers
+  # only; libmumps-seq-dev would pull in the MPI build and Open MPI.
+  libmumps-seq-5.5 libmumps-headers-dev
+  # OpenBLAS, serial (docs/performance.md, "Session 28"): the alternatives system puts it
+  # behind libblas.so.3 and liblapack.so.3 (over ATLAS and the reference BLAS). It chooses its
+  # kernels for the CPU when loaded; entangle pins them (OPENBLAS_CORETYPE=Haswell on every CPU
+  # with AVX2 and FMA), so the same build rounds off alike on every such machine. Every run
+  # records its BLAS and kernels in metadata.json.
+  libopenblas0-serial
   libyaml-cpp-dev
   libcli11-dev
   libspdlog-dev libfmt-dev

@@ -4,8 +4,8 @@ include(GoogleTest)
 # entangle_add_test(NAME LABEL SOURCES...): one GoogleTest executable, registered with ctest
 # (each TEST a ctest test) and labelled `unit`, `validation` or `slow`.
 function(entangle_add_test name label)
-  add_executable(${name} ${ARGN})
-  target_link_libraries(${name} PRIVATE entangle::entangle GTest::gtest_main entangle_warnings)
+  add_executable(${name} ${ARGN} ${PROJECT_SOURCE_DIR}/tests/support/test_main.cpp)
+  target_link_libraries(${name} PRIVATE entangle::entangle GTest::gtest entangle_warnings)
   target_include_directories(${name} PRIVATE ${PROJECT_SOURCE_DIR}/tests)
   target_compile_definitions(${name} PRIVATE
     ENTANGLE_SOURCE_DIR="${PROJECT_SOURCE_DIR}"

@@ -28,6 +28,7 @@
 #include "entangle/io/study_file.hpp"
 #include "entangle/simulation/run.hpp"
 #include "entangle/simulation/study.hpp"
+#include "entangle/solver/runtime.hpp"
 
 namespace {
 
@@ -258,6 +259,9 @@ int study(const char* argv0, const StudyArgs& a, bool quiet, const std::string& 
 } // namespace
 
 int main(int argc, char** argv) {
+  // The same BLAS kernels on every machine (OpenBLAS chooses them for the CPU otherwise): may
+  // start the program again, so before anything else.
+  entangle::solver::pin_blas_kernels(argv);
   CLI::App app{"entangle: mechanics of entangled fibre materials (3D beams with contact-friction)"};
   app.set_version_flag(
       "--version", fmt::format("entangle {} ({})", entangle::version(), entangle::git_commit()));

@@ -4,7 +4,7 @@ target_include_directories(entangle_lib PUBLIC ${PROJECT_SOURCE_DIR}/src)
 target_link_libraries(entangle_lib
   PUBLIC Eigen3::Eigen yaml-cpp fmt::fmt spdlog::spdlog nlohmann_json::nlohmann_json
          OpenMP::OpenMP_CXX SuiteSparse::libs
-  PRIVATE entangle_warnings HDF5::HDF5)
+  PRIVATE entangle_warnings HDF5::HDF5 Mumps::seq)
 target_compile_definitions(entangle_lib PUBLIC SPDLOG_FMT_EXTERNAL)
 
 # Version and git commit, recorded in every output folder: written at every build

@@ -25,6 +25,7 @@
 
 #include "entangle/core/version.hpp"
 #include "entangle/io/checkpoint.hpp"
+#include "entangle/solver/runtime.hpp"
 
 namespace {
 
@@ -397,6 +398,15 @@ TEST_F(CliTest, ValidRunWritesItsFiles) {
   const std::string blas = meta.value("blas", "");
   EXPECT_NE(blas.find("blas"), std::string::npos) << blas;
   EXPECT_TRUE(fs::is_regular_file(blas)) << blas;
+  // OpenBLAS takes the same kernels on every machine with AVX2 and FMA (the program sets
+  // OPENBLAS_CORETYPE and starts again); another BLAS has no kernels to name.
+  const std::string kernels = meta.value("blas_kernels", "?");
+  if (blas.find("openblas") == std::string::npos) {
+    EXPECT_EQ(kernels, "") << blas;
+  } else if (std::getenv("OPENBLAS_CORETYPE") == nullptr && __builtin_cpu_supports("avx2") &&
+             __builtin_cpu_supports("fma")) {
+    EXPECT_EQ(kernels, entangle::solver::kOpenBlasKernels) << blas;
+  }
   EXPECT_NE(meta.value("command_line", "").find("run case.yaml -o out --threads 1"),
             std::string::npos)
       << meta.value("command_line", "");
@@ -679,6 +689,8 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
       << "the compression test's default";
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("energy_check_min_step: 1e-05"),
             std::string::npos);
+  EXPECT_NE(read_file(out / "case.resolved.yaml").find("\n  lu: mumps\n"), std::string::npos)
+      << "MUMPS's LU by default";
 }
 
 // The linear solvers reach the same end, to the Krylov tolerance: `direct` (every tangent

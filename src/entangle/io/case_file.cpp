@@ -287,7 +287,7 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
                     "residual_tolerance", "energy_tolerance", "line_search",
                     "line_search_on_failure", "line_search_step", "keep_line_search",
                     "easy_iterations", "growth", "steady_increments", "steady_iterations",
-                    "steady_rule", "step_recovery", "linear_solver", "linear_forcing"});
+                    "steady_rule", "step_recovery", "linear_solver", "lu", "linear_forcing"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
   s.max_iterations =
@@ -318,6 +318,7 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
       static_cast<int>(node.get_int("step_recovery", s.step_recovery, Range::closed(0, 1000000)));
   s.linear_solver = node.get_choice("linear_solver", s.linear_solver,
                                     {"auto", "symmetric_part", "direct", "reuse", "iterative"});
+  s.lu = node.get_choice("lu", s.lu, {"umfpack", "mumps"});
   s.linear_forcing = node.get_double("linear_forcing", s.linear_forcing, Range::closed(0.0, 0.5));
 }
 
@@ -548,6 +549,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["steady_rule"] = solver::to_string(s.steady_rule);
   root["loading"]["step_recovery"] = s.step_recovery;
   root["loading"]["linear_solver"] = s.linear_solver;
+  root["loading"]["lu"] = s.lu;
   root["loading"]["linear_forcing"] = number(s.linear_forcing);
   root["output"]["directory"] = spec.output.directory;
   root["output"]["every"] = spec.output.every;

@@ -487,10 +487,11 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
 
   const std::string linear_choice =
       solver::resolve_linear_solver(spec.loading.linear_solver, problem.size());
-  std::unique_ptr<solver::LinearSolver> linear =
-      solver::make_direct_solver(linear_choice == "direct" || linear_choice == "reuse"
-                                     ? solver::UnsymmetricMethod::lu
-                                     : solver::UnsymmetricMethod::symmetric_part);
+  std::unique_ptr<solver::LinearSolver> linear = solver::make_direct_solver(
+      linear_choice == "direct" || linear_choice == "reuse"
+          ? solver::UnsymmetricMethod::lu
+          : solver::UnsymmetricMethod::symmetric_part,
+      spec.loading.lu == "mumps" ? solver::LuPackage::mumps : solver::LuPackage::umfpack);
   if (linear_choice == "reuse") linear = solver::make_reusing_solver(std::move(linear));
   if (linear_choice == "iterative")
     linear = solver::make_iterative_solver(solver::SparseMatrix(), problem.coarse_basis(),
@@ -655,6 +656,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
   meta["version"] = version();
   meta["git_commit"] = git_commit();
   meta["blas"] = solver::blas_library();
+  meta["blas_kernels"] = solver::blas_kernels();
   meta["command_line"] = options.command_line;
   meta["case_file"] = spec.file;
   meta["threads"] = options.threads;

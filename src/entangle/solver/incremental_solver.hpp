@@ -143,6 +143,8 @@ struct SolverSettings {
   /// around the factorization of the beams' part of the tangent, for large samples) or "auto"
   /// (resolve_linear_solver: "iterative" for large problems, "direct" otherwise).
   std::string linear_solver = "auto";
+  /// The library of the direct solvers' LU factorizations: "umfpack" or "mumps" (LuPackage).
+  std::string lu = "mumps";
 };
 
 /// The case file's name of a steady rule (`loading.steady_rule`).

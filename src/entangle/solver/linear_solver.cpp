@@ -11,6 +11,7 @@
 
 #include "entangle/core/timer.hpp"
 #include "entangle/solver/krylov.hpp"
+#include "entangle/solver/mumps_lu.hpp"
 #include "entangle/solver/runtime.hpp"
 
 namespace entangle::solver {
@@ -19,7 +20,8 @@ namespace {
 
 class DirectSolver final : public LinearSolver {
 public:
-  explicit DirectSolver(UnsymmetricMethod unsymmetric) : unsymmetric_(unsymmetric) {
+  DirectSolver(UnsymmetricMethod unsymmetric, LuPackage lu)
+      : unsymmetric_(unsymmetric), package_(lu) {
     // Quiet: a non-positive-definite matrix is an expected event handled by the fallback.
     cholesky_.cholmod().print = 0;
     // No iterative refinement of the LU's solves: Newton's next iteration corrects what is
@@ -99,7 +101,8 @@ public:
     }
     const ScopedTimer timer(stats_.solve_seconds);
     ++stats_.solves;
-    return mode_ == Mode::lu ? VecX(lu_.solve(b)) : VecX(cholesky_.solve(b));
+    if (mode_ != Mode::lu) return VecX(cholesky_.solve(b));
+    return package_ == LuPackage::mumps ? mumps_.solve(b) : VecX(lu_.solve(b));
   }
 
   LinearSolverStats stats() const override { return stats_; }
@@ -124,7 +127,7 @@ public:
   std::string last_method() const override {
     switch (mode_) {
     case Mode::lu:
-      return "umfpack-lu";
+      return package_ == LuPackage::mumps ? "mumps-lu" : "umfpack-lu";
     case Mode::split:
       return "cholmod-symmetric-part+gmres";
     default:
@@ -228,12 +231,16 @@ private:
 
   bool factorize_lu(const SparseMatrix& a, std::uint64_t signature) {
     mode_ = Mode::lu;
+    if (package_ == LuPackage::mumps)
+      return detail::analyse_and_factorize(mumps_, lu_pattern_, a, signature, stats_);
     return detail::analyse_and_factorize(lu_, lu_pattern_, a, signature, stats_);
   }
 
   UnsymmetricMethod unsymmetric_;
+  LuPackage package_;
   Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> cholesky_;
-  Eigen::UmfPackLU<SparseMatrix> lu_;
+  Eigen::UmfPackLU<SparseMatrix> lu_; ///< LuPackage::umfpack
+  detail::MumpsLu mumps_;             ///< LuPackage::mumps
   std::uint64_t cholesky_pattern_ = 0;
   std::uint64_t lu_pattern_ = 0;
   std::uint64_t split_pattern_ = 0;
@@ -345,9 +352,9 @@ private:
 
 } // namespace
 
-std::unique_ptr<LinearSolver> make_direct_solver(UnsymmetricMethod unsymmetric) {
+std::unique_ptr<LinearSolver> make_direct_solver(UnsymmetricMethod unsymmetric, LuPackage lu) {
   keep_freed_memory_for_reuse();
-  return std::make_unique<DirectSolver>(unsymmetric);
+  return std::make_unique<DirectSolver>(unsymmetric, lu);
 }
 
 std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> inner,

@@ -41,7 +41,7 @@ public:
   /// iterates (GMRES) may stop, where it is above the solver's own tolerance (the forcing
   /// term of an inexact Newton method); 0: the solver's own tolerance. Direct solves ignore it.
   virtual void set_forcing(double relative_residual) { (void)relative_residual; }
-  /// Which method the last factorization used ("cholmod-supernodal", "umfpack-lu").
+  /// Which method the last factorization used ("cholmod-supernodal", "mumps-lu", "umfpack-lu").
   virtual std::string last_method() const = 0;
   /// Time spent so far (all zero for a solver that does not measure it).
   virtual LinearSolverStats stats() const { return {}; }
@@ -56,6 +56,12 @@ public:
 enum class UnsymmetricMethod {
   lu,            ///< UMFPACK LU
   symmetric_part ///< GMRES preconditioned by the Cholesky factorization of (A + A^T) / 2
+};
+
+/// Which library factorizes the LU of a direct solver (make_direct_solver).
+enum class LuPackage {
+  umfpack, ///< UMFPACK's symmetric strategy without row scaling (SuiteSparse)
+  mumps    ///< MUMPS's sequential multifrontal LU (detail::MumpsLu)
 };
 
 /// Symmetric tangents: CHOLMOD supernodal Cholesky (AMD/METIS ordering chosen by CHOLMOD);
@@ -80,7 +86,8 @@ enum class UnsymmetricMethod {
 /// to 256. A pattern that is not structurally symmetric always gets the LU. Exact to the
 /// tolerance.
 std::unique_ptr<LinearSolver>
-make_direct_solver(UnsymmetricMethod unsymmetric = UnsymmetricMethod::lu);
+make_direct_solver(UnsymmetricMethod unsymmetric = UnsymmetricMethod::lu,
+                   LuPackage lu = LuPackage::mumps);
 
 /// When to reuse a factorization (make_reusing_solver).
 struct ReuseSettings {

@@ -24,4 +24,22 @@ void keep_freed_memory_for_reuse();
 /// instabilities, depends on it; "unknown" where it cannot be found.
 std::string blas_library();
 
+/// The OpenBLAS kernels that every run of entangle takes on a CPU with AVX2 and FMA: OpenBLAS's
+/// name of them (OPENBLAS_CORETYPE).
+inline constexpr const char* kOpenBlasKernels = "Haswell";
+
+/// Makes OpenBLAS, where it is the BLAS of the process, take the same kernels on every machine
+/// that can run them. Debian's OpenBLAS chooses its kernels for the CPU when it is loaded
+/// (before main), so on two machines the same build could round off differently, and a
+/// compression path through its instabilities, which depends on round-off, be another. So
+/// where OpenBLAS is loaded, OPENBLAS_CORETYPE is not set and the CPU has AVX2 and FMA, this
+/// sets OPENBLAS_CORETYPE to kOpenBlasKernels and starts the program again (execv of
+/// /proc/self/exe with `argv`); it returns where there is nothing to do (another BLAS, the
+/// variable already set by the user, a CPU without AVX2: OpenBLAS's own choice) or where the
+/// program cannot be started again. Call it first in main(), before anything is written.
+void pin_blas_kernels(char** argv);
+
+/// The kernels OpenBLAS runs on (its core name, e.g. "Haswell"); "" for another BLAS.
+std::string blas_kernels();
+
 } // namespace entangle::solver

@@ -80,7 +80,7 @@ TEST(DirectSolver, CholeskyForPositiveDefiniteLuOtherwise) {
   // Same pattern, indefinite values: the Cholesky fails and the LU takes over.
   const SparseMatrix indefinite = tridiagonal(n, 0.3);
   ASSERT_TRUE(solver->factorize(indefinite));
-  EXPECT_EQ(solver->last_method(), "umfpack-lu");
+  EXPECT_EQ(solver->last_method(), "mumps-lu");
   EXPECT_LT((indefinite * solver->solve(b) - b).norm(), 1e-10 * b.norm());
   // Back to positive definite.
   ASSERT_TRUE(solver->factorize(spd));
@@ -155,7 +155,7 @@ TEST(DirectSolver, FactorizesWithoutTheExplicitZeros) {
     const SparseMatrix zeros = with_explicit_zeros(n, diagonal, 0.0);
     ASSERT_GT(zeros.nonZeros(), 3 * tridiagonal(n, diagonal).nonZeros());
     ASSERT_TRUE(solver->factorize(zeros));
-    EXPECT_EQ(solver->last_method(), diagonal > 1.0 ? "cholmod-supernodal" : "umfpack-lu");
+    EXPECT_EQ(solver->last_method(), diagonal > 1.0 ? "cholmod-supernodal" : "mumps-lu");
     EXPECT_LT((zeros * solver->solve(b) - b).norm(), 1e-10 * b.norm());
     const long analyses = solver->stats().analyses;
     // The same entries not zero in a pattern without the explicit zeros: no new analysis.
@@ -204,12 +204,81 @@ TEST(DirectSolver, LuPivotsOffTheDiagonalOnBadlyScaledUnknowns) {
   const VecX b = a * exact;
   const Eigen::PartialPivLU<Eigen::MatrixXd> reference(dense);
   const double reference_error = (reference.solve(b) - exact).norm() / exact.norm();
-  auto solver = make_direct_solver();
-  ASSERT_TRUE(solver->factorize(a, false));
-  EXPECT_EQ(solver->last_method(), "umfpack-lu");
-  const double error = (solver->solve(b) - exact).norm() / exact.norm();
-  std::printf("[ lu ] relative error %.2e, dense partial pivoting %.2e\n", error, reference_error);
-  EXPECT_LT(error, 100.0 * reference_error + 1e-13);
+  for (const LuPackage package : {LuPackage::umfpack, LuPackage::mumps}) {
+    auto solver = make_direct_solver(UnsymmetricMethod::lu, package);
+    ASSERT_TRUE(solver->factorize(a, false));
+    EXPECT_EQ(solver->last_method(), package == LuPackage::mumps ? "mumps-lu" : "umfpack-lu");
+    const double error = (solver->solve(b) - exact).norm() / exact.norm();
+    std::printf("[ %s ] relative error %.2e, dense partial pivoting %.2e\n",
+                solver->last_method().c_str(), error, reference_error);
+    EXPECT_LT(error, 100.0 * reference_error + 1e-13);
+  }
+}
+
+/// A random matrix of n blocks of 9 unknowns (as the beams' nodes) on a chain with random
+/// couplings between blocks (as contacts), structurally symmetric, unsymmetric in value
+/// (friction), diagonally dominant by `dominance` (below 1: indefinite).
+SparseMatrix random_tangent(int blocks, double dominance, unsigned seed) {
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> value(-1.0, 1.0);
+  std::uniform_int_distribution<int> pick(0, blocks - 1);
+  const int n = 9 * blocks;
+  std::vector<std::pair<int, int>> couples;
+  for (int k = 0; k + 1 < blocks; ++k) couples.emplace_back(k, k + 1);
+  for (int k = 0; k < blocks / 3; ++k) {
+    const int i = pick(rng), j = pick(rng);
+    if (i != j) couples.emplace_back(i, j);
+  }
+  Eigen::MatrixXd dense = Eigen::MatrixXd::Zero(n, n);
+  for (const auto& [i, j] : couples)
+    for (int r = 0; r < 9; ++r)
+      for (int c = 0; c < 9; ++c) {
+        dense(9 * i + r, 9 * j + c) += value(rng);
+        dense(9 * j + c, 9 * i + r) += value(rng);
+      }
+  for (int i = 0; i < n; ++i) dense(i, i) += dominance * dense.row(i).cwiseAbs().sum();
+  return dense.sparseView();
+}
+
+// MUMPS's LU solves what UMFPACK's does, to round-off, on matrices shaped like the tangents;
+// a matrix of the same pattern is factorized without a new analysis, a new pattern gets one;
+// a singular matrix is reported as such.
+TEST(DirectSolver, MumpsLuSolvesWhatUmfpackSolves) {
+  const int blocks = 60;
+  for (const double dominance : {1.5, 0.3}) {
+    const SparseMatrix a = random_tangent(blocks, dominance, 3);
+    const VecX b = VecX::LinSpaced(a.rows(), -1.0, 1.0);
+    auto umfpack = make_direct_solver(UnsymmetricMethod::lu, LuPackage::umfpack);
+    auto mumps = make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps);
+    ASSERT_TRUE(umfpack->factorize(a, false));
+    ASSERT_TRUE(mumps->factorize(a, false));
+    EXPECT_EQ(mumps->last_method(), "mumps-lu");
+    const VecX x = mumps->solve(b);
+    EXPECT_LT((a * x - b).norm(), 1e-10 * b.norm());
+    EXPECT_LT((x - umfpack->solve(b)).norm(), 1e-9 * x.norm());
+    EXPECT_EQ(mumps->stats().analyses, 1);
+    // Other values on the same pattern: factorized on the same analysis.
+    SparseMatrix scaled = a;
+    for (Eigen::Index k = 0; k < scaled.nonZeros(); ++k)
+      scaled.valuePtr()[k] *= 1.0 + 0.1 * std::sin(static_cast<double>(k));
+    ASSERT_TRUE(mumps->factorize(scaled, false));
+    EXPECT_EQ(mumps->stats().analyses, 1);
+    EXPECT_EQ(mumps->stats().factorizations, 2);
+    EXPECT_LT((scaled * mumps->solve(b) - b).norm(), 1e-10 * b.norm());
+    // Another pattern: a new analysis.
+    const SparseMatrix other = random_tangent(blocks, dominance, 4);
+    ASSERT_TRUE(mumps->factorize(other, false));
+    EXPECT_EQ(mumps->stats().analyses, 2);
+    EXPECT_LT((other * mumps->solve(b) - b).norm(), 1e-10 * b.norm());
+  }
+  // Singular: an unknown that nothing holds (a zero row and column but for an explicit zero
+  // on the diagonal).
+  SparseMatrix singular = random_tangent(10, 1.5, 5);
+  for (Eigen::Index k = 0; k < singular.outerSize(); ++k)
+    for (SparseMatrix::InnerIterator it(singular, k); it; ++it)
+      if (it.row() == 4 || it.col() == 4) it.valueRef() = 0.0;
+  auto mumps = make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps);
+  EXPECT_FALSE(mumps->factorize(singular, false));
 }
 
 /// tridiagonal(n, diagonal) with antisymmetric parts +-skew on the off-diagonals every third
@@ -253,7 +322,7 @@ TEST(DirectSolver, SymmetricPartPreconditionsUnsymmetricMatrices) {
   solver = make_direct_solver(UnsymmetricMethod::symmetric_part);
   const SparseMatrix far = skewed(n, -3.0, 0.4); // negative definite symmetric part
   ASSERT_TRUE(solver->factorize(far, false));
-  EXPECT_EQ(solver->last_method(), "umfpack-lu");
+  EXPECT_EQ(solver->last_method(), "mumps-lu");
   EXPECT_LT((far * solver->solve(b) - b).norm(), 1e-10 * b.norm());
   // After a solve that did not pay, the next unsymmetric matrices go to the LU.
   solver = make_direct_solver(UnsymmetricMethod::symmetric_part);
@@ -261,12 +330,12 @@ TEST(DirectSolver, SymmetricPartPreconditionsUnsymmetricMatrices) {
   EXPECT_EQ(solver->last_method(), "cholmod-symmetric-part+gmres");
   solver->solve(b); // ~20 GMRES iterations on a tridiagonal matrix: dearer than its LU
   ASSERT_TRUE(solver->factorize(a, false));
-  EXPECT_EQ(solver->last_method(), "umfpack-lu");
+  EXPECT_EQ(solver->last_method(), "mumps-lu");
   EXPECT_LT((a * solver->solve(b) - b).norm(), 1e-10 * b.norm());
   // The default method takes unsymmetric matrices to the LU directly.
   auto lu = make_direct_solver();
   ASSERT_TRUE(lu->factorize(a, false));
-  EXPECT_EQ(lu->last_method(), "umfpack-lu");
+  EXPECT_EQ(lu->last_method(), "mumps-lu");
   EXPECT_LT((a * lu->solve(b) - b).norm(), 1e-10 * b.norm());
 }
 
