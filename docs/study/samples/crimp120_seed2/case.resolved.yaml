@@ -36,6 +36,7 @@ loading:
   steady_rule: mean
   step_recovery: 1
   linear_solver: auto
+  lu: mumps
   linear_forcing: 0
 output:
   directory: .
