@@ -360,7 +360,13 @@ TEST_F(CliTest, Version) {
 
 TEST_F(CliTest, ValidRunWritesItsFiles) {
   write("case.yaml", kTinyCase);
+  // Without the OPENBLAS_CORETYPE that this test executable set for itself (test_main.cpp), so
+  // that the program pins its BLAS kernels on its own.
+  const char* pinned = std::getenv("OPENBLAS_CORETYPE");
+  const std::string saved = pinned != nullptr ? pinned : "";
+  unsetenv("OPENBLAS_CORETYPE");
   const Result r = run("run case.yaml -o out --threads 1");
+  if (!saved.empty()) setenv("OPENBLAS_CORETYPE", saved.c_str(), 1);
   ASSERT_EQ(r.exit_code, 0) << r.err;
   const fs::path out = path("out");
 
@@ -403,8 +409,7 @@ TEST_F(CliTest, ValidRunWritesItsFiles) {
   const std::string kernels = meta.value("blas_kernels", "?");
   if (blas.find("openblas") == std::string::npos) {
     EXPECT_EQ(kernels, "") << blas;
-  } else if (std::getenv("OPENBLAS_CORETYPE") == nullptr && __builtin_cpu_supports("avx2") &&
-             __builtin_cpu_supports("fma")) {
+  } else if (__builtin_cpu_supports("avx2") && __builtin_cpu_supports("fma")) {
     EXPECT_EQ(kernels, entangle::solver::kOpenBlasKernels) << blas;
   }
   EXPECT_NE(meta.value("command_line", "").find("run case.yaml -o out --threads 1"),

@@ -351,12 +351,15 @@ TEST(Compression, EnergyCheckCutsBackIncrementsThatLoseEnergy) {
                 end.stabilization / end.work);
     if (max_loss > 0.0) {
       EXPECT_EQ(losing, 0);
-      // The check keeps the path from losing energy: at 60% it has not lost 1% of the work.
-      // Measured: 1.0045 (session 18), 1.0115 since MUMPS's LU on OpenBLAS (session 28),
-      // against 0.9742 without the check. What it gains is not the check's: energy that the
-      // contact elements built again bring in (on the session 28 path, at 97.7% of the load
-      // path, rebuilds adding four times the work done so far took the balance from 0.999 to
-      // 1.007); the two-sided 1% of this sample is DISABLED_RandomSampleWorkBalance's.
+      // With the check the balance at 60% is above 0.99 (a net figure: along the path it fell
+      // to 0.9902), against 0.9742 without it. This was a two-sided 1% until session 28: the
+      // path of then ended at 1.0045 (session 18), the path since MUMPS's LU on OpenBLAS ends
+      // at 1.0115, which fails it, so the bound on the gain side was dropped. What a path
+      // gains is not the check's (it cuts back losses): the contact elements built again
+      // bring it in (on the session 28 path, between 97.6% and 97.9% of the load path,
+      // rebuilds adding 5.7 times the work done so far took the balance from 0.999 to
+      // 1.0095). No test that runs bounds the gain side on this sample: the two-sided 1% is
+      // DISABLED_RandomSampleWorkBalance's (other settings), disabled since session 23.
       EXPECT_GT((end.elastic + end.friction + end.stabilization) / end.work, 1.0 - 1e-2);
     } else {
       EXPECT_GT(losing, 0);

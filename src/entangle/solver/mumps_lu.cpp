@@ -74,6 +74,7 @@ void MumpsLu::call(int job) {
 void MumpsLu::analyzePattern(const SparseMatrix& a) {
   factorized_ = false;
   analysed_ = false;
+  error_ = 0;
   info_ = Eigen::InvalidInput;
   if (a.rows() != a.cols() || !a.isCompressed()) return;
   start();
@@ -101,7 +102,10 @@ void MumpsLu::analyzePattern(const SparseMatrix& a) {
 void MumpsLu::factorize(const SparseMatrix& a) {
   factorized_ = false;
   info_ = Eigen::InvalidInput;
-  if (!analysed_ || static_cast<std::size_t>(a.nonZeros()) != values_.size()) return;
+  // Where the last analysis failed, or was of another pattern's size, analysed again (the
+  // caller's pattern signature does not know of a failed analysis).
+  if (!analysed_ || static_cast<std::size_t>(a.nonZeros()) != values_.size()) analyzePattern(a);
+  if (!analysed_) return;
   std::copy(a.valuePtr(), a.valuePtr() + a.nonZeros(), values_.begin());
   DMUMPS_STRUC_C& id = mumps_->id;
   id.a = values_.data();

@@ -29,11 +29,15 @@ public:
 
   /// The symbolic analysis (ordering, tree) of `a`'s pattern.
   void analyzePattern(const SparseMatrix& a);
-  /// The numeric factorization of `a`, whose pattern is the analysed one. Throws
-  /// std::bad_alloc where MUMPS cannot allocate its workspace.
+  /// The numeric factorization of `a`, whose pattern is the analysed one (analysed again where
+  /// the last analysis failed or had another number of entries). Where the workspace that the
+  /// analysis estimated is too small, the factorization is tried again with MUMPS's relaxation
+  /// ICNTL(14) doubled (up to six times; it stays raised for the next ones). Throws
+  /// std::bad_alloc where MUMPS cannot allocate memory.
   void factorize(const SparseMatrix& a);
   /// Success after a factorization that can be solved with; NumericalIssue where the matrix
-  /// was found singular; InvalidInput on any other MUMPS error.
+  /// was found singular; InvalidInput on any other MUMPS error (a workspace still too small
+  /// after the retries included), or on a matrix that is not square or not compressed.
   Eigen::ComputationInfo info() const { return info_; }
   /// x with A x = b, for the last successful factorization.
   VecX solve(const VecX& b);
