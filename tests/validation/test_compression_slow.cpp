@@ -2,10 +2,11 @@
 // with the compression test's defaults, as a user runs it (label slow: about 2.5 minutes in
 // the release build, more in the developer one). The work of the load against the stored
 // energy plus friction and stabilization dissipation, within 1% at 90% (issue 5's check; on
-// the study's nine samples 0.9927 to 1.0077 since session 27, docs/performance.md "Session
-// 27"), the stabilization reported and small against the work, the load grown with the
-// compression. One path: which instabilities it meets follows the round-off of the build
-// (docs/theory.md, "Work balance, measured").
+// the study's nine samples 0.9927 to 1.0077 in session 27, seven of the nine within 1% since
+// session 28's MUMPS LU on OpenBLAS, docs/performance.md "Session 28"; this one: 0.99699 on
+// that path, 0.9931 on session 27's, 0.9878 with MUMPS on ATLAS), the stabilization reported and
+// small against the work, the load grown with the compression. One path: which instabilities it
+// meets follows the round-off of the build (docs/theory.md, "Work balance, measured").
 #include <gtest/gtest.h>
 #include <unistd.h>
 
