@@ -13,8 +13,9 @@ packages=(
   # OpenBLAS, serial (docs/performance.md, "Session 28"): the alternatives system puts it
   # behind libblas.so.3 and liblapack.so.3 (over ATLAS and the reference BLAS). It chooses its
   # kernels for the CPU when loaded; entangle pins them (OPENBLAS_CORETYPE=Haswell on every CPU
-  # with AVX2 and FMA), so the same build rounds off alike on every such machine. Every run
-  # records its BLAS and kernels in metadata.json.
+  # with AVX2 and FMA), so the same build takes the same kernels on every such machine (the
+  # OpenBLAS version and variant still matter). Every run records its BLAS and kernels in
+  # metadata.json.
   libopenblas0-serial
   libyaml-cpp-dev
   libcli11-dev

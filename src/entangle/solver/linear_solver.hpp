@@ -66,11 +66,12 @@ enum class LuPackage {
 
 /// Symmetric tangents: CHOLMOD supernodal Cholesky (AMD/METIS ordering chosen by CHOLMOD);
 /// when the matrix is not positive definite (buckling, a Newton iterate off equilibrium)
-/// the factorization falls back to UMFPACK LU for that call. Both factorize the matrix without
+/// the factorization falls back to the LU for that call (`lu`: MUMPS's by default, or
+/// UMFPACK's). Both factorize the matrix without
 /// its explicit zeros off the diagonal (the same matrix; its ordering, and the fill, from the
 /// entries that are there), the symbolic analysis redone when those change.
 ///
-/// Unsymmetric tangents (friction): UMFPACK LU, or with `symmetric_part` GMRES (flexible,
+/// Unsymmetric tangents (friction): the LU, or with `symmetric_part` GMRES (flexible,
 /// without restart) to a relative residual of 1e-10 in at most 60 iterations, preconditioned
 /// by the CHOLMOD factorization of the symmetric part (A + A^T) / 2. Friction makes a tangent
 /// unsymmetric only in the blocks of the sliding contacts, so the symmetric part is close to
