@@ -703,6 +703,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     meta["linear_solver"] = linear_choice;
     meta["linear_solver_calls"] = {{"analyses", l.analyses},
                                    {"factorizations", l.factorizations},
+                                   {"padded_factorizations", l.padded},
                                    {"solves", l.solves},
                                    {"reuses", l.reuses},
                                    {"krylov_iterations", l.krylov_iterations},

@@ -239,6 +239,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       predicted = u_committed + secant;
     }
     problem.begin_increment(u_committed, t, use_secant ? &predicted : nullptr, t_new);
+    linear_solver.begin_attempt();
     NewtonOutcome outcome = newton_increment(problem, u, t, t_new, use_secant ? &secant : nullptr,
                                              now, linear_solver, method);
     // How hard the step was: the first solve's iterations (the repeats re-balance the same

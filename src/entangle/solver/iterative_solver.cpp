@@ -149,6 +149,7 @@ public:
       s.analyses += p.analyses;
       s.factorizations += p.factorizations;
       s.solves += p.solves;
+      s.padded += p.padded;
     }
     s.krylov_seconds += krylov_seconds_;
     s.shifts += strong_stats_.shifts;
@@ -172,6 +173,11 @@ public:
     fallback_for_ = static_cast<int>(state[1]);
     backoff_ = static_cast<int>(state[2]);
     fallback_->restore_adaptive_state(std::vector<double>(state.begin() + kOwnState, state.end()));
+  }
+
+  void begin_attempt() override {
+    fallback_->begin_attempt();
+    coarse_solver_->begin_attempt();
   }
 
 private:

@@ -119,6 +119,39 @@ int fgmres(const SparseMatrix& a, const VecX& b, const Precondition& preconditio
   return -1;
 }
 
+/// Where `a`'s pattern lies within `pattern`'s (both compressed, their columns' indices
+/// sorted) and lacks at most `max_missing` (a fraction) of its entries, `pattern`'s values
+/// become `a`'s (zero where `a` has no entry) and true; false otherwise, `pattern` untouched.
+/// A factorization analysed on `pattern` then takes `a` without a new analysis.
+inline bool pad_to_pattern(const SparseMatrix& a, SparseMatrix& pattern, double max_missing) {
+  if (a.rows() != pattern.rows() || a.cols() != pattern.cols() || !a.isCompressed() ||
+      !pattern.isCompressed())
+    return false;
+  if (static_cast<double>(a.nonZeros()) <
+      (1.0 - max_missing) * static_cast<double>(pattern.nonZeros()))
+    return false;
+  const int* outer = a.outerIndexPtr();
+  const int* inner = a.innerIndexPtr();
+  const int* p_outer = pattern.outerIndexPtr();
+  const int* p_inner = pattern.innerIndexPtr();
+  for (Eigen::Index c = 0; c < a.outerSize(); ++c) {
+    int k = p_outer[c];
+    for (int q = outer[c]; q < outer[c + 1]; ++q) {
+      while (k < p_outer[c + 1] && p_inner[k] < inner[q]) ++k;
+      if (k == p_outer[c + 1] || p_inner[k] != inner[q]) return false;
+      ++k;
+    }
+  }
+  const double* value = a.valuePtr();
+  double* p_value = pattern.valuePtr();
+  for (Eigen::Index c = 0; c < a.outerSize(); ++c) {
+    int q = outer[c];
+    for (int k = p_outer[c]; k < p_outer[c + 1]; ++k)
+      p_value[k] = (q < outer[c + 1] && inner[q] == p_inner[k]) ? value[q++] : 0.0;
+  }
+  return true;
+}
+
 /// Where entry k of a compressed column-major matrix has its transpose: index of (j, i) for
 /// the entry (i, j), or empty when the pattern is not structurally symmetric (or a column's
 /// indices are not sorted).

@@ -124,6 +124,8 @@ public:
     backoff_ = static_cast<int>(state[4]);
   }
 
+  void begin_attempt() override { anchor_ = true; }
+
   std::string last_method() const override {
     switch (mode_) {
     case Mode::lu:
@@ -155,6 +157,11 @@ private:
   static constexpr double kMinShift = 1e-6; ///< relative to |diagonal|
   static constexpr double kMaxShift = 1e-3;
   static constexpr int kShiftRelax = 20; ///< factorizations before the shift is lowered
+  /// The largest share of the LU's analysed pattern that a matrix factorized on it may lack
+  /// (factorize_lu). Measured on the paper's sample (docs/performance.md, "Session 29"):
+  /// 0.3, 1 and 3% saved 5, 8 and 9% of the analyses' and factorizations' time, the
+  /// factorizations themselves 1% dearer at 3%.
+  static constexpr double kMaxMissing = 0.03;
 
   /// The operations of a solve by the symmetric part: its factorization attempts and the
   /// GMRES iterations (a triangular solve pair, a product with A, the orthogonalization).
@@ -231,6 +238,27 @@ private:
 
   bool factorize_lu(const SparseMatrix& a, std::uint64_t signature) {
     mode_ = Mode::lu;
+    // A pattern within the analysed one (contacts opened since) is factorized on it, the
+    // entries it lacks as zeros, without an analysis (docs/theory.md section 3).
+    // The first LU of an attempt (begin_attempt) is not padded: the pattern it analyses, or
+    // the analysed one it has, is the one later matrices may be padded to (a restarted run
+    // analyses it too).
+    const bool first = anchor_;
+    anchor_ = false;
+    bool padded = false;
+    if (!first && signature != lu_pattern_ && lu_pattern_ != 0) {
+      const ScopedTimer timer(stats_.factorization_seconds);
+      padded = detail::pad_to_pattern(a, lu_analysed_, kMaxMissing);
+    }
+    if (padded) {
+      ++stats_.padded;
+      return package_ == LuPackage::mumps
+                 ? detail::analyse_and_factorize(mumps_, lu_pattern_, lu_analysed_, lu_pattern_,
+                                                 stats_)
+                 : detail::analyse_and_factorize(lu_, lu_pattern_, lu_analysed_, lu_pattern_,
+                                                 stats_);
+    }
+    if (first || signature != lu_pattern_) lu_analysed_ = a;
     if (package_ == LuPackage::mumps)
       return detail::analyse_and_factorize(mumps_, lu_pattern_, a, signature, stats_);
     return detail::analyse_and_factorize(lu_, lu_pattern_, a, signature, stats_);
@@ -247,8 +275,10 @@ private:
   std::vector<Eigen::Index> transpose_; ///< of split_pattern_
   SparseMatrix matrix_;                 ///< the unsymmetric matrix GMRES solves
   SparseMatrix symmetric_part_;
-  SparseMatrix pruned_; ///< the matrix given to factorize() without its explicit zeros
-  int lu_only_for_ = 0; ///< unsymmetric factorizations left that go to LU directly
+  SparseMatrix pruned_;      ///< the matrix given to factorize() without its explicit zeros
+  SparseMatrix lu_analysed_; ///< of the LU's last analysis (its pattern; values padded)
+  bool anchor_ = true;       ///< the next LU sets lu_analysed_ (begin_attempt)
+  int lu_only_for_ = 0;      ///< unsymmetric factorizations left that go to LU directly
   int backoff_ = kBackoff;
   int split_attempts_ = 0; ///< Cholesky factorizations of the last symmetric part
   double shift_ = 0.0;     ///< of the symmetric part's diagonal, relative
@@ -311,6 +341,10 @@ public:
   }
   void restore_adaptive_state(const std::vector<double>& state) override {
     inner_->restore_adaptive_state(state);
+  }
+  void begin_attempt() override {
+    inner_->begin_attempt();
+    refresh_ = true; // nor a factorization of before the attempt
   }
 
   LinearSolverStats stats() const override {

@@ -26,6 +26,7 @@ struct LinearSolverStats {
   long krylov_failures = 0;   ///< Krylov solves that did not converge (the matrix factorized)
   long krylov_inexact = 0;    ///< Krylov solves kept short of their tolerance (near round-off)
   long shifts = 0;            ///< diagonal shifts raised to make a symmetric part positive definite
+  long padded = 0; ///< factorizations on an earlier analysis's pattern, which held theirs
 };
 
 /// Factorizes and solves A x = b for a sparse A whose pattern may be reused across calls.
@@ -50,6 +51,11 @@ public:
   virtual std::vector<double> adaptive_state() const { return {}; }
   /// Back to an adaptive_state() (empty, or of another kind of solver: ignored).
   virtual void restore_adaptive_state(const std::vector<double>& state) { (void)state; }
+  /// An attempt at an increment starts from a committed state: from here on the solver uses
+  /// of its earlier factorizations only what a run restarted from that state would have (an
+  /// analysis of the same pattern gives the same ordering), so that a restarted run factorizes
+  /// bit for bit as one that did not stop.
+  virtual void begin_attempt() {}
 };
 
 /// How a direct solver takes an unsymmetric matrix (make_direct_solver).

@@ -281,6 +281,64 @@ TEST(DirectSolver, MumpsLuSolvesWhatUmfpackSolves) {
   EXPECT_FALSE(mumps->factorize(singular, false));
 }
 
+/// `a` with the entries (row, col) and (col, row) of `pairs` set to explicit zeros.
+SparseMatrix with_zeros_at(SparseMatrix a, const std::vector<std::pair<int, int>>& pairs) {
+  for (const auto& [i, j] : pairs) {
+    a.coeffRef(i, j) = 0.0;
+    a.coeffRef(j, i) = 0.0;
+  }
+  return a;
+}
+
+// Contacts that open leave a tangent whose pattern lies within the last one: the LU (either
+// package) factorizes it on the analysed pattern (the missing entries as zeros) without an
+// analysis, as long as it lacks at most 3% of that pattern's entries; a pattern with an entry
+// outside the analysed one, or lacking more, is analysed again. The solutions are those of
+// the matrices given.
+TEST(DirectSolver, LuFactorizesAPatternWithinTheAnalysedOneWithoutAnAnalysis) {
+  const SparseMatrix a = random_tangent(60, 0.3, 3);
+  const VecX b = VecX::LinSpaced(a.rows(), -1.0, 1.0);
+  for (const LuPackage package : {LuPackage::umfpack, LuPackage::mumps}) {
+    auto lu = make_direct_solver(UnsymmetricMethod::lu, package);
+    ASSERT_TRUE(lu->factorize(a, false));
+    ASSERT_EQ(lu->stats().analyses, 1);
+    // Two off-diagonal entries of a coupling block (and their transposes) gone: 4 of the
+    // analysed entries, well under 1%.
+    const SparseMatrix few = with_zeros_at(a, {{0, 9}, {1, 10}});
+    ASSERT_LT(4.0, 0.01 * static_cast<double>(a.nonZeros()));
+    ASSERT_GT(2.0 * 10 * 81, 0.05 * static_cast<double>(a.nonZeros()));
+    ASSERT_TRUE(lu->factorize(few, false));
+    EXPECT_EQ(lu->stats().analyses, 1);
+    EXPECT_EQ(lu->stats().padded, 1);
+    const VecX x_few = lu->solve(b);
+    EXPECT_LT((few * x_few - b).norm(), 1e-10 * b.norm());
+    EXPECT_GT((a * x_few - b).norm(), 1e-6 * b.norm()); // the matrix given, not the analysed one
+    // The analysed pattern again (the entries back): its own analysis still, no padding.
+    ASSERT_TRUE(lu->factorize(a, false));
+    EXPECT_EQ(lu->stats().analyses, 1);
+    EXPECT_EQ(lu->stats().padded, 1);
+    EXPECT_LT((a * lu->solve(b) - b).norm(), 1e-10 * b.norm());
+    // Whole coupling blocks gone (the chain's first ten couplings): more than 3% missing.
+    std::vector<std::pair<int, int>> blocks;
+    for (int k = 0; k < 10; ++k)
+      for (int r = 0; r < 9; ++r)
+        for (int c = 0; c < 9; ++c) blocks.emplace_back(9 * k + r, 9 * (k + 1) + c);
+    const SparseMatrix many = with_zeros_at(a, blocks);
+    ASSERT_TRUE(lu->factorize(many, false));
+    EXPECT_EQ(lu->stats().analyses, 2);
+    EXPECT_EQ(lu->stats().padded, 1);
+    EXPECT_LT((many * lu->solve(b) - b).norm(), 1e-10 * b.norm());
+    // An entry outside the analysed pattern (the last one: `many`'s): analysed again.
+    SparseMatrix outside = many;
+    outside.coeffRef(0, 9) = 0.25;
+    outside.coeffRef(9, 0) = -0.25;
+    ASSERT_TRUE(lu->factorize(outside, false));
+    EXPECT_EQ(lu->stats().analyses, 3);
+    EXPECT_EQ(lu->stats().padded, 1);
+    EXPECT_LT((outside * lu->solve(b) - b).norm(), 1e-10 * b.norm());
+  }
+}
+
 /// tridiagonal(n, diagonal) with antisymmetric parts +-skew on the off-diagonals every third
 /// row (like friction: unsymmetric in a few blocks only).
 SparseMatrix skewed(int n, double diagonal, double skew) {
