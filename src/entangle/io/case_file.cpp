@@ -407,6 +407,8 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
       spec.loading.stall_iterations = kCompressionStallIterations;
     if (!(l && l->has("step_recovery"))) spec.loading.step_recovery = kCompressionStepRecovery;
     if (!(l && l->has("line_search"))) spec.loading.line_search = kCompressionLineSearch;
+    if (!(l && l->has("residual_tolerance")))
+      spec.loading.residual_tolerance = kCompressionResidualTolerance;
   }
   if (spec.sample) {
     // Ends paired across the box are tied to their partners: no boundary entry may hold them.

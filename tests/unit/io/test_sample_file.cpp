@@ -138,6 +138,24 @@ TEST(SampleCase, CompressionSearchesTheLineByDefault) {
   EXPECT_FALSE(parse_text(emitter.c_str()).loading.line_search);
 }
 
+// loading.residual_tolerance (kCompressionResidualTolerance): 1e-6 by default in a compression
+// test only (1e-8 elsewhere); what a case gives is kept, and the resolved case runs with it
+// again.
+TEST(SampleCase, CompressionConvergesAtItsOwnResidualToleranceByDefault) {
+  const std::string base = "sample: {box: [0.5, 0.5, 0.5], seed: 3}\n";
+  const std::string compressed = base + "compression: {strain: 0.3}\n";
+  EXPECT_EQ(kCompressionResidualTolerance, 1e-6);
+  EXPECT_EQ(parse_text(compressed).loading.residual_tolerance, kCompressionResidualTolerance);
+  EXPECT_EQ(
+      parse_text(compressed + "loading: {residual_tolerance: 1e-9}\n").loading.residual_tolerance,
+      1e-9);
+  EXPECT_EQ(solver::SolverSettings{}.residual_tolerance, 1e-8);
+  EXPECT_EQ(parse_text(base).loading.residual_tolerance, 1e-8);
+  YAML::Emitter emitter;
+  emitter << to_yaml(parse_text(compressed + "loading: {residual_tolerance: 1e-9}\n"));
+  EXPECT_EQ(parse_text(emitter.c_str()).loading.residual_tolerance, 1e-9);
+}
+
 // compression.max_energy_loss: 1e-2 by default, 0 by default without a stabilization (no
 // viscous term for shorter steps to give the energy to), what a case gives kept either way.
 TEST(SampleCase, EnergyCheckOnByDefaultWhereThereIsAViscousTerm) {
