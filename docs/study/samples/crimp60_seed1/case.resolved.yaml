@@ -23,7 +23,7 @@ loading:
   min_step: 1e-06
   max_iterations: 25
   stall_iterations: 4
-  residual_tolerance: 1e-08
+  residual_tolerance: 1e-06
   energy_tolerance: 1e-16
   line_search: true
   line_search_on_failure: true
