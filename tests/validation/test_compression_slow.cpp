@@ -3,8 +3,9 @@
 // the release build, more in the developer one). The work of the load against the stored
 // energy plus friction and stabilization dissipation, within 1% at 90% (issue 5's check; on
 // the study's nine samples 0.9927 to 1.0077 in session 27, seven of the nine within 1% since
-// session 28's MUMPS LU on OpenBLAS, docs/performance.md "Session 28"; this one: 0.99699 on
-// that path, 0.9931 on session 27's, 0.9878 with MUMPS on ATLAS), the stabilization reported and
+// session 28's MUMPS LU on OpenBLAS, docs/performance.md "Session 28", and session 29's residual
+// tolerance of 1e-6, "Session 29"; this one: 0.9932 on that path, 0.99699 on session 28's,
+// 0.9931 on session 27's, 0.9878 with MUMPS on ATLAS), the stabilization reported and
 // small against the work, the load grown with the compression. One path: which instabilities it
 // meets follows the round-off of the build (docs/theory.md, "Work balance, measured").
 #include <gtest/gtest.h>
