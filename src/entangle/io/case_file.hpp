@@ -97,14 +97,14 @@ inline constexpr int kCompressionStepRecovery = 1;
 inline constexpr bool kCompressionLineSearch = true;
 
 /// `loading.residual_tolerance` of a compression test that does not give it: converged at a
-/// residual of 1e-6 times the force scale rather than 1e-8. The last Newton iterations of
-/// each solve (and of each solve again after the contact elements were built again) are
-/// spent below 1e-6, where the load is settled to far better than it is read, and the work
-/// balance to far better than its 1% goal; with fewer iterations a solve the step also grows
-/// sooner. The study to 90% in 8 min 45 s against 9 min 57 s, 12% fewer Newton iterations and
-/// 11% fewer increments, seven of the nine within 1% in their work balance at 90% against
-/// five (docs/performance.md, "Session 29"). Elsewhere the default stays 1e-8 (the beam
-/// validations compare with analytic values to better than 1e-6).
+/// residual of 1e-6 times the force scale rather than 1e-8. Below 1e-6 the load is settled
+/// to far better than it is read, and the work balance to far better than its 1% goal; the
+/// solves that stop earlier count as easy or steady more often, and the step grows sooner.
+/// The study to 90% in 8 min 45 s against 9 min 57 s, 11% fewer increments and 12% fewer
+/// Newton iterations (about as many per increment), seven of the nine within 1% in their
+/// work balance at 90% against five (docs/performance.md, "Session 29"). Elsewhere the
+/// default stays 1e-8 (the beam validations compare with analytic values to better than
+/// 1e-6).
 inline constexpr double kCompressionResidualTolerance = 1e-6;
 
 /// A whole case, resolved (every default filled in).

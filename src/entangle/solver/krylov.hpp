@@ -175,7 +175,8 @@ inline std::vector<Eigen::Index> transpose_map(const SparseMatrix& a) {
 }
 
 /// The symbolic analysis of `a` by `factorization` when its pattern is not `analysed`'s (then
-/// it is), and the numeric factorization, timed and counted in `stats`; whether it succeeded.
+/// it is; 0 where the analysis failed, so that nothing is kept of it), and the numeric
+/// factorization, timed and counted in `stats`; whether it succeeded.
 template <class Factorization>
 bool analyse_and_factorize(Factorization& factorization, std::uint64_t& analysed,
                            const SparseMatrix& a, std::uint64_t signature,
@@ -184,7 +185,7 @@ bool analyse_and_factorize(Factorization& factorization, std::uint64_t& analysed
     const ScopedTimer timer(stats.analysis_seconds);
     ++stats.analyses;
     factorization.analyzePattern(a);
-    analysed = signature;
+    analysed = factorization.info() == Eigen::Success ? signature : 0;
   }
   const ScopedTimer timer(stats.factorization_seconds);
   ++stats.factorizations;

@@ -46,7 +46,8 @@ public:
     // separators make the fronts dense (docs/performance.md, "Session 24"). Their pattern
     // changes as contacts open and close, and with it the symbolic analysis is redone (an
     // entry kept once not zero until the pattern given changed cost more in fill than it
-    // saved in analyses). The diagonal stays, zero or not (SparseAssembler). The symmetric
+    // saved in analyses), but for the LU where the new pattern lies within the analysed one
+    // (factorize_lu). The diagonal stays, zero or not (SparseAssembler). The symmetric
     // part's GMRES needs the whole pattern (structurally symmetric).
     const bool split = !symmetric && unsymmetric_ == UnsymmetricMethod::symmetric_part;
     if (!split) {
@@ -158,9 +159,9 @@ private:
   static constexpr double kMaxShift = 1e-3;
   static constexpr int kShiftRelax = 20; ///< factorizations before the shift is lowered
   /// The largest share of the LU's analysed pattern that a matrix factorized on it may lack
-  /// (factorize_lu). Measured on the paper's sample (docs/performance.md, "Session 29"):
-  /// 0.3, 1 and 3% saved 5, 8 and 9% of the analyses' and factorizations' time, the
-  /// factorizations themselves 1% dearer at 3%.
+  /// (factorize_lu). Measured on the same tangents of the paper's sample (docs/performance.md,
+  /// "Session 29"): 0.3, 1 and 3% saved 5, 8 and 9% of the analyses' and factorizations'
+  /// time, the factorizations themselves no dearer at 3%; on the 1000-fibre box 8% at 3%.
   static constexpr double kMaxMissing = 0.03;
 
   /// The operations of a solve by the symmetric part: its factorization attempts and the

@@ -34,7 +34,9 @@ class LinearSolver {
 public:
   virtual ~LinearSolver() = default;
   /// Factorizes `a`; the symbolic analysis is redone only when the pattern changed (detected
-  /// by a pattern signature). Returns false when `a` is singular for every method tried.
+  /// by a pattern signature; a direct LU also keeps its analysis for a pattern within the
+  /// analysed one, see make_direct_solver). Returns false when `a` is singular for every
+  /// method tried.
   virtual bool factorize(const SparseMatrix& a, bool symmetric = true) = 0;
   /// Solves with the last successful factorization (a reusing solver may factorize then).
   virtual VecX solve(const VecX& b) = 0;

@@ -97,6 +97,7 @@ void MumpsLu::analyzePattern(const SparseMatrix& a) {
   call(kJobAnalyse);
   if (out_of_memory(error_)) throw std::bad_alloc();
   analysed_ = error_ == 0;
+  if (analysed_) info_ = Eigen::Success; // as Eigen's: info() reports the last step
 }
 
 void MumpsLu::factorize(const SparseMatrix& a) {

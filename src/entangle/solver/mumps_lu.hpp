@@ -35,9 +35,10 @@ public:
   /// ICNTL(14) doubled (up to six times; it stays raised for the next ones). Throws
   /// std::bad_alloc where MUMPS cannot allocate memory.
   void factorize(const SparseMatrix& a);
-  /// Success after a factorization that can be solved with; NumericalIssue where the matrix
-  /// was found singular; InvalidInput on any other MUMPS error (a workspace still too small
-  /// after the retries included), or on a matrix that is not square or not compressed.
+  /// Success after an analysis that succeeded, and after a factorization that can be solved
+  /// with; NumericalIssue where the matrix was found singular; InvalidInput on any other MUMPS
+  /// error (a workspace still too small after the retries included), or on a matrix that is
+  /// not square or not compressed.
   Eigen::ComputationInfo info() const { return info_; }
   /// x with A x = b, for the last successful factorization.
   VecX solve(const VecX& b);

@@ -336,6 +336,46 @@ TEST(DirectSolver, LuFactorizesAPatternWithinTheAnalysedOneWithoutAnAnalysis) {
     EXPECT_EQ(lu->stats().analyses, 3);
     EXPECT_EQ(lu->stats().padded, 1);
     EXPECT_LT((outside * lu->solve(b) - b).norm(), 1e-10 * b.norm());
+    // The limit: a fresh solver on `a`, then `a` lacking about 2.5% of its entries (padded)
+    // and about 3.5% (analysed), each from `a` again.
+    const auto lacking = [&](double share) {
+      std::vector<std::pair<int, int>> pairs;
+      const auto wanted = static_cast<std::size_t>(0.5 * share * static_cast<double>(a.nonZeros()));
+      for (int k = 0; k + 1 < 60 && pairs.size() < wanted; ++k)
+        for (int r = 0; r < 9 && pairs.size() < wanted; ++r)
+          for (int c = 0; c < 9 && pairs.size() < wanted; ++c)
+            pairs.emplace_back(9 * k + r, 9 * (k + 1) + c);
+      return with_zeros_at(a, pairs);
+    };
+    auto limit = make_direct_solver(UnsymmetricMethod::lu, package);
+    ASSERT_TRUE(limit->factorize(a, false));
+    const SparseMatrix within = lacking(0.025);
+    ASSERT_TRUE(limit->factorize(within, false));
+    EXPECT_EQ(limit->stats().analyses, 1);
+    EXPECT_EQ(limit->stats().padded, 1);
+    EXPECT_LT((within * limit->solve(b) - b).norm(), 1e-10 * b.norm());
+    ASSERT_TRUE(limit->factorize(a, false));
+    const SparseMatrix beyond = lacking(0.035);
+    ASSERT_TRUE(limit->factorize(beyond, false));
+    EXPECT_EQ(limit->stats().analyses, 2);
+    EXPECT_EQ(limit->stats().padded, 1);
+    EXPECT_LT((beyond * limit->solve(b) - b).norm(), 1e-10 * b.norm());
+    // A new attempt (begin_attempt): its first LU is not padded, whatever its pattern; the
+    // pattern it has is the one the next are padded to.
+    auto attempt = make_direct_solver(UnsymmetricMethod::lu, package);
+    ASSERT_TRUE(attempt->factorize(a, false));
+    ASSERT_TRUE(attempt->factorize(few, false));
+    ASSERT_EQ(attempt->stats().padded, 1);
+    attempt->begin_attempt();
+    ASSERT_TRUE(attempt->factorize(few, false));
+    EXPECT_EQ(attempt->stats().analyses, 2);
+    EXPECT_EQ(attempt->stats().padded, 1);
+    EXPECT_LT((few * attempt->solve(b) - b).norm(), 1e-10 * b.norm());
+    const SparseMatrix fewer = with_zeros_at(few, {{2, 11}});
+    ASSERT_TRUE(attempt->factorize(fewer, false));
+    EXPECT_EQ(attempt->stats().analyses, 2);
+    EXPECT_EQ(attempt->stats().padded, 2);
+    EXPECT_LT((fewer * attempt->solve(b) - b).norm(), 1e-10 * b.norm());
   }
 }
 
