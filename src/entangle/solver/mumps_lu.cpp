@@ -3,6 +3,7 @@
 #include <dmumps_c.h>
 
 #include <algorithm>
+#include <cmath>
 #include <limits>
 #include <new>
 
@@ -27,6 +28,9 @@ constexpr int kWorkspaceRetries = 6;
 bool out_of_memory(int code) {
   return code == -13 || code == -19;
 }
+
+/// A diagonal below this share of its column's largest entry scales by that entry instead.
+constexpr double kSmallDiagonal = 1e-8;
 
 /// ICNTL(i) of the documentation (1-based).
 int& icntl(DMUMPS_STRUC_C& id, int i) {
@@ -54,7 +58,7 @@ void MumpsLu::start() {
   icntl(id, 4) = 0;
   icntl(id, 6) = 0;  // no column permutation: the tangents have their whole diagonal
   icntl(id, 7) = 2;  // approximate minimum fill ordering of A + A^T
-  icntl(id, 8) = 0;  // no scaling
+  icntl(id, 8) = 0;  // no scaling of MUMPS's own: the factorized matrix is scaled (scale())
   icntl(id, 10) = 0; // no iterative refinement: Newton's next iteration corrects round-off
 }
 
@@ -83,10 +87,12 @@ void MumpsLu::analyzePattern(const SparseMatrix& a) {
   rows_.resize(nnz);
   columns_.resize(nnz);
   values_.assign(a.valuePtr(), a.valuePtr() + nnz);
+  diagonal_.assign(static_cast<std::size_t>(n), -1);
   for (int c = 0; c < n; ++c)
     for (int k = a.outerIndexPtr()[c]; k < a.outerIndexPtr()[c + 1]; ++k) {
       rows_[static_cast<std::size_t>(k)] = a.innerIndexPtr()[k] + 1;
       columns_[static_cast<std::size_t>(k)] = c + 1;
+      if (a.innerIndexPtr()[k] == c) diagonal_[static_cast<std::size_t>(c)] = k;
     }
   DMUMPS_STRUC_C& id = mumps_->id;
   id.n = n;
@@ -108,6 +114,7 @@ void MumpsLu::factorize(const SparseMatrix& a) {
   if (!analysed_ || static_cast<std::size_t>(a.nonZeros()) != values_.size()) analyzePattern(a);
   if (!analysed_) return;
   std::copy(a.valuePtr(), a.valuePtr() + a.nonZeros(), values_.begin());
+  scale();
   DMUMPS_STRUC_C& id = mumps_->id;
   id.a = values_.data();
   for (int attempt = 0;; ++attempt) {
@@ -128,7 +135,8 @@ void MumpsLu::factorize(const SparseMatrix& a) {
 VecX MumpsLu::solve(const VecX& b) {
   if (!factorized_ || !mumps_ || b.size() != mumps_->id.n)
     return VecX::Constant(b.size(), std::numeric_limits<double>::quiet_NaN());
-  VecX x = b;
+  // A x = b is D A D y = D b with x = D y.
+  VecX x = b.cwiseProduct(scale_);
   DMUMPS_STRUC_C& id = mumps_->id;
   id.rhs = x.data();
   id.nrhs = 1;
@@ -136,7 +144,30 @@ VecX MumpsLu::solve(const VecX& b) {
   call(kJobSolve);
   id.rhs = nullptr;
   if (error_ != 0) return VecX::Constant(b.size(), std::numeric_limits<double>::quiet_NaN());
-  return x;
+  return x.cwiseProduct(scale_);
+}
+
+int MumpsLu::delayed_pivots() const {
+  return mumps_ ? mumps_->id.infog[12] : 0;
+}
+
+void MumpsLu::scale() {
+  const std::size_t n = diagonal_.size();
+  VecX largest = VecX::Zero(static_cast<Eigen::Index>(n));
+  for (std::size_t k = 0; k < values_.size(); ++k) {
+    double& l = largest(columns_[k] - 1);
+    l = std::max(l, std::abs(values_[k]));
+  }
+  scale_ = VecX::Ones(static_cast<Eigen::Index>(n));
+  for (std::size_t c = 0; c < n; ++c) {
+    const auto i = static_cast<Eigen::Index>(c);
+    const double d =
+        diagonal_[c] >= 0 ? std::abs(values_[static_cast<std::size_t>(diagonal_[c])]) : 0.0;
+    const double w = d >= kSmallDiagonal * largest(i) ? d : largest(i);
+    if (w > 0.0 && std::isfinite(w)) scale_(i) = 1.0 / std::sqrt(w);
+  }
+  for (std::size_t k = 0; k < values_.size(); ++k)
+    values_[k] *= scale_(rows_[k] - 1) * scale_(columns_[k] - 1);
 }
 
 } // namespace entangle::solver::detail

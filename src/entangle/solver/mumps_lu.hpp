@@ -16,9 +16,14 @@
 namespace entangle::solver::detail {
 
 /// LU factorization of a square sparse matrix by MUMPS (sequential, Debian's
-/// libmumps-seq): an ordering of A + A^T (approximate minimum fill), no scaling, no
-/// column permutation, threshold partial pivoting inside the fronts (MUMPS's default
-/// threshold 0.01, delayed pivots where it fails) and no iterative refinement of the solves.
+/// libmumps-seq): an ordering of A + A^T (approximate minimum fill), no column permutation,
+/// threshold partial pivoting inside the fronts (MUMPS's default threshold 0.01, delayed
+/// pivots where it fails) and no iterative refinement of the solves. MUMPS factorizes
+/// D A D, D = diag(w_i^-1/2) with w_i = |a_ii|, or the largest |a_ji| of column i where the
+/// diagonal is below 1e-8 of that: the unknowns of a problem in any units come to the same
+/// scale. Without it a beam's tangent in SI units (radius 1.5e-5 m: the director rows 1e-10
+/// of the centroid ones) failed the threshold test on most diagonal pivots, and the delayed
+/// pivots made each factorization 12 times dearer (docs/performance.md, "Session 30").
 /// Deterministic: the sequential library runs no threads of its own.
 class MumpsLu {
 public:
@@ -44,14 +49,21 @@ public:
   VecX solve(const VecX& b);
   /// MUMPS's error code of the last call (INFOG(1); 0 when it succeeded).
   int error() const { return error_; }
+  /// Pivots of the last factorization that failed the threshold test where the ordering put
+  /// them and were delayed to a later front (INFOG(13)).
+  int delayed_pivots() const;
 
 private:
   struct Instance;
   void start(); ///< MUMPS's instance, made at the first analysis
   void call(int job);
+  /// scale_ from values_ (the matrix as given), then values_ scaled to D A D.
+  void scale();
   std::unique_ptr<Instance> mumps_;
-  std::vector<int> rows_, columns_; ///< the pattern, 1-based coordinates in column order
-  std::vector<double> values_;      ///< the values of the matrix being factorized
+  std::vector<int> rows_, columns_;    ///< the pattern, 1-based coordinates in column order
+  std::vector<double> values_;         ///< the values of the matrix being factorized, scaled
+  std::vector<std::int64_t> diagonal_; ///< each column's diagonal entry in values_ (-1: none)
+  VecX scale_;                         ///< D of the factorized D A D
   Eigen::ComputationInfo info_ = Eigen::InvalidInput;
   bool analysed_ = false;
   bool factorized_ = false;

@@ -19,6 +19,7 @@
 #include "entangle/solver/iterative_solver.hpp"
 #include "entangle/solver/krylov.hpp"
 #include "entangle/solver/linear_solver.hpp"
+#include "entangle/solver/mumps_lu.hpp"
 #include "entangle/solver/sparse_assembler.hpp"
 
 namespace entangle::solver {
@@ -295,6 +296,37 @@ SparseMatrix with_zeros_at(SparseMatrix a, const std::vector<std::pair<int, int>
 // analysis, as long as it lacks at most 3% of that pattern's entries; a pattern with an entry
 // outside the analysed one, or lacking more, is analysed again. The solutions are those of
 // the matrices given.
+// The unknowns of a tangent in other units: the last six of each block of nine (the section
+// directors, dimensionless, against centroids in metres of fibres 1.5e-5 m thick) scaled by
+// 1e-5 against the first three, D A D. MUMPS factorizes it with every pivot where the
+// ordering put it (none delayed by the threshold test, as for A itself), and solves it to
+// round-off.
+TEST(DirectSolver, MumpsLuFactorizesTangentsInAnyUnitsWithoutDelayedPivots) {
+  const int blocks = 60;
+  for (const double dominance : {1.5, 0.3}) {
+    const SparseMatrix a = random_tangent(blocks, dominance, 7);
+    VecX scale(a.rows());
+    for (Eigen::Index i = 0; i < a.rows(); ++i) scale(i) = i % 9 < 3 ? 1.0 : 1e-5;
+    const SparseMatrix scaled = scale.asDiagonal() * a * scale.asDiagonal();
+    const VecX exact = VecX::LinSpaced(a.rows(), -1.0, 2.0);
+    detail::MumpsLu plain, units;
+    plain.factorize(a);
+    ASSERT_EQ(plain.info(), Eigen::Success);
+    units.factorize(scaled);
+    ASSERT_EQ(units.info(), Eigen::Success);
+    std::printf("[ dominance %.1f ] delayed pivots: %d, in other units %d\n", dominance,
+                plain.delayed_pivots(), units.delayed_pivots());
+    EXPECT_EQ(units.delayed_pivots(), plain.delayed_pivots());
+    if (dominance > 1.0) {
+      EXPECT_EQ(units.delayed_pivots(), 0);
+    }
+    // D A D y = D A x for y = D^-1 x.
+    const VecX y = units.solve(scaled * exact.cwiseQuotient(scale));
+    EXPECT_LT((y.cwiseProduct(scale) - exact).norm(), 1e-9 * exact.norm());
+    EXPECT_LT((plain.solve(a * exact) - exact).norm(), 1e-9 * exact.norm());
+  }
+}
+
 TEST(DirectSolver, LuFactorizesAPatternWithinTheAnalysedOneWithoutAnAnalysis) {
   const SparseMatrix a = random_tangent(60, 0.3, 3);
   const VecX b = VecX::LinSpaced(a.rows(), -1.0, 1.0);
