@@ -474,7 +474,8 @@ TEST_F(CliTest, ThreadCountDoesNotChangeTheCantilever) {
 // written (history rows so far, nodes.csv, the ParaView step, metadata with the reason).
 TEST_F(CliTest, SolverFailureSavesTheLastConvergedState) {
   // Large rotation of a slender fibre in few, capped Newton iterations: the first small
-  // increment converges, the rest cannot within loading.max_iterations = 3.
+  // increment converges, the rest cannot within loading.max_iterations = 3 (and no longer
+  // solve at min_step: loading.last_resort_iterations 0).
   write("case.yaml", R"(material: {young_modulus: 1.0e4, poisson_ratio: 0.0}
 fibres:
   radius: 0.001
@@ -484,7 +485,7 @@ fibres:
 boundary:
   - {fibre: 0, end: start, fix: all}
   - {fibre: 0, end: end, force: [0, -1.0e-6, 0]}
-loading: {increments: 1, max_iterations: 3, min_step: 0.01}
+loading: {increments: 1, max_iterations: 3, min_step: 0.01, last_resort_iterations: 0}
 )");
   const Result r = run("run case.yaml -o out");
   EXPECT_EQ(r.exit_code, 3) << r.err;
@@ -959,7 +960,7 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
 TEST_F(CliTest, RestartWithTheEnergyCheckContinuesBitForBit) {
   write("case.yaml", kRestartCase);
   // (The residual tolerance of before session 29: on its path the check cuts back on both
-  // sides of increment 300.)
+  // sides of increment 200, since session 30 from increment 119 to 263.)
   const std::string options = " --threads 1 -q --set loading.line_search=true --set "
                               "compression.max_energy_loss=1e-3 --set compression.strain=0.6 "
                               "--set compression.increments=60 --set "
@@ -968,8 +969,8 @@ TEST_F(CliTest, RestartWithTheEnergyCheckContinuesBitForBit) {
   const nlohmann::json straight =
       nlohmann::json::parse(read_file(path("straight") / "metadata.json"));
   const std::string expected = read_file(path("straight") / "history.csv");
-  ASSERT_GE(lines_of(expected).size(), 301u);
-  ASSERT_EQ(run("run case.yaml -o part --stop-after 300" + options).exit_code, 0);
+  ASSERT_GE(lines_of(expected).size(), 201u);
+  ASSERT_EQ(run("run case.yaml -o part --stop-after 200" + options).exit_code, 0);
   const int before = nlohmann::json::parse(read_file(path("part") / "metadata.json"))
                          .value("energy_rejections", -1);
   ASSERT_EQ(run("run case.yaml --restart part" + options).exit_code, 0);
@@ -1318,10 +1319,12 @@ TEST_F(CliTest, StudyRunsItsSamplesAndTheAnalysisAndResumes) {
 }
 
 TEST_F(CliTest, StudyReportsAFailedSampleAndGoesOn) {
-  // The second sweep value allows one Newton iteration and no cut-back: its solver stops.
-  // The first must converge without a cut-back at steps of 1% strain from the soft start,
-  // where Newton wanders for a dozen iterations: without the compression's stall rule.
-  write("study.yaml", kStudy + "set: {loading.min_step: 0.1, loading.stall_iterations: 0}\n"
+  // The second sweep value allows one Newton iteration and no cut-back (nor a longer solve
+  // at min_step): its solver stops. The first must converge without a cut-back at steps of
+  // 1% strain from the soft start, where Newton wanders for a dozen iterations: without the
+  // compression's stall rule.
+  write("study.yaml", kStudy + "set: {loading.min_step: 0.1, loading.stall_iterations: 0, "
+                               "loading.last_resort_iterations: 0}\n"
                                "sweep: {key: loading.max_iterations, values: [25, 1]}\n");
   const Result r = run("study study.yaml -o out --jobs 2");
   ASSERT_EQ(r.exit_code, 3) << r.err;

@@ -100,6 +100,40 @@ sample::Sample small_sample() {
   return sample::generate_sample(p);
 }
 
+// The same sample in other units (lengths in 1e-3 of the reference's, the modulus 1e5 times
+// it: SI units for fibres 15 um thick) gives the same history, the load in units of E L^2
+// to 1e-6 of its largest value; its LUs delay no more pivots than the reference's (without
+// MumpsLu's scaling, the director rows 1e-6 of the centroid ones delayed most of them).
+TEST(Compression, SameHistoryInOtherUnits) {
+  const double length = 1e-3, modulus = 1e9;
+  sample::SampleParameters p;
+  p.box = Vec3(0.5, 0.5, 0.5) * length;
+  p.radius = 0.015 * length;
+  p.volume_fraction = 0.02;
+  p.segment_length = {0.05 * length, 0.15 * length};
+  p.bending_angle_deg = {0, 90};
+  p.seed = 3;
+  const auto reference = compress(small_sample(), beam::Material{1e4, 0.3}, 0.15, 15, 0.2, 1e-3);
+  const auto other =
+      compress(sample::generate_sample(p), beam::Material{modulus, 0.3}, 0.15, 15, 0.2, 1e-3);
+  ASSERT_EQ(reference.rows.size(), other.rows.size());
+  double largest = 0.0;
+  for (const auto& row : reference.rows) largest = std::max(largest, std::abs(row.force));
+  ASSERT_GT(largest, 0.0);
+  const double force_unit = modulus / 1e4 * length * length;
+  for (std::size_t i = 0; i < reference.rows.size(); ++i) {
+    EXPECT_NEAR(other.rows[i].t, reference.rows[i].t, 1e-12);
+    EXPECT_NEAR(other.rows[i].force / force_unit, reference.rows[i].force, 1e-6 * largest)
+        << "increment " << i + 1;
+    EXPECT_EQ(other.rows[i].active_contacts, reference.rows[i].active_contacts);
+  }
+  std::printf("[ units ] %zu increments, %ld factorizations, delayed pivots %ld against %ld\n",
+              other.rows.size(), other.linear.factorizations, other.linear.delayed_pivots,
+              reference.linear.delayed_pivots);
+  EXPECT_GT(reference.rows.back().force, 0.0);
+  EXPECT_EQ(other.linear.delayed_pivots, reference.linear.delayed_pivots);
+}
+
 // A random periodic sample compressed by 30%: the ties hold, the load grows, and the virial
 // of all forces (stabilization included) equals H times the box force.
 TEST(Compression, RandomSampleTiesVirialAndLoad) {

@@ -283,11 +283,26 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
 }
 
 void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
-  node.expect_keys({"increments", "min_step", "max_iterations", "stall_iterations",
-                    "residual_tolerance", "energy_tolerance", "line_search",
-                    "line_search_on_failure", "line_search_step", "keep_line_search",
-                    "easy_iterations", "growth", "steady_increments", "steady_iterations",
-                    "steady_rule", "step_recovery", "linear_solver", "lu", "linear_forcing"});
+  node.expect_keys({"increments",
+                    "min_step",
+                    "max_iterations",
+                    "stall_iterations",
+                    "residual_tolerance",
+                    "energy_tolerance",
+                    "line_search",
+                    "line_search_on_failure",
+                    "line_search_step",
+                    "keep_line_search",
+                    "last_resort_iterations",
+                    "easy_iterations",
+                    "growth",
+                    "steady_increments",
+                    "steady_iterations",
+                    "steady_rule",
+                    "step_recovery",
+                    "linear_solver",
+                    "lu",
+                    "linear_forcing"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
   s.max_iterations =
@@ -303,6 +318,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   s.line_search_step =
       node.get_double("line_search_step", s.line_search_step, Range::half_open(0.0, 1.0));
   s.keep_line_search = node.get_bool("keep_line_search", s.keep_line_search);
+  s.last_resort_iterations = static_cast<int>(
+      node.get_int("last_resort_iterations", s.last_resort_iterations, Range::closed(0, 100000)));
   s.easy_iterations =
       static_cast<int>(node.get_int("easy_iterations", s.easy_iterations, Range::closed(1, 1000)));
   s.growth = node.get_double("growth", s.growth, Range::closed(1.0, 10.0));
@@ -544,6 +561,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["line_search_on_failure"] = s.line_search_on_failure;
   root["loading"]["line_search_step"] = number(s.line_search_step);
   root["loading"]["keep_line_search"] = s.keep_line_search;
+  root["loading"]["last_resort_iterations"] = s.last_resort_iterations;
   root["loading"]["easy_iterations"] = s.easy_iterations;
   root["loading"]["growth"] = number(s.growth);
   root["loading"]["steady_increments"] = s.steady_increments;

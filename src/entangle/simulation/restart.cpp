@@ -158,7 +158,8 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
                                    s.line_search_kept ? 1 : 0,
                                    s.steady_iterations_sum,
                                    s.recovery_wait,
-                                   s.recovering ? 1 : 0};
+                                   s.recovering ? 1 : 0,
+                                   s.previous_cut_back ? 1 : 0};
   c.scalars["solver_recovery_step"] = s.recovery_step;
   c.reals["solver_unknowns"] = to_vector(s.unknowns);
   c.reals["solver_previous_unknowns"] = to_vector(s.previous_unknowns);
@@ -235,11 +236,12 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   s.step = c.scalar("solver_step");
   s.previous_load_factor = c.scalar("solver_previous_load_factor");
   if (c.scalars.count("solver_recovery_step")) s.recovery_step = c.scalar("solver_recovery_step");
-  // Three to six counters in the checkpoints of earlier versions (no steady increments
-  // counted, no line search kept, no steady iterations summed, no step recovery).
+  // Three to six, or eight, counters in the checkpoints of earlier versions (no steady
+  // increments counted, no line search kept, no steady iterations summed, no step recovery, no
+  // cut-back of the last increment recorded).
   const auto& counters = c.integer_array("solver_counters");
-  if (counters.size() < 3 || counters.size() > 8 || counters.size() == 7)
-    bad(c, fmt::format("integers/solver_counters: {} values, expected 8", counters.size()));
+  if (counters.size() < 3 || counters.size() > 9 || counters.size() == 7)
+    bad(c, fmt::format("integers/solver_counters: {} values, expected 9", counters.size()));
   s.increment = to_int(c, counters[0], "integers/solver_counters");
   s.easy_in_a_row = to_int(c, counters[1], "integers/solver_counters");
   s.total_cutbacks = to_int(c, counters[2], "integers/solver_counters");
@@ -252,11 +254,17 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   }
   if (counters.size() >= 6)
     s.steady_iterations_sum = to_int(c, counters[5], "integers/solver_counters");
-  if (counters.size() == 8) {
+  if (counters.size() >= 8) {
     s.recovery_wait = to_int(c, counters[6], "integers/solver_counters");
     if (counters[7] != 0 && counters[7] != 1)
       bad(c, fmt::format("integers/solver_counters: recovering {}, expected 0 or 1", counters[7]));
     s.recovering = counters[7] == 1;
+  }
+  if (counters.size() == 9) {
+    if (counters[8] != 0 && counters[8] != 1)
+      bad(c, fmt::format("integers/solver_counters: last increment cut back {}, expected 0 or 1",
+                         counters[8]));
+    s.previous_cut_back = counters[8] == 1;
   }
   s.unknowns = to_vecx(c.real_array("solver_unknowns"));
   s.previous_unknowns = to_vecx(c.real_array("solver_previous_unknowns"));

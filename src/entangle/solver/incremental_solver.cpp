@@ -39,6 +39,7 @@ struct NewtonOutcome {
   int iterations = 0;
   double residual = 0.0;
   std::string why;
+  bool out_of_iterations = false; ///< it used up max_iterations, neither stalled nor failed
 };
 
 bool finite(const VecX& v) {
@@ -167,6 +168,7 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
   }
   out.why = fmt::format("no convergence in {} iterations (residual {:.3e})",
                         settings.max_iterations, out.residual);
+  out.out_of_iterations = true;
   return out;
 }
 
@@ -224,16 +226,26 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   with_line_search.line_search = true;
   bool kept = state.line_search_kept;
   bool searching = settings.line_search || kept;
+  // settings.last_resort_iterations: this increment's step is tried with them.
+  bool last_resort = false;
+  SolverSettings longer;
+  bool previous_cut_back = state.previous_cut_back;
   while (t < 1.0 - 1e-12) {
-    const SolverSettings& now = searching ? with_line_search : settings;
+    if (last_resort) {
+      longer = searching ? with_line_search : settings;
+      longer.max_iterations = settings.last_resort_iterations;
+    }
+    const SolverSettings& now = last_resort ? longer : searching ? with_line_search : settings;
     step_unclamped = step;
     step = std::min(step, 1.0 - t);
     const double t_new = (1.0 - t - step < 1e-12) ? 1.0 : t + step;
     VecX secant;
     VecX predicted;
     // Not from the start state: it need not be in equilibrium (a contact set up with a small
-    // penetration), and the first increment then holds a jump that must not be extrapolated.
-    const bool use_secant = t_previous > start && cutbacks_here == 0;
+    // penetration), and the first increment then holds a jump that must not be extrapolated;
+    // nor through an increment that was cut back, for the same reason (docs/theory.md
+    // section 3, "Predictors").
+    const bool use_secant = t_previous > start && cutbacks_here == 0 && !previous_cut_back;
     if (use_secant) {
       secant = (u_committed - u_previous) * ((t_new - t) / (t - t_previous));
       predicted = u_committed + secant;
@@ -289,6 +301,15 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       }
       continue;
     }
+    if (!outcome.converged && !last_resort && outcome.out_of_iterations &&
+        settings.last_resort_iterations > settings.max_iterations &&
+        0.5 * step < settings.min_step) {
+      spdlog::debug("    again with {} iterations: {}", settings.last_resort_iterations,
+                    outcome.why);
+      u = u_committed;
+      last_resort = true;
+      continue;
+    }
     if (!outcome.converged) {
       spdlog::debug("    cut back: {}", outcome.why);
       u = u_committed;
@@ -314,6 +335,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       continue;
     }
     searching = settings.line_search || kept;
+    last_resort = false;
     t_previous = t;
     t = t_new;
     ++increment;
@@ -321,6 +343,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     u_previous = u_committed;
     u_committed = u;
     const int cutbacks = cutbacks_here;
+    previous_cut_back = cutbacks > 0;
     cutbacks_here = 0;
     bool steady_window_ends = false; // SteadyRule::mean: a window is full
     if (settings.steady_rule == SolverSettings::SteadyRule::mean) {
@@ -377,6 +400,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     state.unknowns = u_committed;
     state.previous_unknowns = u_previous;
     state.previous_load_factor = t_previous;
+    state.previous_cut_back = previous_cut_back;
     on_increment(
         {increment, t, outcome.iterations, outcome.residual, cutbacks, total_cutbacks, method});
     if (t < 1.0 - 1e-12 && stop && stop()) return false;

@@ -107,6 +107,13 @@ struct SolverSettings {
   /// (false: for that increment only). Where the contacts first make Newton cycle whatever the
   /// step, a denser contact state follows that does the same at every increment.
   bool keep_line_search = true;
+  /// A Newton solve that used up max_iterations, where a cut-back would go below min_step, is
+  /// tried once more at the same step with this many iterations (0, or not above
+  /// max_iterations: never). Where the elements built again at an increment's start find the
+  /// fibres overlapping, the first residual is the same at any step, and Newton may need more
+  /// iterations than max_iterations to push them apart, its residual still falling: the
+  /// cut-backs down to min_step cannot help, a longer solve can.
+  int last_resort_iterations = 100;
   int easy_iterations =
       4; ///< increments whose first solve converges within this many iterations are easy
   double growth = 1.5; ///< step growth after two easy increments in a row
@@ -187,6 +194,10 @@ struct SolverState {
   VecX unknowns;                      ///< free unknowns of the last converged increment
   VecX previous_unknowns;             ///< ... of the one before (secant predictor); empty when none
   double previous_load_factor = -1.0; ///< its load factor; < 0 while there is none
+  /// The last converged increment was cut back: the next one starts from the tangent
+  /// predictor, not the secant through it (its motion held the jump that Newton could not
+  /// take at the longer steps: an overlap pushed apart, a contact network rearranged).
+  bool previous_cut_back = false;
 
   /// The start of a path at load factor `t` from the free unknowns `u`.
   static SolverState start(const VecX& u, double t = 0.0);

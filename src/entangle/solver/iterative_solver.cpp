@@ -150,6 +150,7 @@ public:
       s.factorizations += p.factorizations;
       s.solves += p.solves;
       s.padded += p.padded;
+      s.delayed_pivots += p.delayed_pivots;
     }
     s.krylov_seconds += krylov_seconds_;
     s.shifts += strong_stats_.shifts;

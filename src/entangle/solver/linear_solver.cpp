@@ -251,18 +251,15 @@ private:
       const ScopedTimer timer(stats_.factorization_seconds);
       padded = detail::pad_to_pattern(a, lu_analysed_, kMaxMissing);
     }
-    if (padded) {
-      ++stats_.padded;
-      return package_ == LuPackage::mumps
-                 ? detail::analyse_and_factorize(mumps_, lu_pattern_, lu_analysed_, lu_pattern_,
-                                                 stats_)
-                 : detail::analyse_and_factorize(lu_, lu_pattern_, lu_analysed_, lu_pattern_,
-                                                 stats_);
-    }
-    if (first || signature != lu_pattern_) lu_analysed_ = a;
-    if (package_ == LuPackage::mumps)
-      return detail::analyse_and_factorize(mumps_, lu_pattern_, a, signature, stats_);
-    return detail::analyse_and_factorize(lu_, lu_pattern_, a, signature, stats_);
+    if (padded) ++stats_.padded;
+    if (!padded && (first || signature != lu_pattern_)) lu_analysed_ = a;
+    const SparseMatrix& m = padded ? lu_analysed_ : a;
+    const std::uint64_t pattern = padded ? lu_pattern_ : signature;
+    if (package_ != LuPackage::mumps)
+      return detail::analyse_and_factorize(lu_, lu_pattern_, m, pattern, stats_);
+    const bool factorized = detail::analyse_and_factorize(mumps_, lu_pattern_, m, pattern, stats_);
+    stats_.delayed_pivots += mumps_.delayed_pivots();
+    return factorized;
   }
 
   UnsymmetricMethod unsymmetric_;

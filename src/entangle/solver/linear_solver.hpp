@@ -26,7 +26,8 @@ struct LinearSolverStats {
   long krylov_failures = 0;   ///< Krylov solves that did not converge (the matrix factorized)
   long krylov_inexact = 0;    ///< Krylov solves kept short of their tolerance (near round-off)
   long shifts = 0;            ///< diagonal shifts raised to make a symmetric part positive definite
-  long padded = 0; ///< factorizations on an earlier analysis's pattern, which held theirs
+  long padded = 0;         ///< factorizations on an earlier analysis's pattern, which held theirs
+  long delayed_pivots = 0; ///< MUMPS's pivots delayed by its threshold test, over the LUs
 };
 
 /// Factorizes and solves A x = b for a sparse A whose pattern may be reused across calls.

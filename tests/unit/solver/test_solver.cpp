@@ -1234,6 +1234,131 @@ private:
   SparseMatrix tangent_;
 };
 
+/// NarrowPassProblem that records, for each attempt at an increment, whether it was given the
+/// secant predictor's state (begin_increment's `predicted`).
+class PredictorProbe final : public IncrementalProblem {
+public:
+  PredictorProbe() : pass_(0.42, 0.44, 0.03) {}
+  int size() const override { return 1; }
+  void begin_increment(const VecX&, double, const VecX* predicted, double) override {
+    secant.push_back(predicted != nullptr);
+  }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    return pass_.evaluate(u, t, request);
+  }
+  void commit(const VecX& u, double t) override { pass_.commit(u, t); }
+  std::vector<bool> secant; ///< per attempt
+
+private:
+  NarrowPassProblem pass_;
+};
+
+// The increment after one that was cut back starts from the tangent predictor, not from the
+// secant through the cut-back one (whose motion held what the longer steps could not take);
+// the others after the first from the secant. A path stopped right after the cut-back
+// increment and gone on from its state does the same.
+TEST(IncrementalSolver, NoSecantThroughAnIncrementCutBack) {
+  SolverSettings s;
+  s.increments = 10;
+  s.easy_iterations = 0;
+  s.steady_increments = 0;
+  s.step_recovery = 1;
+  for (const bool stop : {false, true}) {
+    PredictorProbe problem;
+    auto linear = make_direct_solver();
+    SolverState state = SolverState::start(VecX::Zero(1));
+    std::vector<int> cutbacks;              // per increment
+    std::vector<std::size_t> first_attempt; // index of each increment's first attempt
+    std::size_t attempts_before = 0;
+    auto record = [&](const IncrementReport& r) {
+      cutbacks.push_back(r.cutbacks);
+      first_attempt.push_back(attempts_before);
+      attempts_before = problem.secant.size();
+    };
+    if (stop) {
+      EXPECT_FALSE(solve_incrementally(problem, state, s, *linear, record,
+                                       [&] { return !cutbacks.empty() && cutbacks.back() > 0; }));
+      EXPECT_TRUE(state.previous_cut_back);
+    }
+    EXPECT_TRUE(solve_incrementally(problem, state, s, *linear, record));
+    ASSERT_GE(cutbacks.size(), 3u);
+    int after_cut = 0;
+    // From the third increment on (the second has no secant: the first may hold a jump).
+    for (std::size_t k = 2; k < cutbacks.size(); ++k) {
+      const bool used = problem.secant[first_attempt[k]];
+      if (cutbacks[k - 1] > 0) {
+        ++after_cut;
+        EXPECT_FALSE(used) << "increment " << k + 1;
+      } else {
+        EXPECT_TRUE(used) << "increment " << k + 1;
+      }
+    }
+    EXPECT_GT(after_cut, 0);
+  }
+}
+
+/// r = (u - t - d)^3 + (u - t - d) with d jumping by 2 * 10^6 at every increment's start
+/// (d = 10^6, then -10^6, ...): from 10^6 away Newton comes back by a third per iteration, then
+/// converges; about 40 iterations whatever the step (as a sample whose elements built again
+/// find fibres overlapping).
+class FarJumpProblem final : public IncrementalProblem {
+public:
+  int size() const override { return 1; }
+  void begin_increment(const VecX&, double, const VecX*, double) override { d_ = -d_; }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    Evaluation ev;
+    const double y = u(0) - t - d_;
+    ev.residual = VecX::Constant(1, y * y * y + y);
+    ev.force_scale = 1.0;
+    if (request.tangent) {
+      tangent_.resize(1, 1);
+      tangent_.insert(0, 0) = 3 * y * y + 1;
+      ev.tangent = &tangent_;
+    }
+    if (request.load_target) ev.load_change = VecX::Constant(1, -(*request.load_target - t));
+    return ev;
+  }
+  void commit(const VecX&, double) override {}
+
+private:
+  double d_ = 1e6;
+  SparseMatrix tangent_;
+};
+
+// Where every increment needs more than max_iterations whatever the step, the cut-backs reach
+// min_step and the step is tried once more with last_resort_iterations, which converge: the
+// path reaches its end. Without them (0) it stops at the first increment.
+TEST(IncrementalSolver, LastResortIterationsPassWhereNoStepConverges) {
+  for (const int last : {0, 100}) {
+    FarJumpProblem problem;
+    auto linear = make_direct_solver();
+    VecX u = VecX::Zero(1);
+    SolverSettings s;
+    s.increments = 4;
+    s.min_step = 0.05;
+    s.max_iterations = 25;
+    s.last_resort_iterations = last;
+    s.energy_tolerance = 0.0; // the residual alone decides (its first energy is huge)
+    double last_t = 0.0;
+    int most = 0;
+    auto solve = [&] {
+      solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+        last_t = r.load_factor;
+        most = std::max(most, r.iterations);
+      });
+    };
+    if (last == 0) {
+      EXPECT_THROW(solve(), SolverError);
+      EXPECT_EQ(last_t, 0.0);
+      continue;
+    }
+    solve();
+    EXPECT_EQ(last_t, 1.0);
+    EXPECT_GT(most, s.max_iterations);
+    EXPECT_LE(most, last);
+  }
+}
+
 /// Settings where the step changes only by cut-backs and SolverSettings::step_recovery: no
 /// increment is easy, no window steady.
 SolverSettings recovery_settings(int recovery) {
