@@ -159,7 +159,7 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
                                    s.steady_iterations_sum,
                                    s.recovery_wait,
                                    s.recovering ? 1 : 0,
-                                   s.previous_cut_back ? 1 : 0};
+                                   s.previous_last_resort ? 1 : 0};
   c.scalars["solver_recovery_step"] = s.recovery_step;
   c.reals["solver_unknowns"] = to_vector(s.unknowns);
   c.reals["solver_previous_unknowns"] = to_vector(s.previous_unknowns);
@@ -238,7 +238,7 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   if (c.scalars.count("solver_recovery_step")) s.recovery_step = c.scalar("solver_recovery_step");
   // Three to six, or eight, counters in the checkpoints of earlier versions (no steady
   // increments counted, no line search kept, no steady iterations summed, no step recovery, no
-  // cut-back of the last increment recorded).
+  // last resort of the last increment recorded).
   const auto& counters = c.integer_array("solver_counters");
   if (counters.size() < 3 || counters.size() > 9 || counters.size() == 7)
     bad(c, fmt::format("integers/solver_counters: {} values, expected 9", counters.size()));
@@ -262,9 +262,10 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   }
   if (counters.size() == 9) {
     if (counters[8] != 0 && counters[8] != 1)
-      bad(c, fmt::format("integers/solver_counters: last increment cut back {}, expected 0 or 1",
-                         counters[8]));
-    s.previous_cut_back = counters[8] == 1;
+      bad(c, fmt::format(
+                 "integers/solver_counters: last increment at the last resort {}, expected 0 or 1",
+                 counters[8]));
+    s.previous_last_resort = counters[8] == 1;
   }
   s.unknowns = to_vecx(c.real_array("solver_unknowns"));
   s.previous_unknowns = to_vecx(c.real_array("solver_previous_unknowns"));

@@ -229,7 +229,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   // settings.last_resort_iterations: this increment's step is tried with them.
   bool last_resort = false;
   SolverSettings longer;
-  bool previous_cut_back = state.previous_cut_back;
+  bool previous_last_resort = state.previous_last_resort;
   while (t < 1.0 - 1e-12) {
     if (last_resort) {
       longer = searching ? with_line_search : settings;
@@ -243,9 +243,9 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     VecX predicted;
     // Not from the start state: it need not be in equilibrium (a contact set up with a small
     // penetration), and the first increment then holds a jump that must not be extrapolated;
-    // nor through an increment that was cut back, for the same reason (docs/theory.md
-    // section 3, "Predictors").
-    const bool use_secant = t_previous > start && cutbacks_here == 0 && !previous_cut_back;
+    // nor through an increment that needed last_resort_iterations, for the same reason
+    // (docs/theory.md section 3).
+    const bool use_secant = t_previous > start && cutbacks_here == 0 && !previous_last_resort;
     if (use_secant) {
       secant = (u_committed - u_previous) * ((t_new - t) / (t - t_previous));
       predicted = u_committed + secant;
@@ -304,8 +304,8 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     if (!outcome.converged && !last_resort && outcome.out_of_iterations &&
         settings.last_resort_iterations > settings.max_iterations &&
         0.5 * step < settings.min_step) {
-      spdlog::debug("    again with {} iterations: {}", settings.last_resort_iterations,
-                    outcome.why);
+      spdlog::info("load factor {:.6g}: the step {:.3g} again with {} iterations ({})", t, step,
+                   settings.last_resort_iterations, outcome.why);
       u = u_committed;
       last_resort = true;
       continue;
@@ -335,6 +335,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       continue;
     }
     searching = settings.line_search || kept;
+    previous_last_resort = last_resort;
     last_resort = false;
     t_previous = t;
     t = t_new;
@@ -343,7 +344,6 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     u_previous = u_committed;
     u_committed = u;
     const int cutbacks = cutbacks_here;
-    previous_cut_back = cutbacks > 0;
     cutbacks_here = 0;
     bool steady_window_ends = false; // SteadyRule::mean: a window is full
     if (settings.steady_rule == SolverSettings::SteadyRule::mean) {
@@ -400,7 +400,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     state.unknowns = u_committed;
     state.previous_unknowns = u_previous;
     state.previous_load_factor = t_previous;
-    state.previous_cut_back = previous_cut_back;
+    state.previous_last_resort = previous_last_resort;
     on_increment(
         {increment, t, outcome.iterations, outcome.residual, cutbacks, total_cutbacks, method});
     if (t < 1.0 - 1e-12 && stop && stop()) return false;

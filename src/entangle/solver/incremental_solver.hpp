@@ -194,10 +194,10 @@ struct SolverState {
   VecX unknowns;                      ///< free unknowns of the last converged increment
   VecX previous_unknowns;             ///< ... of the one before (secant predictor); empty when none
   double previous_load_factor = -1.0; ///< its load factor; < 0 while there is none
-  /// The last converged increment was cut back: the next one starts from the tangent
-  /// predictor, not the secant through it (its motion held the jump that Newton could not
-  /// take at the longer steps: an overlap pushed apart, a contact network rearranged).
-  bool previous_cut_back = false;
+  /// The last converged increment needed SolverSettings::last_resort_iterations: the next one
+  /// starts from the tangent predictor, not the secant through it (its motion held a jump that
+  /// no step could shorten, fibres found overlapping pushed apart).
+  bool previous_last_resort = false;
 
   /// The start of a path at load factor `t` from the free unknowns `u`.
   static SolverState start(const VecX& u, double t = 0.0);

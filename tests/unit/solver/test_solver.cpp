@@ -1234,69 +1234,6 @@ private:
   SparseMatrix tangent_;
 };
 
-/// NarrowPassProblem that records, for each attempt at an increment, whether it was given the
-/// secant predictor's state (begin_increment's `predicted`).
-class PredictorProbe final : public IncrementalProblem {
-public:
-  PredictorProbe() : pass_(0.42, 0.44, 0.03) {}
-  int size() const override { return 1; }
-  void begin_increment(const VecX&, double, const VecX* predicted, double) override {
-    secant.push_back(predicted != nullptr);
-  }
-  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
-    return pass_.evaluate(u, t, request);
-  }
-  void commit(const VecX& u, double t) override { pass_.commit(u, t); }
-  std::vector<bool> secant; ///< per attempt
-
-private:
-  NarrowPassProblem pass_;
-};
-
-// The increment after one that was cut back starts from the tangent predictor, not from the
-// secant through the cut-back one (whose motion held what the longer steps could not take);
-// the others after the first from the secant. A path stopped right after the cut-back
-// increment and gone on from its state does the same.
-TEST(IncrementalSolver, NoSecantThroughAnIncrementCutBack) {
-  SolverSettings s;
-  s.increments = 10;
-  s.easy_iterations = 0;
-  s.steady_increments = 0;
-  s.step_recovery = 1;
-  for (const bool stop : {false, true}) {
-    PredictorProbe problem;
-    auto linear = make_direct_solver();
-    SolverState state = SolverState::start(VecX::Zero(1));
-    std::vector<int> cutbacks;              // per increment
-    std::vector<std::size_t> first_attempt; // index of each increment's first attempt
-    std::size_t attempts_before = 0;
-    auto record = [&](const IncrementReport& r) {
-      cutbacks.push_back(r.cutbacks);
-      first_attempt.push_back(attempts_before);
-      attempts_before = problem.secant.size();
-    };
-    if (stop) {
-      EXPECT_FALSE(solve_incrementally(problem, state, s, *linear, record,
-                                       [&] { return !cutbacks.empty() && cutbacks.back() > 0; }));
-      EXPECT_TRUE(state.previous_cut_back);
-    }
-    EXPECT_TRUE(solve_incrementally(problem, state, s, *linear, record));
-    ASSERT_GE(cutbacks.size(), 3u);
-    int after_cut = 0;
-    // From the third increment on (the second has no secant: the first may hold a jump).
-    for (std::size_t k = 2; k < cutbacks.size(); ++k) {
-      const bool used = problem.secant[first_attempt[k]];
-      if (cutbacks[k - 1] > 0) {
-        ++after_cut;
-        EXPECT_FALSE(used) << "increment " << k + 1;
-      } else {
-        EXPECT_TRUE(used) << "increment " << k + 1;
-      }
-    }
-    EXPECT_GT(after_cut, 0);
-  }
-}
-
 /// r = (u - t - d)^3 + (u - t - d) with d jumping by 2 * 10^6 at every increment's start
 /// (d = 10^6, then -10^6, ...): from 10^6 away Newton comes back by a third per iteration, then
 /// converges; about 40 iterations whatever the step (as a sample whose elements built again
@@ -1324,6 +1261,81 @@ private:
   double d_ = 1e6;
   SparseMatrix tangent_;
 };
+
+/// r = (u - t - d)^3 + (u - t - d), d jumping by 10^6 after the `at`-th committed increment
+/// (about 40 iterations for the next one whatever its step); records for each attempt at an
+/// increment whether it was given the secant predictor's state (begin_increment's
+/// `predicted`).
+class OneJumpProblem final : public IncrementalProblem {
+public:
+  explicit OneJumpProblem(int at) : at_(at) {}
+  int size() const override { return 1; }
+  void begin_increment(const VecX&, double, const VecX* predicted, double) override {
+    secant.push_back(predicted != nullptr);
+  }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    Evaluation ev;
+    const double y = u(0) - t - d_;
+    ev.residual = VecX::Constant(1, y * y * y + y);
+    ev.force_scale = 1.0;
+    if (request.tangent) {
+      tangent_.resize(1, 1);
+      tangent_.insert(0, 0) = 3 * y * y + 1;
+      ev.tangent = &tangent_;
+    }
+    if (request.load_target) ev.load_change = VecX::Constant(1, -(*request.load_target - t));
+    return ev;
+  }
+  void commit(const VecX&, double) override {
+    if (++committed_ == at_) d_ = 1e6;
+  }
+  std::vector<bool> secant; ///< per attempt
+
+private:
+  int at_;
+  int committed_ = 0;
+  double d_ = 0.0;
+  SparseMatrix tangent_;
+};
+
+// The increment after one that needed last_resort_iterations starts from the tangent
+// predictor, not from the secant through it (whose motion held the jump); the others from the
+// third on from the secant. A path stopped right after that increment and gone on from its
+// state does the same.
+TEST(IncrementalSolver, NoSecantThroughALastResort) {
+  SolverSettings s;
+  s.increments = 10;
+  s.min_step = 0.05;
+  s.energy_tolerance = 0.0;
+  for (const bool stop : {false, true}) {
+    OneJumpProblem problem(4);
+    auto linear = make_direct_solver();
+    SolverState state = SolverState::start(VecX::Zero(1));
+    std::vector<bool> last_resort;          // per increment
+    std::vector<int> cutbacks;              // per increment
+    std::vector<std::size_t> first_attempt; // index of each increment's first attempt
+    std::size_t attempts_before = 0;
+    auto record = [&](const IncrementReport& r) {
+      last_resort.push_back(r.iterations > s.max_iterations);
+      cutbacks.push_back(r.cutbacks);
+      first_attempt.push_back(attempts_before);
+      attempts_before = problem.secant.size();
+    };
+    if (stop) {
+      EXPECT_FALSE(solve_incrementally(problem, state, s, *linear, record,
+                                       [&] { return !last_resort.empty() && last_resort.back(); }));
+      EXPECT_TRUE(state.previous_last_resort);
+    }
+    EXPECT_TRUE(solve_incrementally(problem, state, s, *linear, record));
+    ASSERT_GE(last_resort.size(), 7u);
+    EXPECT_EQ(std::count(last_resort.begin(), last_resort.end(), true), 1);
+    EXPECT_TRUE(last_resort[4]); // the fifth, after the jump
+    for (std::size_t k = 2; k < last_resort.size(); ++k) {
+      if (cutbacks[k] > 0) continue; // its first attempt failed: not what it ended with
+      EXPECT_EQ(problem.secant[first_attempt[k]], !last_resort[k - 1]) << "increment " << k + 1;
+    }
+  }
+}
 
 // Where every increment needs more than max_iterations whatever the step, the cut-backs reach
 // min_step and the step is tried once more with last_resort_iterations, which converge: the

@@ -29,6 +29,7 @@ loading:
   line_search_on_failure: true
   line_search_step: 1e-05
   keep_line_search: true
+  last_resort_iterations: 100
   easy_iterations: 4
   growth: 1.5
   steady_increments: 10
