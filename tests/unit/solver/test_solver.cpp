@@ -1234,6 +1234,21 @@ private:
   SparseMatrix tangent_;
 };
 
+/// r = y^3 + y of y = u - t - d (given), its tangent and its load change, as atan_evaluation.
+Evaluation cubic_evaluation(double y, double t, const EvaluationRequest& request,
+                            SparseMatrix& tangent) {
+  Evaluation ev;
+  ev.residual = VecX::Constant(1, y * y * y + y);
+  ev.force_scale = 1.0;
+  if (request.tangent) {
+    tangent.resize(1, 1);
+    tangent.insert(0, 0) = 3 * y * y + 1;
+    ev.tangent = &tangent;
+  }
+  if (request.load_target) ev.load_change = VecX::Constant(1, -(*request.load_target - t));
+  return ev;
+}
+
 /// r = (u - t - d)^3 + (u - t - d) with d jumping by 2 * 10^6 at every increment's start
 /// (d = 10^6, then -10^6, ...): from 10^6 away Newton comes back by a third per iteration, then
 /// converges; about 40 iterations whatever the step (as a sample whose elements built again
@@ -1243,17 +1258,7 @@ public:
   int size() const override { return 1; }
   void begin_increment(const VecX&, double, const VecX*, double) override { d_ = -d_; }
   Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
-    Evaluation ev;
-    const double y = u(0) - t - d_;
-    ev.residual = VecX::Constant(1, y * y * y + y);
-    ev.force_scale = 1.0;
-    if (request.tangent) {
-      tangent_.resize(1, 1);
-      tangent_.insert(0, 0) = 3 * y * y + 1;
-      ev.tangent = &tangent_;
-    }
-    if (request.load_target) ev.load_change = VecX::Constant(1, -(*request.load_target - t));
-    return ev;
+    return cubic_evaluation(u(0) - t - d_, t, request, tangent_);
   }
   void commit(const VecX&, double) override {}
 
@@ -1274,17 +1279,7 @@ public:
     secant.push_back(predicted != nullptr);
   }
   Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
-    Evaluation ev;
-    const double y = u(0) - t - d_;
-    ev.residual = VecX::Constant(1, y * y * y + y);
-    ev.force_scale = 1.0;
-    if (request.tangent) {
-      tangent_.resize(1, 1);
-      tangent_.insert(0, 0) = 3 * y * y + 1;
-      ev.tangent = &tangent_;
-    }
-    if (request.load_target) ev.load_change = VecX::Constant(1, -(*request.load_target - t));
-    return ev;
+    return cubic_evaluation(u(0) - t - d_, t, request, tangent_);
   }
   void commit(const VecX&, double) override {
     if (++committed_ == at_) d_ = 1e6;
