@@ -22,6 +22,7 @@ add_subdirectory(cli)
 file(GLOB example_cases CONFIGURE_DEPENDS ${PROJECT_SOURCE_DIR}/examples/*.yaml)
 # The compression example runs to 0.5% here (its whole 90% is a long run).
 set(example_compression_args --set compression.strain=0.005 --set compression.increments=20)
+set(example_compression_si_args ${example_compression_args})
 foreach(example ${example_cases})
   get_filename_component(example_name ${example} NAME_WE)
   add_test(NAME example_${example_name}
