@@ -4,9 +4,9 @@
 # per length of penetration, scales as E times a length: 1.5 times 1e2. The stabilization
 # (in E I / H0^4) and the contact lengths (in radii) need no change. The run is the paper's
 # sample's, its stress in pascals (1e5 times the paper's units' stress), its force in newtons
-# (1e-1 times); the first 40 increments' stress / E agree to 1e-9, and the paths then part as
+# (1e-1 times); the first 37 increments' stress / E agree to 3e-9, and the paths then part as
 # any two runs with other round-off do (docs/performance.md, "Session 30"). To 50% strain it
-# took 46.9 s against 37.3 s in the paper's units (one thread, another run beside it); before
+# took 46.9 s against 37.3 s in the paper's units (one thread each, other runs beside them); before
 # session 30 the LU's pivoting made it 279 s.
 #
 # Run:   entangle run examples/compression_si.yaml -o out/compression_si
