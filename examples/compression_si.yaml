@@ -4,10 +4,11 @@
 # per length of penetration, scales as E times a length: 1.5 times 1e2. The stabilization
 # (in E I / H0^4) and the contact lengths (in radii) need no change. The run is the paper's
 # sample's, its stress in pascals (1e5 times the paper's units' stress), its force in newtons
-# (1e-1 times); the first 37 increments' stress / E agree to 3e-9, and the paths then part as
-# any two runs with other round-off do (docs/performance.md, "Session 30"). To 50% strain it
-# took 46.9 s against 37.3 s in the paper's units (one thread each, other runs beside them); before
-# session 30 the LU's pivoting made it 279 s.
+# (1e-1 times). Both compressed to 50% (`--set compression.strain=0.5`): the first 37
+# increments' stress / E agree to 3e-9, then the paths part as any two runs with other
+# round-off do (docs/performance.md, "Session 30"); 46.9 s against 37.3 s in the paper's units
+# (one thread each, other runs beside them); before session 30 the LU's pivoting made the SI
+# run 279 s.
 #
 # Run:   entangle run examples/compression_si.yaml -o out/compression_si
 material: {young_modulus: 1.0e9, poisson_ratio: 0.3}
