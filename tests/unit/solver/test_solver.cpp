@@ -1249,23 +1249,32 @@ Evaluation cubic_evaluation(double y, double t, const EvaluationRequest& request
   return ev;
 }
 
-/// r = (u - t - d)^3 + (u - t - d) with d jumping by 2 * 10^6 at every increment's start
-/// (d = 10^6, then -10^6, ...): from 10^6 away Newton comes back by a third per iteration, then
-/// converges; about 40 iterations whatever the step (as a sample whose elements built again
-/// find fibres overlapping).
-class FarJumpProblem final : public IncrementalProblem {
+/// r = f(u - t - d) with d alternating in sign at every increment's start (its equilibrium
+/// moves by 2 d whatever the step, as the contact elements built again move a sample's); f is
+/// atan_evaluation or cubic_evaluation.
+class AlternatingJumpProblem final : public IncrementalProblem {
 public:
+  using Residual = Evaluation (*)(double, double, const EvaluationRequest&, SparseMatrix&);
+  AlternatingJumpProblem(double d, Residual f) : d_(d), f_(f) {}
   int size() const override { return 1; }
   void begin_increment(const VecX&, double, const VecX*, double) override { d_ = -d_; }
   Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
-    return cubic_evaluation(u(0) - t - d_, t, request, tangent_);
+    return f_(u(0) - t - d_, t, request, tangent_);
   }
   void commit(const VecX&, double) override {}
 
 private:
-  double d_ = 1e6;
+  double d_;
+  Residual f_;
   SparseMatrix tangent_;
 };
+
+/// y^3 + y with d = 10^6: from 10^6 away Newton comes back by a third per iteration, then
+/// converges; about 40 iterations whatever the step (as a sample whose elements built again
+/// find fibres overlapping).
+AlternatingJumpProblem far_jump_problem() {
+  return AlternatingJumpProblem(1e6, cubic_evaluation);
+}
 
 /// r = (u - t - d)^3 + (u - t - d), d jumping by 10^6 after the `at`-th committed increment
 /// (about 40 iterations for the next one whatever its step); records for each attempt at an
@@ -1337,7 +1346,7 @@ TEST(IncrementalSolver, NoSecantThroughALastResort) {
 // path reaches its end. Without them (0) it stops at the first increment.
 TEST(IncrementalSolver, LastResortIterationsPassWhereNoStepConverges) {
   for (const int last : {0, 100}) {
-    FarJumpProblem problem;
+    AlternatingJumpProblem problem = far_jump_problem();
     auto linear = make_direct_solver();
     VecX u = VecX::Zero(1);
     SolverSettings s;
@@ -1445,24 +1454,12 @@ TEST(IncrementalSolver, StepRecoveryIsTriedOncePerCutBack) {
   EXPECT_EQ(steps[1].size(), 13u);
 }
 
-/// r = atan(u - t - d): its equilibrium moves by 2 d at every increment's start, whatever the
-/// step (as the contact elements built again move a sample's); from 2 or more away, Newton on
-/// atan overshoots and diverges, at any step.
-class JumpingProblem final : public IncrementalProblem {
-public:
-  int size() const override { return 1; }
-  void begin_increment(const VecX&, double, const VecX*, double) override { d_ = -d_; }
-  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
-    return atan_evaluation(u(0) - t - d_, t, request, tangent_);
-  }
-  void commit(const VecX&, double) override {}
+/// atan with d = 1.5: from 2 or more away, Newton on atan overshoots and diverges, at any step.
+AlternatingJumpProblem jumping_problem() {
+  return AlternatingJumpProblem(1.5, atan_evaluation);
+}
 
-private:
-  double d_ = 1.5;
-  SparseMatrix tangent_;
-};
-
-/// Settings for JumpingProblem: 4 initial increments, the given min_step.
+/// Settings for jumping_problem(): 4 initial increments, the given min_step.
 SolverSettings jumping_settings(double min_step) {
   SolverSettings s;
   s.increments = 4;
@@ -1474,7 +1471,7 @@ SolverSettings jumping_settings(double min_step) {
 // with the line search, which converges; without it the run stops there.
 TEST(IncrementalSolver, LineSearchIsTheLastResortBeforeMinStep) {
   for (const bool rescue : {false, true}) {
-    JumpingProblem problem;
+    AlternatingJumpProblem problem = jumping_problem();
     auto linear = make_direct_solver();
     VecX u = VecX::Zero(1);
     SolverSettings s = jumping_settings(0.05);
@@ -1504,7 +1501,7 @@ TEST(IncrementalSolver, LineSearchIsTheLastResortBeforeMinStep) {
 TEST(IncrementalSolver, KeptLineSearchStaysOnForTheRestOfThePath) {
   std::size_t rescued_at = 0; // increments up to the rescue, with keep
   for (const bool keep : {true, false}) {
-    JumpingProblem problem;
+    AlternatingJumpProblem problem = jumping_problem();
     auto linear = make_direct_solver();
     SolverSettings s = jumping_settings(0.05);
     s.keep_line_search = keep;
@@ -1538,7 +1535,7 @@ TEST(IncrementalSolver, LineSearchStepBoundsTheCutBacks) {
   double shortest[2] = {1.0, 1.0};
   int cutbacks[2] = {0, 0};
   for (const int with : {0, 1}) {
-    JumpingProblem problem;
+    AlternatingJumpProblem problem = jumping_problem();
     auto linear = make_direct_solver();
     VecX u = VecX::Zero(1);
     SolverSettings s = jumping_settings(0.001);
