@@ -959,12 +959,14 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
 // the work done from the restored accumulators), and the restart gives the same rows.
 TEST_F(CliTest, RestartWithTheEnergyCheckContinuesBitForBit) {
   write("case.yaml", kRestartCase);
-  // (The residual tolerance of before session 29: on its path the check cuts back on both
-  // sides of increment 200, since session 30 from increment 119 to 263.)
-  const std::string options = " --threads 1 -q --set loading.line_search=true --set "
-                              "compression.max_energy_loss=1e-3 --set compression.strain=0.6 "
-                              "--set compression.increments=60 --set "
-                              "loading.residual_tolerance=1e-8";
+  // (The residual tolerance of before session 29, and the stiff contacts of before session 31:
+  // on its path the check cuts back on both sides of increment 200, since session 30 from
+  // increment 119 to 263.)
+  const std::string options =
+      " --threads 1 -q --set loading.line_search=true --set "
+      "compression.max_energy_loss=1e-3 --set compression.strain=0.6 "
+      "--set compression.increments=60 --set loading.residual_tolerance=1e-8 --set "
+      "contact.penalty=0 --set contact.regularization=0.01";
   ASSERT_EQ(run("run case.yaml -o straight" + options).exit_code, 0);
   const nlohmann::json straight =
       nlohmann::json::parse(read_file(path("straight") / "metadata.json"));

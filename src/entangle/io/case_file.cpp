@@ -2,9 +2,11 @@
 
 #include <fmt/format.h>
 
+#include <algorithm>
 #include <array>
 #include <cmath>
 #include <filesystem>
+#include <limits>
 #include <map>
 #include <set>
 
@@ -245,7 +247,10 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
   return b;
 }
 
-void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
+/// `compression_penalty` > 0: a compression test's defaults (kCompressionPenalty,
+/// kCompressionRegularization), where the block does not give them.
+void parse_contact(const CheckedNode& node, contact::ContactParameters& c,
+                   double compression_penalty) {
   node.expect_keys({"enabled", "friction", "max_penetration", "penalty", "regularization",
                     "reversible_slip", "adapt_penalty", "follow_slip", "max_slide",
                     "predict_elements", "proximity", "point_spacing", "min_points",
@@ -254,6 +259,10 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c) {
   c.enabled = node.get_bool("enabled", true);
   c.friction = node.get_double("friction", c.friction, Range::non_negative());
   c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
+  if (compression_penalty > 0.0) {
+    c.penalty = compression_penalty;
+    c.regularization = std::min(kCompressionRegularization, 0.8 * c.max_penetration);
+  }
   c.penalty = node.get_double("penalty", c.penalty, Range::non_negative());
   c.regularization = node.get_double("regularization", c.regularization, Range::positive());
   c.reversible_slip = node.get_double("reversible_slip", c.reversible_slip, Range::positive());
@@ -415,7 +424,16 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
       spec.boundary.push_back(std::move(entry));
     }
   }
-  if (auto c = root.find("contact")) parse_contact(*c, spec.contact);
+  if (auto c = root.find("contact")) {
+    double compression_penalty = 0.0;
+    if (root.has("compression")) {
+      double r_min = std::numeric_limits<double>::infinity();
+      for (const auto& f : spec.fibres) r_min = std::min(r_min, f.radius);
+      if (std::isfinite(r_min))
+        compression_penalty = kCompressionPenalty * spec.material.young_modulus * r_min;
+    }
+    parse_contact(*c, spec.contact, compression_penalty);
+  }
   if (auto l = root.find("loading")) parse_loading(*l, spec.loading);
   if (auto c = root.find("compression")) {
     const auto l = root.find("loading");

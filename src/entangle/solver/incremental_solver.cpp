@@ -40,6 +40,7 @@ struct NewtonOutcome {
   double residual = 0.0;
   std::string why;
   bool out_of_iterations = false; ///< it used up max_iterations, neither stalled nor failed
+  bool stalled = false;           ///< it gave up on SolverSettings::stall_iterations
 };
 
 bool finite(const VecX& v) {
@@ -143,6 +144,7 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
       out.why = fmt::format("stalled: no residual of the last {0} iterations below {1} times the "
                             "smallest of the {0} before (residual {2:.3e})",
                             settings.stall_iterations, kStallRatio, norm);
+      out.stalled = true;
       return out;
     }
     if (!linear.factorize(*ev.tangent, ev.symmetric))
@@ -234,6 +236,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     if (last_resort) {
       longer = searching ? with_line_search : settings;
       longer.max_iterations = settings.last_resort_iterations;
+      longer.stall_iterations = 0; // it may wander before it converges
     }
     const SolverSettings& now = last_resort ? longer : searching ? with_line_search : settings;
     step_unclamped = step;
@@ -301,7 +304,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       }
       continue;
     }
-    if (!outcome.converged && !last_resort && outcome.out_of_iterations &&
+    if (!outcome.converged && !last_resort && (outcome.out_of_iterations || outcome.stalled) &&
         settings.last_resort_iterations > settings.max_iterations &&
         0.5 * step < settings.min_step) {
       spdlog::info("load factor {:.6g}: the step {:.3g} again with {} iterations ({})", t, step,

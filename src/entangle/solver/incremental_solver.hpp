@@ -107,12 +107,13 @@ struct SolverSettings {
   /// (false: for that increment only). Where the contacts first make Newton cycle whatever the
   /// step, a denser contact state follows that does the same at every increment.
   bool keep_line_search = true;
-  /// A Newton solve that used up max_iterations, where a cut-back would go below min_step, is
-  /// tried once more at the same step with this many iterations (0, or not above
-  /// max_iterations: never). Where the elements built again at an increment's start find the
-  /// fibres overlapping, the first residual is the same at any step, and Newton may need more
-  /// iterations than max_iterations to push them apart, its residual still falling: the
-  /// cut-backs down to min_step cannot help, a longer solve can.
+  /// A Newton solve that used up max_iterations or stalled (stall_iterations), where a cut-back
+  /// would go below min_step, is tried once more at the same step with this many iterations
+  /// and no stall rule (0, or not above max_iterations: never). Where the elements built again
+  /// at an increment's start find the fibres overlapping, the first residual is the same at
+  /// any step, and Newton may need more iterations than max_iterations to push them apart, its
+  /// residual still falling, or may wander for a dozen iterations at one level before it
+  /// falls: the cut-backs down to min_step cannot help, a longer solve can.
   int last_resort_iterations = 100;
   int easy_iterations =
       4; ///< increments whose first solve converges within this many iterations are easy

@@ -156,6 +156,33 @@ TEST(SampleCase, CompressionConvergesAtItsOwnResidualToleranceByDefault) {
   EXPECT_EQ(parse_text(emitter.c_str()).loading.residual_tolerance, 1e-9);
 }
 
+// contact.penalty and contact.regularization (kCompressionPenalty, kCompressionRegularization):
+// a compression test's contacts start soft, 0.01 E r_min, with a quadratic branch of 0.04 radii
+// (0.8 max_penetration where that is less); elsewhere the penalty stays automatic (0: E r_min)
+// and the branch 0.01; what a case gives is kept, and the resolved case holds the numbers.
+TEST(SampleCase, CompressionContactsStartSoftByDefault) {
+  const std::string base = "material: {young_modulus: 2.0e4}\n"
+                           "sample: {box: [0.5, 0.5, 0.5], radius: 0.02, seed: 3}\n";
+  const std::string compressed = base + "compression: {strain: 0.3}\n";
+  const CaseSpec soft = parse_text(compressed + "contact: {friction: 0.1}\n");
+  EXPECT_DOUBLE_EQ(soft.contact.penalty, kCompressionPenalty * 2.0e4 * 0.02);
+  EXPECT_EQ(soft.contact.regularization, kCompressionRegularization);
+  EXPECT_DOUBLE_EQ(
+      parse_text(compressed + "contact: {max_penetration: 0.03}\n").contact.regularization,
+      0.8 * 0.03);
+  const CaseSpec given = parse_text(compressed + "contact: {penalty: 0, regularization: 0.02}\n");
+  EXPECT_EQ(given.contact.penalty, 0.0);
+  EXPECT_EQ(given.contact.regularization, 0.02);
+  const CaseSpec elsewhere = parse_text(base + "contact: {friction: 0.1}\n");
+  EXPECT_EQ(elsewhere.contact.penalty, 0.0);
+  EXPECT_EQ(elsewhere.contact.regularization, contact::ContactParameters{}.regularization);
+  YAML::Emitter emitter;
+  emitter << to_yaml(soft);
+  const CaseSpec again = parse_text(emitter.c_str());
+  EXPECT_EQ(again.contact.penalty, soft.contact.penalty);
+  EXPECT_EQ(again.contact.regularization, soft.contact.regularization);
+}
+
 // compression.max_energy_loss: 1e-2 by default, 0 by default without a stabilization (no
 // viscous term for shorter steps to give the energy to), what a case gives kept either way.
 TEST(SampleCase, EnergyCheckOnByDefaultWhereThereIsAViscousTerm) {

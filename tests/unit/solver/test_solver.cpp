@@ -1375,6 +1375,70 @@ TEST(IncrementalSolver, LastResortIterationsPassWhereNoStepConverges) {
   }
 }
 
+/// A residual that stays at 1 for its first `plateau` evaluations of each attempt at an
+/// increment, whatever u, then vanishes: a solve that wanders at one level (the stall rule gives
+/// it up) before it converges.
+class PlateauProblem final : public IncrementalProblem {
+public:
+  explicit PlateauProblem(int plateau) : plateau_(plateau) {}
+  int size() const override { return 1; }
+  void begin_increment(const VecX&, double, const VecX*, double) override { evaluations_ = 0; }
+  Evaluation evaluate(const VecX&, double, const EvaluationRequest& request) override {
+    Evaluation ev;
+    ev.residual = VecX::Constant(1, ++evaluations_ <= plateau_ ? 1.0 : 0.0);
+    ev.force_scale = 1.0;
+    if (request.tangent) {
+      tangent_.resize(1, 1);
+      tangent_.insert(0, 0) = 1.0;
+      ev.tangent = &tangent_;
+    }
+    if (request.load_target) ev.load_change = VecX::Zero(1);
+    return ev;
+  }
+  void commit(const VecX&, double) override {}
+
+private:
+  int plateau_;
+  int evaluations_ = 0;
+  SparseMatrix tangent_;
+};
+
+// A solve that the stall rule gives up where a cut-back would go below min_step is tried once
+// more with last_resort_iterations, without the stall rule: the path passes the plateau of 30
+// evaluations that every attempt meets (stalled at the ninth iteration, max_iterations 25).
+// Without them (0) it stops at the first increment.
+TEST(IncrementalSolver, LastResortIterationsPassWhereSolvesStall) {
+  for (const int last : {0, 100}) {
+    PlateauProblem problem(30);
+    auto linear = make_direct_solver();
+    VecX u = VecX::Zero(1);
+    SolverSettings s;
+    s.increments = 2;
+    s.min_step = 0.2;
+    s.max_iterations = 25;
+    s.stall_iterations = 4;
+    s.line_search_on_failure = false;
+    s.last_resort_iterations = last;
+    s.energy_tolerance = 0.0;
+    double last_t = 0.0;
+    int most = 0;
+    auto solve = [&] {
+      solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+        last_t = r.load_factor;
+        most = std::max(most, r.iterations);
+      });
+    };
+    if (last == 0) {
+      EXPECT_THROW(solve(), SolverError);
+      EXPECT_EQ(last_t, 0.0);
+      continue;
+    }
+    solve();
+    EXPECT_EQ(last_t, 1.0);
+    EXPECT_GT(most, s.max_iterations);
+  }
+}
+
 /// Settings where the step changes only by cut-backs and SolverSettings::step_recovery: no
 /// increment is easy, no window steady.
 SolverSettings recovery_settings(int recovery) {
