@@ -110,12 +110,12 @@ inline constexpr double kCompressionResidualTolerance = 1e-6;
 /// The starting penalty of a compression test whose `contact` block does not give one, in units
 /// of E r_min: 0.01, the paper's study's value (1.5 for E = 1e4, r = 0.015), where the default
 /// elsewhere is E r_min. The adaptive penalty stiffens the zones that press deeper than
-/// `max_penetration` from there. With E r_min the contacts of a compression are a hundred
-/// times stiffer than the fibres' bending between them, and Newton crawls: a compression along x
-/// of a 4% sample took 1 849 increments and 400 s to 80%, its work balance 0.969, against 103
-/// increments, 38 s and 1.0015 with this (and kCompressionRegularization, the stabilization's
-/// 0.1); a frictionless 5% sample was at 14.6% strain after 714 increments and 138 s, against
-/// 14.4% after 32 increments and 8 s (docs/performance.md, "Session 31").
+/// `max_penetration` from there. With E r_min the contacts of a compression are far stiffer
+/// than the fibres' bending between them, and Newton crawls: a compression along x of a 4%
+/// sample took 1 849 increments and 400 s to 80%, its work balance 0.969, against 447
+/// increments, 85 s and 1.0004 with this (and kCompressionRegularization); a frictionless 5%
+/// sample was at 14.6% strain after 714 increments and 138 s, against 101 increments and 48 s
+/// (docs/performance.md, "Session 31").
 inline constexpr double kCompressionPenalty = 0.01;
 
 /// The regularization of a compression test whose `contact` block does not give it, in radii:
