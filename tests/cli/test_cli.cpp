@@ -1012,6 +1012,38 @@ TEST_F(CliTest, RestartWithFreeLateralSidesContinuesBitForBit) {
   EXPECT_NE(last[8], "0.5");
 }
 
+/// How many lines of `text` hold `needle`.
+int count_lines_with(const std::string& text, const std::string& needle) {
+  int n = 0;
+  for (const auto& line : lines_of(text))
+    if (line.find(needle) != std::string::npos) ++n;
+  return n;
+}
+
+// loading.rebuild_near (1e-2 by default in a compression test): contact elements the fibres
+// slid past are built again within the solve, so that fewer increments are solved again after
+// converging with the old ones; at 0 none is (measured: 18 built in the solve, 21 kept there by
+// the energy rule, 21 solves again after sliding against 46; 554 Newton iterations against 653).
+TEST_F(CliTest, RebuildInSolveReplacesSolvesAgainAfterSliding) {
+  write("case.yaml", kRestartCase);
+  const std::string options = " --threads 1 -v --set compression.strain=0.5";
+  const Result never = run("run case.yaml -o never --set loading.rebuild_near=0" + options);
+  ASSERT_EQ(never.exit_code, 0) << never.err;
+  const Result near = run("run case.yaml -o near" + options);
+  ASSERT_EQ(near.exit_code, 0) << near.err;
+  const std::string in_solve = "contact elements built again in the solve";
+  const std::string again = "redo: contact elements built again, fibres slid";
+  const std::string logs_never = never.out + never.err, logs_near = near.out + near.err;
+  EXPECT_EQ(count_lines_with(logs_never, in_solve), 0);
+  EXPECT_GT(count_lines_with(logs_near, in_solve), 0);
+  // Where elements built at an iterate would add more than 1e-3 of the work done, they wait
+  // for the converged state.
+  EXPECT_GT(count_lines_with(logs_near, "contact elements kept in the solve"), 0);
+  EXPECT_LT(count_lines_with(logs_near, again), count_lines_with(logs_never, again));
+  EXPECT_NE(read_file(path("near") / "case.resolved.yaml").find("rebuild_near: 0.01"),
+            std::string::npos);
+}
+
 TEST_F(CliTest, RestartRaisesTheStrain) {
   write("case.yaml", kRestartCase);
   const Result first = run("run case.yaml -o out --threads 1 --set compression.strain=0.05");

@@ -141,13 +141,13 @@ public:
   /// the committed ones. Throws std::invalid_argument when an element names a zone that is
   /// not there.
   void restore(const ContactSetState& state);
+  /// How far element k's particles slid apart tangentially since it was built (radii), 0 out
+  /// of contact.
+  double slide(std::size_t k, const ContactOutput& output) const;
 
 private:
   /// The zones and normals of the set, to orient a new detection like them.
   std::vector<PreviousZone> previous_zones() const;
-  /// How far element k's particles slid apart tangentially since it was built (radii), 0 out
-  /// of contact.
-  double slide(std::size_t k, const ContactOutput& output) const;
   ContactParameters parameters_;
   double default_penalty_;
   std::vector<ActiveContact> contacts_;

@@ -311,7 +311,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
                     "step_recovery",
                     "linear_solver",
                     "lu",
-                    "linear_forcing"});
+                    "linear_forcing",
+                    "rebuild_near"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
   s.min_step = node.get_double("min_step", s.min_step, Range::open(0.0, 1.0));
   s.max_iterations =
@@ -346,6 +347,7 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
                                     {"auto", "symmetric_part", "direct", "reuse", "iterative"});
   s.lu = node.get_choice("lu", s.lu, {"umfpack", "mumps"});
   s.linear_forcing = node.get_double("linear_forcing", s.linear_forcing, Range::closed(0.0, 0.5));
+  s.rebuild_near = node.get_double("rebuild_near", s.rebuild_near, Range::closed(0.0, 1e3));
 }
 
 void parse_compression(const CheckedNode& node, CaseSpec& spec, bool loading_has_increments) {
@@ -444,6 +446,7 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
     if (!(l && l->has("line_search"))) spec.loading.line_search = kCompressionLineSearch;
     if (!(l && l->has("residual_tolerance")))
       spec.loading.residual_tolerance = kCompressionResidualTolerance;
+    if (!(l && l->has("rebuild_near"))) spec.loading.rebuild_near = kCompressionRebuildNear;
   }
   if (spec.sample) {
     // Ends paired across the box are tied to their partners: no boundary entry may hold them.
@@ -589,6 +592,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["linear_solver"] = s.linear_solver;
   root["loading"]["lu"] = s.lu;
   root["loading"]["linear_forcing"] = number(s.linear_forcing);
+  root["loading"]["rebuild_near"] = number(s.rebuild_near);
   root["output"]["directory"] = spec.output.directory;
   root["output"]["every"] = spec.output.every;
   root["checkpoint"]["every"] = spec.checkpoint.every;

@@ -124,6 +124,17 @@ inline constexpr double kCompressionPenalty = 0.01;
 /// keeps the soft penalty's contact forces smooth as contacts open and close.
 inline constexpr double kCompressionRegularization = 0.04;
 
+/// `loading.rebuild_near` of a compression test that does not give it: within a solve, once
+/// the residual is below 1e-2 times the force scale, contact elements the fibres have slid
+/// past by more than `contact.follow_slip` are built again there and the solve goes on with
+/// them, rather than after it has converged with the old ones (a second solve from the
+/// converged state: half of the paper's sample's Newton iterations were those solves). The
+/// paper's sample to 90% in 74.1 s against 103.3 s, 4 675 Newton iterations against 6 394,
+/// its work balance 0.9941 against 0.9990; at 1e-1 a sample of the study gained 11.5% of its
+/// work from elements built where the iterates overlapped (docs/performance.md, "Session 31").
+/// Elsewhere the default stays 0 (the capstan validations of the sliding elements).
+inline constexpr double kCompressionRebuildNear = 1e-2;
+
 /// A whole case, resolved (every default filled in).
 struct CaseSpec {
   std::string file;

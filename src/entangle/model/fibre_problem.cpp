@@ -176,6 +176,7 @@ void FibreProblem::begin_increment(const VecX& u, double t, const VecX* predicte
   redetections_ = 0;
   follows_ = 0;
   last_slide_ = 0.0;
+  in_solve_refused_ = false;
   increment_rebuild_energy_ = 0.0;
   if (!contact_) return;
   {
@@ -336,6 +337,42 @@ VecX FibreProblem::rebalanced_start(const VecX& u) const {
   return lateral_response_.size() == u.size() ? VecX(u + lateral_response_) : u;
 }
 
+bool FibreProblem::rebuild_in_solve(const VecX& u, double t) {
+  if (!contact_) return false;
+  const double follow_slip = contact_->parameters().follow_slip;
+  const double slide = evaluated_slide_;
+  if (!(follow_slip > 0.0 && slide > follow_slip)) return false;
+  if (in_solve_refused_ || (follows_ > 0 && !(slide < kFollowContraction * last_slide_)))
+    return false;
+  const VecX x = full_state(u, t);
+  const double before = contact_energy(x, t);
+  contact::ContactSet kept = *contact_;
+  {
+    const ScopedTimer timer(timings_.detection);
+    contact_->build(model_, x, box(t));
+  }
+  const double added = contact_energy(x, t) - before;
+  if (added > kInSolveRebuildShare * work_done_) {
+    // An iterate is no converged state: where the fibres overlap there, elements built on it
+    // would hold energy that the solve does not give back. Those wait for the converged state
+    // (adapt), as without this.
+    *contact_ = std::move(kept);
+    in_solve_refused_ = true;
+    spdlog::debug("    contact elements kept in the solve: built again they would add {:.3e} "
+                  "(the work done {:.3e})",
+                  added, work_done_);
+    return false;
+  }
+  build_assembler();
+  ++follows_;
+  last_slide_ = slide;
+  increment_rebuild_energy_ += added;
+  spdlog::debug("    contact elements built again in the solve: fibres slid {:.3g} radius past "
+                "one of them",
+                slide);
+  return true;
+}
+
 bool FibreProblem::keep_unadapted(const VecX& u, double t) {
   if (!lateral_free()) return true;
   Vec3 force;
@@ -488,6 +525,7 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
       const contact::ContactOutput out = contact::contact_element(in, tangent || dx);
       for (int m = 0; m < 36; ++m) f_int(dofs[static_cast<std::size_t>(m)]) += out.force(m);
       pass.contact_energy += out.energy;
+      pass.largest_slide = std::max(pass.largest_slide, contact_->slide(k, out));
       // Fibre j is met as its image x_j + offset_j: d energy / d L_k = image_k sum f_j,k.
       const Vec3 image = contact_->image(static_cast<int>(k));
       for (int node = 0; node < 2; ++node) {
@@ -596,6 +634,7 @@ solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,
     pass.coupled = &ev.load_change;
   }
   assemble(x, t, f_int, pass);
+  evaluated_slide_ = pass.largest_slide;
   ev.symmetric = pass.symmetric;
   ev.residual = VecX::Zero(size());
   const std::vector<int>& free_index = boundary_.free_index();

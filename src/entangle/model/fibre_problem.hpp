@@ -102,6 +102,9 @@ public:
   /// increment is solved again (rebalance); after kMaxLateralUpdates steps in one increment the
   /// increment is rejected (cut back).
   Verdict adapt(const VecX& u, double t) override;
+  /// The elements built again at (u, t) where the last evaluation (there) found the fibres slid
+  /// past them by more than `contact.follow_slip`, by the rule adapt() follows after a solve.
+  bool rebuild_in_solve(const VecX& u, double t) override;
   bool keep_unadapted(const VecX& u, double t) override;
   /// After a lateral step: u moved by its linearized response to the step.
   VecX rebalanced_start(const VecX& u) const override;
@@ -230,6 +233,7 @@ private:
     bool symmetric = true;
     Vec3 box_force = Vec3::Zero();
     Vec3 virial_sum = Vec3::Zero();
+    double largest_slide = 0.0; ///< ContactSet::slide, the largest over the elements
   };
   void assemble(const VecX& x, double t, VecX& f_int, Pass& pass);
   /// Contact element k's input at the full state x (box lengths l_now, l_start at the
@@ -265,6 +269,11 @@ private:
   double residual_floor_ = 0.0;
   double viscosity_ = 0.0;
   std::string rejection_;
+  double evaluated_slide_ = 0.0;  ///< Pass::largest_slide of the last evaluate()
+  bool in_solve_refused_ = false; ///< rebuild_in_solve refused once in this increment
+  /// rebuild_in_solve keeps the elements where those built again at the iterate would hold
+  /// more energy than this share of the work done.
+  static constexpr double kInSolveRebuildShare = 1e-3;
   int redetections_ = 0;              ///< in this increment
   int follows_ = 0;                   ///< rebuilds after sliding in this increment
   double last_slide_ = 0.0;           ///< the slide (radii) that made the last one

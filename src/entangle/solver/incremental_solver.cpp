@@ -41,6 +41,9 @@ struct NewtonOutcome {
   std::string why;
   bool out_of_iterations = false; ///< it used up max_iterations, neither stalled nor failed
   bool stalled = false;           ///< it gave up on SolverSettings::stall_iterations
+  /// The iteration after which IncrementalProblem::rebuild_in_solve first changed the problem
+  /// (0: never).
+  int first_rebuild = 0;
 };
 
 bool finite(const VecX& v) {
@@ -138,6 +141,15 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     if (norm <= tolerance_of(ev)) {
       out.converged = true;
       return out;
+    }
+    if (settings.rebuild_near > 0.0 && norm <= settings.rebuild_near * ev.force_scale &&
+        problem.rebuild_in_solve(u, t_new)) {
+      // The problem changed at u: a fresh start of the solve's measures from there (the next
+      // iteration evaluates u again).
+      residuals.clear();
+      first_energy = 0.0;
+      if (out.first_rebuild == 0) out.first_rebuild = iteration;
+      continue;
     }
     residuals.push_back(norm);
     if (stalled(residuals, settings.stall_iterations)) {
@@ -259,7 +271,8 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
                                              now, linear_solver, method);
     // How hard the step was: the first solve's iterations (the repeats re-balance the same
     // load factor after the problem changed its parameters, whatever the step).
-    const int step_iterations = outcome.iterations;
+    const int step_iterations =
+        outcome.first_rebuild > 0 ? outcome.first_rebuild : outcome.iterations;
     // The problem may adapt its parameters to the converged state and ask for the same
     // load factor again (a few times at most).
     // After kMaxRedo rounds the last solution (with the problem's last parameters) is kept

@@ -46,6 +46,11 @@ public:
   /// parts may be built there, closer to where the increment will converge.
   virtual void begin_increment(const VecX& /*u*/, double /*t*/, const VecX* /*predicted*/,
                                double /*t_new*/) {}
+  /// Called during a solve after an evaluation at (u, t) whose residual is within
+  /// SolverSettings::rebuild_near of convergence (not converged): whether the problem changed
+  /// its parameters there (contact elements built again where the fibres slid past them); the
+  /// solve then goes on from u with them. False by default.
+  virtual bool rebuild_in_solve(const VecX& /*u*/, double /*t*/) { return false; }
   /// What the problem makes of a converged increment.
   enum class Verdict {
     accept, ///< commit it
@@ -92,6 +97,9 @@ struct SolverSettings {
   /// forcing term; it falls with the residual, so the last iterations stay quadratic); the
   /// predictor to linear_forcing. 0: to the solver's own tolerance.
   double linear_forcing = 0.0;
+  /// IncrementalProblem::rebuild_in_solve is asked after evaluations whose residual is below
+  /// this times the force scale (0: never).
+  double rebuild_near = 0.0;
   double energy_tolerance = 1e-16; ///< |du . r| <= tol * the increment's first |du . r|
   bool line_search = false;        ///< energy line search (off: see docs/theory.md)
   /// A Newton solve that does not converge where a cut-back would go below

@@ -156,6 +156,21 @@ TEST(SampleCase, CompressionConvergesAtItsOwnResidualToleranceByDefault) {
   EXPECT_EQ(parse_text(emitter.c_str()).loading.residual_tolerance, 1e-9);
 }
 
+// loading.rebuild_near (kCompressionRebuildNear): 1e-2 by default in a compression test only
+// (0 elsewhere); what a case gives is kept, and the resolved case runs with it again.
+TEST(SampleCase, CompressionRebuildsSlidElementsInTheSolveByDefault) {
+  const std::string base = "sample: {box: [0.5, 0.5, 0.5], seed: 3}\n";
+  const std::string compressed = base + "compression: {strain: 0.3}\n";
+  EXPECT_EQ(kCompressionRebuildNear, 1e-2);
+  EXPECT_EQ(parse_text(compressed).loading.rebuild_near, kCompressionRebuildNear);
+  EXPECT_EQ(parse_text(compressed + "loading: {rebuild_near: 0}\n").loading.rebuild_near, 0.0);
+  EXPECT_EQ(solver::SolverSettings{}.rebuild_near, 0.0);
+  EXPECT_EQ(parse_text(base).loading.rebuild_near, 0.0);
+  YAML::Emitter emitter;
+  emitter << to_yaml(parse_text(compressed + "loading: {rebuild_near: 0.5}\n"));
+  EXPECT_EQ(parse_text(emitter.c_str()).loading.rebuild_near, 0.5);
+}
+
 // contact.penalty and contact.regularization (kCompressionPenalty, kCompressionRegularization):
 // a compression test's contacts start soft, 0.01 E r_min, with a quadratic branch of 0.04 radii
 // (0.8 max_penetration where that is less); elsewhere the penalty stays automatic (0: E r_min)

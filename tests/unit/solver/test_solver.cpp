@@ -1439,6 +1439,73 @@ TEST(IncrementalSolver, LastResortIterationsPassWhereSolvesStall) {
   }
 }
 
+/// r = y^3 + y of y = u - t - d, where d moves by `shift` the first time a solve asks
+/// rebuild_in_solve in each increment (as contact elements built again where the fibres slid
+/// move the equilibrium); records the residual norms it was asked at.
+class RebuildInSolveProblem final : public IncrementalProblem {
+public:
+  explicit RebuildInSolveProblem(double shift) : shift_(shift) {}
+  int size() const override { return 1; }
+  /// Every increment's start moves d by 0.05 (elements built afresh): no predictor lands on
+  /// the equilibrium.
+  void begin_increment(const VecX&, double, const VecX*, double) override {
+    rebuilt_ = false;
+    d_ += 0.05;
+  }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    last_ = cubic_evaluation(u(0) - t - d_, t, request, tangent_);
+    return last_;
+  }
+  bool rebuild_in_solve(const VecX&, double) override {
+    asked_at.push_back(last_.residual.norm());
+    if (rebuilt_) return false;
+    rebuilt_ = true;
+    d_ += shift_;
+    ++rebuilds;
+    return true;
+  }
+  void commit(const VecX& u, double t) override { committed_offset = u(0) - t; }
+  std::vector<double> asked_at;
+  int rebuilds = 0;
+  double committed_offset = 0.0; ///< u - t of the last commit: d at equilibrium
+
+private:
+  double shift_;
+  double d_ = 0.3; // the start out of equilibrium: no solve converges at its first residual
+  bool rebuilt_ = false;
+  Evaluation last_;
+  SparseMatrix tangent_;
+};
+
+// IncrementalProblem::rebuild_in_solve is asked only after evaluations whose residual is below
+// SolverSettings::rebuild_near times the force scale (1 here), never at 0; the solve goes on
+// from where the problem changed, and the committed states are in equilibrium with the changed
+// problem (d grown by the shift at every increment, on top of the 0.05 of its start).
+TEST(IncrementalSolver, RebuildInSolveGoesOnWithTheChangedProblem) {
+  for (const double near : {0.0, 0.5}) {
+    RebuildInSolveProblem problem(0.01);
+    auto linear = make_direct_solver();
+    VecX u = VecX::Zero(1);
+    SolverSettings s;
+    s.increments = 4;
+    s.residual_tolerance = 1e-12;
+    s.energy_tolerance = 0.0;
+    s.rebuild_near = near;
+    int increments = 0;
+    solve_incrementally(problem, u, s, *linear, [&](const IncrementReport&) { ++increments; });
+    if (near == 0.0) {
+      EXPECT_TRUE(problem.asked_at.empty());
+      EXPECT_NEAR(problem.committed_offset, 0.3 + 0.05 * increments, 1e-10);
+      continue;
+    }
+    ASSERT_FALSE(problem.asked_at.empty());
+    for (const double r : problem.asked_at) EXPECT_LE(r, near);
+    EXPECT_EQ(problem.rebuilds, increments);
+    EXPECT_NEAR(problem.committed_offset, 0.3 + 0.06 * increments, 1e-10);
+    EXPECT_NEAR(u(0) - 1.0, 0.3 + 0.06 * increments, 1e-10);
+  }
+}
+
 /// Settings where the step changes only by cut-backs and SolverSettings::step_recovery: no
 /// increment is easy, no window steady.
 SolverSettings recovery_settings(int recovery) {
