@@ -39,6 +39,7 @@ loading:
   linear_solver: auto
   lu: mumps
   linear_forcing: 0
+  rebuild_near: 0.01
 output:
   directory: .
   every: 10
