@@ -1341,20 +1341,14 @@ TEST(IncrementalSolver, NoSecantThroughALastResort) {
   }
 }
 
-// Where every increment needs more than max_iterations whatever the step, the cut-backs reach
-// min_step and the step is tried once more with last_resort_iterations, which converge: the
-// path reaches its end. Without them (0) it stops at the first increment.
-TEST(IncrementalSolver, LastResortIterationsPassWhereNoStepConverges) {
+/// Solves `problem` with `s` from 0, with last_resort_iterations 0 and 100: without them the
+/// path stops at the first increment; with them it reaches its end, some increment taking more
+/// than max_iterations (and at most the 100).
+void expect_last_resort_passes(IncrementalProblem& problem, SolverSettings s) {
   for (const int last : {0, 100}) {
-    AlternatingJumpProblem problem = far_jump_problem();
     auto linear = make_direct_solver();
     VecX u = VecX::Zero(1);
-    SolverSettings s;
-    s.increments = 4;
-    s.min_step = 0.05;
-    s.max_iterations = 25;
     s.last_resort_iterations = last;
-    s.energy_tolerance = 0.0; // the residual alone decides (its first energy is huge)
     double last_t = 0.0;
     int most = 0;
     auto solve = [&] {
@@ -1373,6 +1367,19 @@ TEST(IncrementalSolver, LastResortIterationsPassWhereNoStepConverges) {
     EXPECT_GT(most, s.max_iterations);
     EXPECT_LE(most, last);
   }
+}
+
+// Where every increment needs more than max_iterations whatever the step, the cut-backs reach
+// min_step and the step is tried once more with last_resort_iterations, which converge: the
+// path reaches its end. Without them (0) it stops at the first increment.
+TEST(IncrementalSolver, LastResortIterationsPassWhereNoStepConverges) {
+  AlternatingJumpProblem problem = far_jump_problem();
+  SolverSettings s;
+  s.increments = 4;
+  s.min_step = 0.05;
+  s.max_iterations = 25;
+  s.energy_tolerance = 0.0; // the residual alone decides (its first energy is huge)
+  expect_last_resort_passes(problem, s);
 }
 
 /// A residual that stays at 1 for its first `plateau` evaluations of each attempt at an
@@ -1408,35 +1415,15 @@ private:
 // evaluations that every attempt meets (stalled at the ninth iteration, max_iterations 25).
 // Without them (0) it stops at the first increment.
 TEST(IncrementalSolver, LastResortIterationsPassWhereSolvesStall) {
-  for (const int last : {0, 100}) {
-    PlateauProblem problem(30);
-    auto linear = make_direct_solver();
-    VecX u = VecX::Zero(1);
-    SolverSettings s;
-    s.increments = 2;
-    s.min_step = 0.2;
-    s.max_iterations = 25;
-    s.stall_iterations = 4;
-    s.line_search_on_failure = false;
-    s.last_resort_iterations = last;
-    s.energy_tolerance = 0.0;
-    double last_t = 0.0;
-    int most = 0;
-    auto solve = [&] {
-      solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
-        last_t = r.load_factor;
-        most = std::max(most, r.iterations);
-      });
-    };
-    if (last == 0) {
-      EXPECT_THROW(solve(), SolverError);
-      EXPECT_EQ(last_t, 0.0);
-      continue;
-    }
-    solve();
-    EXPECT_EQ(last_t, 1.0);
-    EXPECT_GT(most, s.max_iterations);
-  }
+  PlateauProblem problem(30);
+  SolverSettings s;
+  s.increments = 2;
+  s.min_step = 0.2;
+  s.max_iterations = 25;
+  s.stall_iterations = 4;
+  s.line_search_on_failure = false;
+  s.energy_tolerance = 0.0;
+  expect_last_resort_passes(problem, s);
 }
 
 /// r = y^3 + y of y = u - t - d, where d moves by `shift` the first time a solve asks
