@@ -128,10 +128,12 @@ inline constexpr double kCompressionRegularization = 0.04;
 /// the residual is below 1e-2 times the force scale, contact elements the fibres have slid
 /// past by more than `contact.follow_slip` are built again there and the solve goes on with
 /// them, rather than after it has converged with the old ones (a second solve from the
-/// converged state: half of the paper's sample's Newton iterations were those solves). The
-/// paper's sample to 90% in 74.1 s against 103.3 s, 4 675 Newton iterations against 6 394,
-/// its work balance 0.9941 against 0.9990; at 1e-1 a sample of the study gained 11.5% of its
-/// work from elements built where the iterates overlapped (docs/performance.md, "Session 31").
+/// converged state: half of the paper's sample's Newton iterations were those solves), unless
+/// they would add more than 1e-3 of the work done there. The paper's sample to 90% in 4 871
+/// Newton iterations against 6 394 (78.5 s beside another run, against 103.3 s alone), its
+/// work balance 0.9937 against 0.9990; the study in 7 min 10 s against 8 min 51 s. At 1e-1,
+/// without the energy rule, a sample of the study gained 11.5% of its work from elements built
+/// where the iterates overlapped (docs/performance.md, "Session 31").
 /// Elsewhere the default stays 0 (the capstan validations of the sliding elements).
 inline constexpr double kCompressionRebuildNear = 1e-2;
 
