@@ -36,6 +36,11 @@ void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
   build(model, state, box);
 }
 
+void ContactSet::keep_committed() {
+  zones_ = committed_zones_;
+  contacts_ = committed_contacts_;
+}
+
 std::vector<PreviousZone> ContactSet::previous_zones() const {
   std::vector<PreviousZone> previous;
   for (const auto& z : zones_) previous.push_back({z.zone, {}});

@@ -75,6 +75,9 @@ public:
 
   /// Detection from the converged state: new zones and elements; penalties, normals and
   /// friction histories inherited from the matching zones and elements of the last increment.
+  /// Back to the elements and zones of the last committed increment, as they were (no
+  /// detection).
+  void keep_committed();
   void rebuild(const model::FibreModel& model, const VecX& state,
                const std::optional<geometry::PeriodicBox>& box);
   const std::vector<ActiveContact>& contacts() const { return contacts_; }

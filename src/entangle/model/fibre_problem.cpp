@@ -181,7 +181,9 @@ void FibreProblem::begin_increment(const VecX& u, double t, const VecX* predicte
   if (!contact_) return;
   {
     const ScopedTimer timer(timings_.detection);
-    if (predicted && contact_->parameters().predict_elements)
+    if (holding_)
+      contact_->keep_committed();
+    else if (predicted && contact_->parameters().predict_elements)
       contact_->rebuild(model_, full_state(*predicted, t_new), box(t_new));
     else
       contact_->rebuild(model_, increment_start_, box(t));
@@ -208,9 +210,10 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   // elements slides as far again (fibres rolling over one another through an instability),
   // a rebuild costs a solve and leaves the elements no closer to the fibres.
   const double slide = contact_->largest_slide(outputs);
-  const double follow_slip = contact_->parameters().follow_slip;
+  // Held (hold_parameters): the elements stay as they converged, whatever the fibres did.
+  const double follow_slip = holding_ ? 0.0 : contact_->parameters().follow_slip;
   const double max_slide = contact_->parameters().max_slide;
-  if (max_slide > 0.0 && slide > max_slide && t - t_start_ > slide_check_min_step_) {
+  if (!holding_ && max_slide > 0.0 && slide > max_slide && t - t_start_ > slide_check_min_step_) {
     rejection_ = fmt::format("fibres slid {:.3g} radius past their contact elements (more than "
                              "contact.max_slide = {:.3g})",
                              slide, max_slide);
@@ -252,6 +255,11 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   {
     const ScopedTimer timer(timings_.detection);
     missed = contact_->missed_contact(model_, x, box(t), seen);
+  }
+  if (missed && holding_) {
+    // Held elements are not built again: the step fails, as any that lets fibres overlap.
+    rejection_ = missed->description;
+    return Verdict::reject;
   }
   if (missed) {
     // Contact elements built again where the fibres are now, and the increment solved again;
@@ -338,7 +346,7 @@ VecX FibreProblem::rebalanced_start(const VecX& u) const {
 }
 
 bool FibreProblem::rebuild_in_solve(const VecX& u, double t) {
-  if (!contact_) return false;
+  if (!contact_ || holding_) return false;
   const double follow_slip = contact_->parameters().follow_slip;
   const double slide = evaluated_slide_;
   if (!(follow_slip > 0.0 && slide > follow_slip)) return false;
@@ -370,6 +378,12 @@ bool FibreProblem::rebuild_in_solve(const VecX& u, double t) {
   spdlog::debug("    contact elements built again in the solve: fibres slid {:.3g} radius past "
                 "one of them",
                 slide);
+  return true;
+}
+
+bool FibreProblem::hold_parameters() {
+  if (!contact_) return false;
+  holding_ = true;
   return true;
 }
 
@@ -656,6 +670,7 @@ solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,
 }
 
 void FibreProblem::commit(const VecX& u, double t) {
+  holding_ = false;
   state_ = full_state(u, t);
   external_force_ = boundary_.external_force(t, model_.n_dofs());
   Pass pass;

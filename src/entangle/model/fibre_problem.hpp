@@ -105,6 +105,10 @@ public:
   /// The elements built again at (u, t) where the last evaluation (there) found the fibres slid
   /// past them by more than `contact.follow_slip`, by the rule adapt() follows after a solve.
   bool rebuild_in_solve(const VecX& u, double t) override;
+  /// The contact elements of the last converged increment kept through the next attempts,
+  /// until the next commit (no rebuild at the increment's start, in the solve or after it);
+  /// false without contact.
+  bool hold_parameters() override;
   bool keep_unadapted(const VecX& u, double t) override;
   /// After a lateral step: u moved by its linearized response to the step.
   VecX rebalanced_start(const VecX& u) const override;
@@ -271,6 +275,7 @@ private:
   std::string rejection_;
   double evaluated_slide_ = 0.0;  ///< Pass::largest_slide of the last evaluate()
   bool in_solve_refused_ = false; ///< rebuild_in_solve refused once in this increment
+  bool holding_ = false;          ///< hold_parameters() until the next commit
   /// rebuild_in_solve keeps the elements where those built again at the iterate would hold
   /// more energy than this share of the work done.
   static constexpr double kInSolveRebuildShare = 1e-3;

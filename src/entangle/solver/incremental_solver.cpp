@@ -244,6 +244,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   bool last_resort = false;
   SolverSettings longer;
   bool previous_last_resort = state.previous_last_resort;
+  bool held = false; // the problem holds its parameters for this increment (hold_parameters)
   while (t < 1.0 - 1e-12) {
     if (last_resort) {
       longer = searching ? with_line_search : settings;
@@ -342,6 +343,18 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       steady_in_a_row = 0;
       steady_sum = 0;
       step *= 0.5;
+      if (step < settings.min_step && !held && problem.hold_parameters()) {
+        // The step that failed with the last resort, once more with the parameters that held
+        // the committed state in equilibrium.
+        spdlog::info("load factor {:.6g}: the step {:.3g} again with the problem's parameters "
+                     "of the last converged state ({})",
+                     t, 2.0 * step, outcome.why);
+        held = true;
+        step *= 2.0;
+        --cutbacks_here;
+        --total_cutbacks;
+        continue;
+      }
       if (step < settings.min_step) {
         throw SolverError(fmt::format(
             "cannot go past load factor {:.6g}: {} after {} cut-backs (step {:.3g} < "
@@ -351,8 +364,9 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       continue;
     }
     searching = settings.line_search || kept;
-    previous_last_resort = last_resort;
+    previous_last_resort = last_resort || held;
     last_resort = false;
+    held = false;
     t_previous = t;
     t = t_new;
     ++increment;

@@ -214,21 +214,26 @@ TEST(FibreProblem, CountsTheContactEnergyItsElementsChangesAdd) {
               1e-12 * contact_energy);
 }
 
+/// The free unknowns of `crossing` with the second fibre's free nodes moved 0.3 radius along
+/// the first.
+VecX second_fibre_slid(const CrossingFibres& crossing) {
+  VecX x = crossing.model.reference();
+  const auto& second = crossing.model.fibres()[1];
+  for (int node = second.first_node + 1; node < second.first_node + second.n_nodes - 1; ++node)
+    x(dof_index(node, 0)) += 0.3 * CrossingFibres::r;
+  return crossing.bc.free_values(x);
+}
+
 // contact.max_slide: a converged increment whose elements in contact the fibres slid past by
 // more than it is cut back (reject, saying why), except at steps no longer than the problem's
 // smallest checked one; within it the elements are built again and the increment solved again
 // (contact.follow_slip). The second fibre's free nodes moved 0.3 radius along the first.
 TEST(FibreProblem, CutsBackAnIncrementWhoseFibresSlidFarPastTheirContactElements) {
   const CrossingFibres crossing;
-  const double r = CrossingFibres::r;
   const FibreModel& model = crossing.model;
   const BoundaryConditions& bc = crossing.bc;
   const VecX u0 = bc.free_values(model.reference());
-  VecX x = model.reference();
-  const auto& second = model.fibres()[1];
-  for (int node = second.first_node + 1; node < second.first_node + second.n_nodes - 1; ++node)
-    x(dof_index(node, 0)) += 0.3 * r;
-  const VecX u1 = bc.free_values(x);
+  const VecX u1 = second_fibre_slid(crossing);
   using Verdict = solver::IncrementalProblem::Verdict;
   struct Case {
     double max_slide, min_step;
@@ -252,6 +257,50 @@ TEST(FibreProblem, CutsBackAnIncrementWhoseFibresSlidFarPastTheirContactElements
           << problem.rejection();
     }
   }
+}
+
+// hold_parameters: the contact elements of the last converged increment through the next
+// attempts, until the next commit. The second fibre's free nodes moved 0.3 radius along the
+// first: held, the increment's start keeps the elements built before the move and a converged
+// state there is accepted (follow_slip 0.1 would build them again: redo); after the commit the
+// next start builds them where the fibres are.
+TEST(FibreProblem, HeldContactElementsStayAsTheyConverged) {
+  const CrossingFibres crossing;
+  const FibreModel& model = crossing.model;
+  const BoundaryConditions& bc = crossing.bc;
+  const VecX u0 = bc.free_values(model.reference());
+  const VecX u1 = second_fibre_slid(crossing);
+  using Verdict = solver::IncrementalProblem::Verdict;
+  contact::ContactParameters parameters;
+  parameters.enabled = true;
+  parameters.friction = 0.0;
+  parameters.adapt_penalty = false;
+  FibreProblem problem(model, bc, parameters);
+  auto abscissae = [&] {
+    std::vector<double> a;
+    for (const auto& c : problem.contact()->contacts()) a.push_back(c.geometry.abscissa_j);
+    return a;
+  };
+  problem.begin_increment(u0, 0.0, nullptr, 0.5);
+  ASSERT_EQ(problem.adapt(u0, 0.5), Verdict::accept);
+  problem.commit(u0, 0.5);
+  const std::vector<double> built = abscissae();
+  ASSERT_FALSE(built.empty());
+  // Not held: the elements follow the slide.
+  problem.begin_increment(u0, 0.5, nullptr, 1.0);
+  EXPECT_EQ(problem.adapt(u1, 1.0), Verdict::redo);
+  EXPECT_NE(abscissae(), built);
+  // Held: the committed elements, kept through the slide.
+  ASSERT_TRUE(problem.hold_parameters());
+  problem.begin_increment(u1, 0.5, nullptr, 1.0);
+  EXPECT_EQ(abscissae(), built);
+  EXPECT_EQ(problem.adapt(u1, 1.0), Verdict::accept);
+  EXPECT_FALSE(problem.rebuild_in_solve(u1, 1.0));
+  EXPECT_EQ(abscissae(), built);
+  problem.commit(u1, 1.0);
+  // The hold ends with the commit.
+  problem.begin_increment(u1, 1.0, nullptr, 1.0);
+  EXPECT_NE(abscissae(), built);
 }
 
 } // namespace

@@ -1382,6 +1382,22 @@ TEST(IncrementalSolver, LastResortIterationsPassWhereNoStepConverges) {
   expect_last_resort_passes(problem, s);
 }
 
+/// A one-unknown evaluation: the residual `value` whatever u, force scale 1, tangent 1 (in
+/// `tangent`), no load change.
+Evaluation constant_residual(double value, const EvaluationRequest& request,
+                             SparseMatrix& tangent) {
+  Evaluation ev;
+  ev.residual = VecX::Constant(1, value);
+  ev.force_scale = 1.0;
+  if (request.tangent) {
+    tangent.resize(1, 1);
+    tangent.insert(0, 0) = 1.0;
+    ev.tangent = &tangent;
+  }
+  if (request.load_target) ev.load_change = VecX::Zero(1);
+  return ev;
+}
+
 /// A residual that stays at 1 for its first `plateau` evaluations of each attempt at an
 /// increment, whatever u, then vanishes: a solve that wanders at one level (the stall rule gives
 /// it up) before it converges.
@@ -1391,16 +1407,7 @@ public:
   int size() const override { return 1; }
   void begin_increment(const VecX&, double, const VecX*, double) override { evaluations_ = 0; }
   Evaluation evaluate(const VecX&, double, const EvaluationRequest& request) override {
-    Evaluation ev;
-    ev.residual = VecX::Constant(1, ++evaluations_ <= plateau_ ? 1.0 : 0.0);
-    ev.force_scale = 1.0;
-    if (request.tangent) {
-      tangent_.resize(1, 1);
-      tangent_.insert(0, 0) = 1.0;
-      ev.tangent = &tangent_;
-    }
-    if (request.load_target) ev.load_change = VecX::Zero(1);
-    return ev;
+    return constant_residual(++evaluations_ <= plateau_ ? 1.0 : 0.0, request, tangent_);
   }
   void commit(const VecX&, double) override {}
 
@@ -1424,6 +1431,78 @@ TEST(IncrementalSolver, LastResortIterationsPassWhereSolvesStall) {
   s.line_search_on_failure = false;
   s.energy_tolerance = 0.0;
   expect_last_resort_passes(problem, s);
+}
+
+/// A problem whose parameters, built again at the start of each increment after the first,
+/// leave a residual of 1 whatever u (as contact elements rebuilt at a committed state that they
+/// do not hold in equilibrium, in the worst case); held (hold_parameters), the committed ones
+/// give r = 0. Counts the holds it granted.
+class RebuildBreaksProblem final : public IncrementalProblem {
+public:
+  explicit RebuildBreaksProblem(bool can_hold) : can_hold_(can_hold) {}
+  int size() const override { return 1; }
+  void begin_increment(const VecX&, double, const VecX*, double) override {
+    broken_ = commits_ > 0 && !holding_;
+  }
+  Evaluation evaluate(const VecX&, double, const EvaluationRequest& request) override {
+    return constant_residual(broken_ ? 1.0 : 0.0, request, tangent_);
+  }
+  bool hold_parameters() override {
+    if (!can_hold_) return false;
+    holding_ = true;
+    ++holds_;
+    return true;
+  }
+  void commit(const VecX&, double) override {
+    holding_ = false;
+    ++commits_;
+  }
+  int holds() const { return holds_; }
+
+private:
+  bool can_hold_;
+  bool holding_ = false;
+  bool broken_ = false;
+  int commits_ = 0;
+  int holds_ = 0;
+  SparseMatrix tangent_;
+};
+
+// Where an increment fails down to min_step even with the last resort's iterations, the step
+// is tried once more with the parameters of the last converged state (hold_parameters): the
+// path reaches its end, every increment after the first held. A problem that cannot hold stops
+// at the first increment's end, as before.
+TEST(IncrementalSolver, HeldParametersPassWhereRebuiltOnesCannotConverge) {
+  for (const bool can_hold : {false, true}) {
+    RebuildBreaksProblem problem(can_hold);
+    SolverSettings s;
+    s.increments = 2;
+    s.min_step = 0.2;
+    s.max_iterations = 10;
+    s.last_resort_iterations = 20;
+    s.line_search_on_failure = false;
+    s.energy_tolerance = 0.0;
+    auto linear = make_direct_solver();
+    VecX u = VecX::Zero(1);
+    double last_t = 0.0;
+    int increments = 0;
+    auto solve = [&] {
+      solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+        last_t = r.load_factor;
+        ++increments;
+      });
+    };
+    if (!can_hold) {
+      EXPECT_THROW(solve(), SolverError);
+      EXPECT_EQ(last_t, 0.5);
+      EXPECT_EQ(problem.holds(), 0);
+      continue;
+    }
+    solve();
+    EXPECT_EQ(last_t, 1.0);
+    EXPECT_GE(problem.holds(), 1);
+    EXPECT_EQ(problem.holds(), increments - 1);
+  }
 }
 
 /// r = y^3 + y of y = u - t - d, where d moves by `shift` the first time a solve asks
