@@ -125,7 +125,7 @@ ContactInput ContactSet::input(int k, const ContactVector& current, const Contac
   const Vec3 image = z.zone.image.cast<double>();
   in.offset_j = image.cwiseProduct(lengths);
   in.offset_j_start = image.cwiseProduct(lengths_start);
-  in.normal_law = {z.penalty, parameters_.regularization * c.radius};
+  in.normal_law = {z.penalty * c.geometry.weight, parameters_.regularization * c.radius};
   in.friction = parameters_.friction;
   in.reversible_slip = parameters_.reversible_slip * c.radius;
   in.history = c.history;

@@ -571,6 +571,12 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       g.offset_j = shift; // the kernel measures x_i - (x_j + offset_j)
       g.abscissa_i = si;
       g.abscissa_j = sj;
+      if (settings.lateral_reach > 0.0 && !in_patch) {
+        const double offset = (d - d.dot(normal) * normal).norm() / std::min(r_i, r_j);
+        const double full = 0.25 * settings.lateral_reach;
+        g.weight = 1.0 - smoothstep((offset - full) / (settings.lateral_reach - full));
+        if (g.weight < 1e-3) continue;
+      }
       out.elements.push_back(g);
     }
   }

@@ -34,6 +34,14 @@ struct DetectionSettings {
   /// where the fibres cross at more than the parallel angle, a patch of (2k + 1)^2 points on
   /// a lattice of material points of both fibres instead of the line's (0: none).
   int crossing_patch = 0;
+  /// A point's load falls off with the offset of its two centroids across its normal (radii
+  /// of the thinner fibre): full up to a quarter of this, none beyond it (a smoothstep
+  /// between), the point then dropped; a patch's points keep theirs. At a crossing the points
+  /// of a zone off its closest approach pair centroids that do not face each other along the
+  /// crossing normal: each carries the crossing's penetration as its own, and its gap moves
+  /// with the normal's smallest turn times that offset (ContactElementGeometry::weight;
+  /// docs/theory.md §5, "What a rebuild changes"). 0 (the default): every point its full load.
+  double lateral_reach = 0.0;
 };
 
 /// A zone (seed eq. 8): [a_i, b_i] x [a_j, b_j] in reference arc length, with the periodic
@@ -68,6 +76,9 @@ struct ContactElementGeometry {
   Vec3 offset_j = Vec3::Zero(); ///< translation of fibre j's image
   double abscissa_i = 0; ///< reference arc length of the particle on fibre i (history matching)
   double abscissa_j = 0;
+  /// The share of the zone's penalty this point carries, in (0, 1]
+  /// (DetectionSettings::lateral_reach).
+  double weight = 1.0;
 };
 
 /// The geometric search: close element pairs, zones, contact elements. `previous_normals`,

@@ -255,7 +255,7 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c,
                     "reversible_slip", "adapt_penalty", "follow_slip", "max_slide",
                     "predict_elements", "proximity", "point_spacing", "min_points",
                     "self_exclusion", "parallel_angle_deg", "crossing_angle_deg",
-                    "closest_tolerance", "crossing_patch"});
+                    "closest_tolerance", "crossing_patch", "lateral_reach"});
   c.enabled = node.get_bool("enabled", true);
   c.friction = node.get_double("friction", c.friction, Range::non_negative());
   c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
@@ -283,6 +283,7 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c,
       node.get_double("closest_tolerance", d.closest_tolerance, Range::non_negative());
   d.crossing_patch =
       static_cast<int>(node.get_int("crossing_patch", d.crossing_patch, Range::closed(0, 10)));
+  d.lateral_reach = node.get_double("lateral_reach", d.lateral_reach, Range::closed(0, 100));
   if (d.crossing_angle_deg <= d.parallel_angle_deg)
     node.fail(fmt::format("crossing_angle_deg ({}) must be larger than parallel_angle_deg ({})",
                           d.crossing_angle_deg, d.parallel_angle_deg));
@@ -629,6 +630,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["crossing_angle_deg"] = number(c.detection.crossing_angle_deg);
     n["closest_tolerance"] = number(c.detection.closest_tolerance);
     n["crossing_patch"] = c.detection.crossing_patch;
+    n["lateral_reach"] = number(c.detection.lateral_reach);
     root["contact"] = n;
   }
   return root;

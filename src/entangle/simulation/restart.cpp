@@ -198,6 +198,7 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
       cr.insert(cr.end(), {g.abscissa_i, g.abscissa_j, a.radius});
       for (const Vec3* v : {&a.history.elastic_slip, &a.detected_separation})
         cr.insert(cr.end(), {(*v)(0), (*v)(1), (*v)(2)});
+      c.reals["contact_weights"].push_back(g.weight);
     }
     for (const auto& z : p.contact->zones) {
       zi.insert(zi.end(), {z.zone.fibre_i, z.zone.fibre_j, z.zone.image(0), z.zone.image(1),
@@ -322,6 +323,17 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
       a.history.elastic_slip = Vec3(r[15], r[16], r[17]);
       a.detected_separation = Vec3(r[18], r[19], r[20]);
       set.contacts.push_back(a);
+    }
+    // The points' loads (DetectionSettings::lateral_reach); absent in the checkpoints of
+    // earlier versions, whose points all carried their full load.
+    if (c.reals.count("contact_weights")) {
+      const auto& w = reals(c, "contact_weights", set.contacts.size());
+      for (std::size_t k = 0; k < set.contacts.size(); ++k) {
+        if (!(w[k] > 0.0 && w[k] <= 1.0))
+          bad(c,
+              fmt::format("reals/contact_weights: {} at contact {}, expected in (0, 1]", w[k], k));
+        set.contacts[k].geometry.weight = w[k];
+      }
     }
     const auto& zi = integers(c, "zone_integers", 0, kZoneIntegers);
     const auto& zr = reals(c, "zone_reals", 0, kZoneReals);

@@ -3,6 +3,7 @@
 // touching itself, and a pair that touches only through the periodic box.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <numbers>
 
@@ -79,6 +80,64 @@ TEST(Detection, CrossingGivesOneZoneWithAPointAtTheCrossing) {
   EXPECT_NEAR(smallest, gap, 1e-9);
   // At 90 degrees the normal is the tangents' cross product, from the upper fibre down.
   EXPECT_NEAR(std::abs(d.elements[d.elements.size() / 2].normal.z()), 1.0, 1e-12);
+}
+
+// lateral_reach: at a crossing at 90 degrees every point of the zone measures the crossing's
+// gap along the tangents' cross product, however far its centroids are apart across it. With
+// a reach, a point's load follows the offset of its centroids across the normal (full to a
+// quarter of the reach, none beyond it): the point at the crossing keeps its full load, those
+// a reach off it are dropped, the others are the same elements as without. Along parallel
+// fibres the centroids face each other: every point keeps its full load.
+TEST(Detection, LateralReachLoadsThePointsWhereTheCentroidsFaceEachOther) {
+  const double r = 0.01, gap = 0.002;
+  const model::FibreModel crossing(
+      {{{Vec3(-0.3, 0, 0), Vec3(0.3, 0, 0)}, 24, r},
+       {{Vec3(0.01, -0.3, 2 * r + gap), Vec3(0.01, 0.3, 2 * r + gap)}, 24, r}},
+      beam::Material{});
+  DetectionSettings reach;
+  reach.lateral_reach = 1.0;
+  const Detection all =
+      detect_contacts(crossing, crossing.reference(), std::nullopt, DetectionSettings{});
+  const Detection loaded = detect_contacts(crossing, crossing.reference(), std::nullopt, reach);
+  ASSERT_EQ(loaded.zones.size(), 1u);
+  expect_well_formed(crossing, loaded);
+  for (const auto& g : all.elements) EXPECT_EQ(g.weight, 1.0);
+  // The centroids' offset across the normal, in radii: fibre i runs along x from -0.3, j
+  // along y from -0.3 at x = 0.01, 2 r + gap above.
+  auto offset = [&](const ContactElementGeometry& g) {
+    const Vec3 d(-0.3 + g.abscissa_i - 0.01, 0.3 - g.abscissa_j, -(2 * r + gap));
+    return (d - d.dot(g.normal) * g.normal).norm() / r;
+  };
+  int full = 0, dropped = 0;
+  for (const auto& g : all.elements) {
+    const double off = offset(g);
+    const auto same =
+        std::find_if(loaded.elements.begin(), loaded.elements.end(), [&](const auto& h) {
+          return h.abscissa_i == g.abscissa_i && h.abscissa_j == g.abscissa_j;
+        });
+    if (off >= 1.0) {
+      EXPECT_EQ(same, loaded.elements.end()) << "offset " << off;
+      ++dropped;
+      continue;
+    }
+    ASSERT_NE(same, loaded.elements.end()) << "offset " << off;
+    const double x = std::clamp((off - 0.25) / 0.75, 0.0, 1.0);
+    EXPECT_NEAR(same->weight, 1.0 - x * x * (3.0 - 2.0 * x), 1e-9) << "offset " << off;
+    if (off <= 0.25) ++full;
+  }
+  EXPECT_GE(full, 1);
+  EXPECT_GE(dropped, 1);
+  EXPECT_NEAR(smallest_gap(crossing, loaded), gap, 1e-9);
+
+  const model::FibreModel parallel(
+      {{{Vec3(0, 0, 0), Vec3(0.5, 0, 0)}, 40, r},
+       {{Vec3(0.1, 0, 2 * r + gap), Vec3(0.4, 0, 2 * r + gap)}, 20, r}},
+      beam::Material{});
+  const Detection along = detect_contacts(parallel, parallel.reference(), std::nullopt, reach);
+  EXPECT_EQ(along.elements.size(),
+            detect_contacts(parallel, parallel.reference(), std::nullopt, DetectionSettings{})
+                .elements.size());
+  for (const auto& g : along.elements) EXPECT_NEAR(g.weight, 1.0, 1e-12);
 }
 
 TEST(Detection, ParallelFibresGiveALongZoneWithCentroidNormals) {

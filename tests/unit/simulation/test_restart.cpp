@@ -86,6 +86,7 @@ RunCheckpoint example() {
     c.geometry.offset_j = Vec3(0, 0, 1.0 * k);
     c.geometry.abscissa_i = 0.7 + k;
     c.geometry.abscissa_j = 0.9;
+    c.geometry.weight = 1.0 - 0.25 * k;
     c.radius = 0.015;
     c.history.elastic_slip = Vec3(1e-5 * k, -2e-5, 0);
     c.history.sliding = k == 2;
@@ -174,6 +175,7 @@ TEST(RunCheckpoint, RoundTripsBitForBitThroughAFile) {
     EXPECT_EQ(q.geometry.offset_j, p.geometry.offset_j);
     EXPECT_EQ(q.geometry.abscissa_i, p.geometry.abscissa_i);
     EXPECT_EQ(q.geometry.abscissa_j, p.geometry.abscissa_j);
+    EXPECT_EQ(q.geometry.weight, p.geometry.weight);
     EXPECT_EQ(q.radius, p.radius);
     EXPECT_EQ(q.history.elastic_slip, p.history.elastic_slip);
     EXPECT_EQ(q.history.sliding, p.history.sliding);
@@ -241,6 +243,16 @@ TEST(RunCheckpoint, MissingOrMisshapenEntriesAreInputErrors) {
   EXPECT_NE(message(short_force).find("reals/internal_force: 3 values, expected 4"),
             std::string::npos)
       << message(short_force);
+  // The points' loads: absent in the checkpoints of earlier versions (full loads), in (0, 1].
+  io::Checkpoint earlier = c;
+  earlier.reals.erase("contact_weights");
+  const RunCheckpoint restored = from_checkpoint(earlier);
+  for (const auto& a : restored.problem.contact->contacts) EXPECT_EQ(a.geometry.weight, 1.0);
+  io::Checkpoint no_load = c;
+  no_load.reals["contact_weights"][1] = 0.0;
+  EXPECT_NE(message(no_load).find("reals/contact_weights: 0 at contact 1, expected in (0, 1]"),
+            std::string::npos)
+      << message(no_load);
   io::Checkpoint odd_contacts = c;
   odd_contacts.reals["contact_reals"].push_back(1.0);
   EXPECT_NE(message(odd_contacts).find("reals/contact_reals"), std::string::npos)
