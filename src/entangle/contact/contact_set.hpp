@@ -73,11 +73,11 @@ class ContactSet {
 public:
   ContactSet(ContactParameters parameters, double default_penalty);
 
+  /// Back to the elements and zones of the last committed increment, as the commit left them
+  /// (no detection; the penalties it relaxed stay relaxed).
+  void keep_committed();
   /// Detection from the converged state: new zones and elements; penalties, normals and
   /// friction histories inherited from the matching zones and elements of the last increment.
-  /// Back to the elements and zones of the last committed increment, as they were (no
-  /// detection).
-  void keep_committed();
   void rebuild(const model::FibreModel& model, const VecX& state,
                const std::optional<geometry::PeriodicBox>& box);
   const std::vector<ActiveContact>& contacts() const { return contacts_; }

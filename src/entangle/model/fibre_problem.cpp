@@ -711,6 +711,7 @@ FibreProblemState FibreProblem::committed_state() const {
 }
 
 void FibreProblem::restore(const FibreProblemState& s, double load_factor) {
+  holding_ = false;
   const auto n = static_cast<Eigen::Index>(model_.n_dofs());
   if (s.state.size() != n || s.internal_force.size() != n || s.external_force.size() != n)
     throw std::invalid_argument("fibre problem: a state of " + std::to_string(s.state.size()) +

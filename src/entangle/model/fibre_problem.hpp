@@ -106,8 +106,9 @@ public:
   /// past them by more than `contact.follow_slip`, by the rule adapt() follows after a solve.
   bool rebuild_in_solve(const VecX& u, double t) override;
   /// The contact elements of the last converged increment kept through the next attempts,
-  /// until the next commit (no rebuild at the increment's start, in the solve or after it);
-  /// false without contact.
+  /// until the next commit or restore (no rebuild at the increment's start, in the solve or
+  /// after it, no `max_slide` check; the adaptive penalty may still raise a zone's penalty,
+  /// and an overlap the elements miss rejects the step); false without contact.
   bool hold_parameters() override;
   bool keep_unadapted(const VecX& u, double t) override;
   /// After a lateral step: u moved by its linearized response to the step.

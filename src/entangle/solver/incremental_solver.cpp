@@ -344,8 +344,8 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       steady_sum = 0;
       step *= 0.5;
       if (step < settings.min_step && !held && problem.hold_parameters()) {
-        // The step that failed with the last resort, once more with the parameters that held
-        // the committed state in equilibrium.
+        // The step that would be cut back below min_step (after the last resort, where that
+        // applied), once more with the parameters of the last converged state.
         spdlog::info("load factor {:.6g}: the step {:.3g} again with the problem's parameters "
                      "of the last converged state ({})",
                      t, 2.0 * step, outcome.why);

@@ -74,11 +74,12 @@ public:
   virtual std::string rejection() const { return {}; }
   /// Asks the problem to hold the parameters of its last committed state through the next
   /// attempts, until the next commit: no rebuild at begin_increment, in the solve or after it
-  /// (contact elements kept as they converged). The driver asks where a step would be cut
-  /// back below SolverSettings::min_step even with the last resort's iterations: a problem
-  /// whose rebuilt parameters do not hold its committed state in equilibrium then starts from
-  /// a balanced state, and builds them again one increment later. Whether it can (false by
-  /// default: the driver then stops as before).
+  /// (contact elements kept as they converged). The driver asks once an increment, where a
+  /// step would be cut back below SolverSettings::min_step, whatever failed (after the last
+  /// resort's iterations where those apply): a problem whose rebuilt parameters put its
+  /// committed state far out of equilibrium then starts from a nearly balanced one, and builds
+  /// them again one increment later. Whether it can (false by default: the driver then stops
+  /// as before).
   virtual bool hold_parameters() { return false; }
   /// A converged state at load factor t (it ends a hold_parameters()).
   virtual void commit(const VecX& u, double t) = 0;

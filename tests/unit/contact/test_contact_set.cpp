@@ -43,6 +43,21 @@ struct Fixture {
   }
 };
 
+// A point's weight (DetectionSettings::lateral_reach) scales its zone's penalty in the kernel's
+// input, and nothing else of its law.
+TEST(ContactSet, APointsWeightScalesItsZonesPenalty) {
+  Fixture f({0.01, 0.01});
+  f.state.contacts[1].geometry.weight = 0.25;
+  const ContactSet set = f.set();
+  const ContactVector q = ContactVector::Zero();
+  const ContactInput full = set.input(0, q, q, Vec3::Ones(), Vec3::Ones());
+  const ContactInput quarter = set.input(1, q, q, Vec3::Ones(), Vec3::Ones());
+  EXPECT_EQ(full.normal_law.penalty, 100.0);
+  EXPECT_EQ(quarter.normal_law.penalty, 25.0);
+  EXPECT_EQ(quarter.normal_law.regularization, full.normal_law.regularization);
+  EXPECT_EQ(quarter.friction, full.friction);
+}
+
 TEST(ContactSet, PenaltyRaisedInZonesBeyondTheLimitAndThoseCloseToIt) {
   // Beyond the limit (0.06), close to it (0.04 > 0.75 x 0.05), well within it (0.03).
   const Fixture f({0.06, 0.04, 0.03});

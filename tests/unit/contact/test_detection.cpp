@@ -111,18 +111,19 @@ TEST(Detection, LateralReachLoadsThePointsWhereTheCentroidsFaceEachOther) {
   int full = 0, dropped = 0;
   for (const auto& g : all.elements) {
     const double off = offset(g);
+    const double x = std::clamp((off - 0.25) / 0.75, 0.0, 1.0);
+    const double weight = 1.0 - x * x * (3.0 - 2.0 * x);
     const auto same =
         std::find_if(loaded.elements.begin(), loaded.elements.end(), [&](const auto& h) {
           return h.abscissa_i == g.abscissa_i && h.abscissa_j == g.abscissa_j;
         });
-    if (off >= 1.0) {
+    if (weight < 1e-3) {
       EXPECT_EQ(same, loaded.elements.end()) << "offset " << off;
       ++dropped;
       continue;
     }
     ASSERT_NE(same, loaded.elements.end()) << "offset " << off;
-    const double x = std::clamp((off - 0.25) / 0.75, 0.0, 1.0);
-    EXPECT_NEAR(same->weight, 1.0 - x * x * (3.0 - 2.0 * x), 1e-9) << "offset " << off;
+    EXPECT_NEAR(same->weight, weight, 1e-9) << "offset " << off;
     if (off <= 0.25) ++full;
   }
   EXPECT_GE(full, 1);

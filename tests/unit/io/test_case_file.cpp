@@ -392,6 +392,8 @@ TEST(CaseFileErrors, OutOfRange) {
   text.replace(text.find("elements: 4"), 11, "elements: 0");
   EXPECT_EQ(error_of(text), "case.yaml:6: fibres.list[0].elements: must be in [1, 1e+07], got 0");
 
+  EXPECT_EQ(error_of(kSmallCase + "contact: {lateral_reach: -1}\n"),
+            "case.yaml:11: contact.lateral_reach: must be in [0, 100], got -1");
   EXPECT_EQ(error_of(kSmallCase + "output: {every: 0}\n"),
             "case.yaml:11: output.every: must be in [1, 1e+09], got 0");
   EXPECT_EQ(error_of(kSmallCase + "output: {directory: ''}\n"),

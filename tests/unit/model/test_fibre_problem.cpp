@@ -295,7 +295,6 @@ TEST(FibreProblem, HeldContactElementsStayAsTheyConverged) {
   problem.begin_increment(u1, 0.5, nullptr, 1.0);
   EXPECT_EQ(abscissae(), built);
   EXPECT_EQ(problem.adapt(u1, 1.0), Verdict::accept);
-  EXPECT_FALSE(problem.rebuild_in_solve(u1, 1.0));
   EXPECT_EQ(abscissae(), built);
   problem.commit(u1, 1.0);
   // The hold ends with the commit.

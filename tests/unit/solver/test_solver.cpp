@@ -1436,13 +1436,14 @@ TEST(IncrementalSolver, LastResortIterationsPassWhereSolvesStall) {
 /// A problem whose parameters, built again at the start of each increment after the first,
 /// leave a residual of 1 whatever u (as contact elements rebuilt at a committed state that they
 /// do not hold in equilibrium, in the worst case); held (hold_parameters), the committed ones
-/// give r = 0. Counts the holds it granted.
+/// give r = 0, unless `held_helps` is false. Counts the holds it granted.
 class RebuildBreaksProblem final : public IncrementalProblem {
 public:
-  explicit RebuildBreaksProblem(bool can_hold) : can_hold_(can_hold) {}
+  explicit RebuildBreaksProblem(bool can_hold, bool held_helps = true)
+      : can_hold_(can_hold), held_helps_(held_helps) {}
   int size() const override { return 1; }
   void begin_increment(const VecX&, double, const VecX*, double) override {
-    broken_ = commits_ > 0 && !holding_;
+    broken_ = commits_ > 0 && !(holding_ && held_helps_);
   }
   Evaluation evaluate(const VecX&, double, const EvaluationRequest& request) override {
     return constant_residual(broken_ ? 1.0 : 0.0, request, tangent_);
@@ -1461,6 +1462,7 @@ public:
 
 private:
   bool can_hold_;
+  bool held_helps_;
   bool holding_ = false;
   bool broken_ = false;
   int commits_ = 0;
@@ -1469,9 +1471,10 @@ private:
 };
 
 // Where an increment fails down to min_step even with the last resort's iterations, the step
-// is tried once more with the parameters of the last converged state (hold_parameters): the
-// path reaches its end, every increment after the first held. A problem that cannot hold stops
-// at the first increment's end, as before.
+// that failed is tried once more with the parameters of the last converged state
+// (hold_parameters): the path reaches its end, every increment after the first held, at the
+// step the cut-backs stopped at (0.25: 0.5, 0.75, 1). A problem that cannot hold, or whose held
+// parameters fail too (one hold, then the error), stops at the first increment's end.
 TEST(IncrementalSolver, HeldParametersPassWhereRebuiltOnesCannotConverge) {
   for (const bool can_hold : {false, true}) {
     RebuildBreaksProblem problem(can_hold);
@@ -1484,24 +1487,26 @@ TEST(IncrementalSolver, HeldParametersPassWhereRebuiltOnesCannotConverge) {
     s.energy_tolerance = 0.0;
     auto linear = make_direct_solver();
     VecX u = VecX::Zero(1);
-    double last_t = 0.0;
-    int increments = 0;
-    auto solve = [&] {
-      solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
-        last_t = r.load_factor;
-        ++increments;
-      });
+    std::vector<double> reached;
+    auto solve = [&](IncrementalProblem& p) {
+      solve_incrementally(p, u, s, *linear,
+                          [&](const IncrementReport& r) { reached.push_back(r.load_factor); });
     };
     if (!can_hold) {
-      EXPECT_THROW(solve(), SolverError);
-      EXPECT_EQ(last_t, 0.5);
+      EXPECT_THROW(solve(problem), SolverError);
+      EXPECT_EQ(reached, std::vector<double>{0.5});
       EXPECT_EQ(problem.holds(), 0);
+      RebuildBreaksProblem held_fails(true, false);
+      reached.clear();
+      u = VecX::Zero(1);
+      EXPECT_THROW(solve(held_fails), SolverError);
+      EXPECT_EQ(reached, std::vector<double>{0.5});
+      EXPECT_EQ(held_fails.holds(), 1);
       continue;
     }
-    solve();
-    EXPECT_EQ(last_t, 1.0);
-    EXPECT_GE(problem.holds(), 1);
-    EXPECT_EQ(problem.holds(), increments - 1);
+    solve(problem);
+    EXPECT_EQ(reached, (std::vector<double>{0.5, 0.75, 1.0}));
+    EXPECT_EQ(problem.holds(), 2);
   }
 }
 
