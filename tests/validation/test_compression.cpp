@@ -209,6 +209,29 @@ TEST(Compression, AssembledTangentMatchesFiniteDifferences) {
   EXPECT_EQ(checked, 4);
 }
 
+/// The checks of a variant's run against the default's on the small sample at 30%: it ends,
+/// the ties hold, the virial equals H times the box force, the load grows and ends within 5% of
+/// the default's; prints both runs' figures under `label`.
+void expect_same_load_path(const CompressionRun& variant, const CompressionRun& reference,
+                           const char* label) {
+  ASSERT_FALSE(variant.rows.empty());
+  ASSERT_NEAR(variant.rows.back().t, 1.0, 1e-12);
+  EXPECT_EQ(variant.tie_violations, 0);
+  for (const auto& row : variant.rows)
+    EXPECT_NEAR(row.virial.z(), row.height * row.box_force.z(),
+                1e-6 * std::abs(row.height * row.box_force.z()) + 1e-12)
+        << "t " << row.t;
+  const auto& a = reference.rows.back();
+  const auto& b = variant.rows.back();
+  std::printf("[ %s ] %zu increments against %zu, load %.5e against %.5e, balance %.5f "
+              "against %.5f\n",
+              label, variant.rows.size(), reference.rows.size(), b.force, a.force,
+              (b.elastic + b.friction + b.stabilization) / b.work,
+              (a.elastic + a.friction + a.stabilization) / a.work);
+  EXPECT_GT(b.force, variant.rows[variant.rows.size() / 3].force);
+  EXPECT_NEAR(b.force / a.force, 1.0, 0.05);
+}
+
 // Elements built at the predicted end of each increment (contact.predict_elements): the same
 // checks as above hold (ties, virial, a growing load), and the load follows the one of
 // elements built at the committed state (measured at 30%: 83 increments
@@ -217,22 +240,25 @@ TEST(Compression, PredictedElementsGiveTheSameLoadPath) {
   const auto committed = compress(small_sample(), beam::Material{1e4, 0.3}, 0.3, 30, 0.2, 1e-3);
   const auto predicted = compress(small_sample(), beam::Material{1e4, 0.3}, 0.3, 30, 0.2, 1e-3,
                                   true, false, "symmetric_part", {}, true);
-  ASSERT_FALSE(predicted.rows.empty());
-  ASSERT_NEAR(predicted.rows.back().t, 1.0, 1e-12);
-  EXPECT_EQ(predicted.tie_violations, 0);
-  for (const auto& row : predicted.rows)
-    EXPECT_NEAR(row.virial.z(), row.height * row.box_force.z(),
-                1e-6 * std::abs(row.height * row.box_force.z()) + 1e-12)
-        << "t " << row.t;
-  const auto& a = committed.rows.back();
-  const auto& b = predicted.rows.back();
-  std::printf("[ predicted ] %zu increments against %zu, load %.5e against %.5e, balance %.5f "
-              "against %.5f\n",
-              predicted.rows.size(), committed.rows.size(), b.force, a.force,
-              (b.elastic + b.friction + b.stabilization) / b.work,
-              (a.elastic + a.friction + a.stabilization) / a.work);
-  EXPECT_GT(b.force, predicted.rows[predicted.rows.size() / 3].force);
-  EXPECT_NEAR(b.force / a.force, 1.0, 0.05);
+  expect_same_load_path(predicted, committed, "predicted");
+}
+
+// Normals that follow the chords at crossings (contact.follow_normal): the same checks hold
+// (ties, virial, a growing load; the load's conjugate is the box height whatever the normal),
+// and the load follows the one of frozen normals (measured at 30%: 197 increments against 77,
+// the load 3.7% higher, the work balance 1.010 against 1.020, 28 elements followed at the end).
+TEST(Compression, FollowedNormalsGiveTheSameLoadPath) {
+  const auto frozen = compress(small_sample(), beam::Material{1e4, 0.3}, 0.3, 30, 0.2, 1e-3);
+  int followed_elements = 0;
+  const auto followed = compress(
+      small_sample(), beam::Material{1e4, 0.3}, 0.3, 30, 0.2, 1e-3, true, false, "direct",
+      [&](model::FibreProblem& problem, const VecX&) {
+        for (const auto& c : problem.contact()->contacts())
+          followed_elements += c.geometry.follow_normal ? 1 : 0;
+      },
+      false, {}, [](contact::ContactParameters& p) { p.detection.follow_normal = true; });
+  EXPECT_GT(followed_elements, 0);
+  expect_same_load_path(followed, frozen, "followed");
 }
 
 // The same sample and seed give the same history, bit for bit, on one thread or two.

@@ -38,7 +38,13 @@ struct ContactInput {
   ContactVector start;   ///< unknowns at the start of the increment
   Particle particle_i;
   Particle particle_j;
-  Vec3 normal;                        ///< unit contact normal N, pointing from j to i (seed 3.4)
+  Vec3 normal; ///< unit contact normal N, pointing from j to i (seed 3.4)
+  /// The normal is the common perpendicular of the two elements' chords (a crossing's, seed
+  /// 3.4) and follows them: N = +-(e_i x e_j) / |e_i x e_j| with e the chords now (x0 of node
+  /// b less x0 of node a), on the side of `normal`, which then only orients it and keeps the
+  /// plane of the friction (frozen). Where the chords have turned nearly parallel
+  /// (|e_i x e_j| < kFollowedSine |e_i| |e_j|) the frozen normal is used.
+  bool follow_normal = false;
   Vec3 offset_j = Vec3::Zero();       ///< periodic image of element j now (added to its particle)
   Vec3 offset_j_start = Vec3::Zero(); ///< ... and at the start of the increment
   NormalLaw normal_law;
@@ -65,7 +71,13 @@ struct ContactOutput {
   /// moved from each other since detection tells whether the element still describes the
   /// contact (ContactSet::largest_slide).
   Vec3 separation = Vec3::Zero();
+  /// The normal the gap was measured along: the input's, or the followed one.
+  Vec3 normal = Vec3::UnitZ();
 };
+
+/// Below this sine of the chords' angle a followed normal (ContactInput::follow_normal) falls
+/// back to the frozen one.
+inline constexpr double kFollowedSine = 0.05;
 
 ContactOutput contact_element(const ContactInput& input, bool need_tangent);
 

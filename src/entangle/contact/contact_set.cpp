@@ -122,6 +122,7 @@ ContactInput ContactSet::input(int k, const ContactVector& current, const Contac
   in.particle_i = c.geometry.particle_i;
   in.particle_j = c.geometry.particle_j;
   in.normal = c.geometry.normal;
+  in.follow_normal = c.geometry.follow_normal;
   const Vec3 image = z.zone.image.cast<double>();
   in.offset_j = image.cwiseProduct(lengths);
   in.offset_j_start = image.cwiseProduct(lengths_start);

@@ -571,6 +571,13 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       g.offset_j = shift; // the kernel measures x_i - (x_j + offset_j)
       g.abscissa_i = si;
       g.abscissa_j = sj;
+      if (settings.follow_normal) {
+        const Vec3 ei = ci.node(ki + 1, 0) - ci.node(ki, 0);
+        const Vec3 ej = cj.node(kj + 1, 0) - cj.node(kj, 0);
+        const Vec3 m = ei.cross(ej);
+        g.follow_normal = m.norm() > kFollowedSine * ei.norm() * ej.norm() &&
+                          std::abs(normal.dot(m.normalized())) > 1.0 - 1e-10;
+      }
       if (settings.lateral_reach > 0.0 && !in_patch) {
         const double offset = (d - d.dot(normal) * normal).norm() / std::min(r_i, r_j);
         const double full = 0.25 * settings.lateral_reach;

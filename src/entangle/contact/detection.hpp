@@ -42,6 +42,11 @@ struct DetectionSettings {
   /// with the normal's smallest turn times that offset (ContactElementGeometry::weight;
   /// docs/theory.md §5, "What a rebuild changes"). 0 (the default): every point its full load.
   double lateral_reach = 0.0;
+  /// Where a point's normal is the common perpendicular of its two elements' chords (the
+  /// crossing regime, or a closest approach inside both chords), its element follows the
+  /// chords within the increment (ContactInput::follow_normal): the gap is then the same at
+  /// every point of the crossing, wherever along the chords a rebuild puts them.
+  bool follow_normal = false;
 };
 
 /// A zone (seed eq. 8): [a_i, b_i] x [a_j, b_j] in reference arc length, with the periodic
@@ -79,6 +84,8 @@ struct ContactElementGeometry {
   /// The share of the zone's penalty this point carries, in (0, 1]
   /// (DetectionSettings::lateral_reach).
   double weight = 1.0;
+  /// The normal follows the chords of the two elements (DetectionSettings::follow_normal).
+  bool follow_normal = false;
 };
 
 /// The geometric search: close element pairs, zones, contact elements. `previous_normals`,

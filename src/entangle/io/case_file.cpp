@@ -251,11 +251,12 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
 /// kCompressionRegularization), where the block does not give them.
 void parse_contact(const CheckedNode& node, contact::ContactParameters& c,
                    double compression_penalty) {
-  node.expect_keys({"enabled", "friction", "max_penetration", "penalty", "regularization",
-                    "reversible_slip", "adapt_penalty", "follow_slip", "max_slide",
-                    "predict_elements", "proximity", "point_spacing", "min_points",
-                    "self_exclusion", "parallel_angle_deg", "crossing_angle_deg",
-                    "closest_tolerance", "crossing_patch", "lateral_reach"});
+  node.expect_keys(
+      {"enabled",           "friction",         "max_penetration",    "penalty",
+       "regularization",    "reversible_slip",  "adapt_penalty",      "follow_slip",
+       "max_slide",         "predict_elements", "proximity",          "point_spacing",
+       "min_points",        "self_exclusion",   "parallel_angle_deg", "crossing_angle_deg",
+       "closest_tolerance", "crossing_patch",   "lateral_reach",      "follow_normal"});
   c.enabled = node.get_bool("enabled", true);
   c.friction = node.get_double("friction", c.friction, Range::non_negative());
   c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
@@ -284,6 +285,7 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c,
   d.crossing_patch =
       static_cast<int>(node.get_int("crossing_patch", d.crossing_patch, Range::closed(0, 10)));
   d.lateral_reach = node.get_double("lateral_reach", d.lateral_reach, Range::closed(0, 100));
+  d.follow_normal = node.get_bool("follow_normal", d.follow_normal);
   if (d.crossing_angle_deg <= d.parallel_angle_deg)
     node.fail(fmt::format("crossing_angle_deg ({}) must be larger than parallel_angle_deg ({})",
                           d.crossing_angle_deg, d.parallel_angle_deg));
@@ -631,6 +633,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["closest_tolerance"] = number(c.detection.closest_tolerance);
     n["crossing_patch"] = c.detection.crossing_patch;
     n["lateral_reach"] = number(c.detection.lateral_reach);
+    n["follow_normal"] = c.detection.follow_normal;
     root["contact"] = n;
   }
   return root;

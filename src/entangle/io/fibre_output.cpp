@@ -53,6 +53,7 @@ PolyData contact_poly_data(const model::FibreModel& model, const VecX& state,
   DataArray state_array{"state", 1, {}};
   DataArray zone{"zone", 1, {}};
   DataArray penalty{"penalty", 1, {}};
+  DataArray followed{"followed_normal", 1, {}};
   const auto& elements = model.elements();
   for (std::size_t k = 0; k < contacts.contacts().size() && k < outputs.size(); ++k) {
     const auto& g = contacts.contacts()[k].geometry;
@@ -72,7 +73,7 @@ PolyData contact_poly_data(const model::FibreModel& model, const VecX& state,
     data.vertices.push_back(static_cast<int>(data.points.size()));
     data.points.push_back(0.5 * (xi + xj));
     for (int c = 0; c < 3; ++c) {
-      normal_force.values.push_back(out.pressure * g.normal(c));
+      normal_force.values.push_back(out.pressure * out.normal(c));
       tangential.values.push_back(out.tangential_force(c));
     }
     pressure.values.push_back(out.pressure);
@@ -80,8 +81,9 @@ PolyData contact_poly_data(const model::FibreModel& model, const VecX& state,
     state_array.values.push_back(out.pressure <= 0.0 ? 0.0 : (out.history.sliding ? 2.0 : 1.0));
     zone.values.push_back(g.zone);
     penalty.values.push_back(contacts.zones()[static_cast<std::size_t>(g.zone)].penalty);
+    followed.values.push_back(g.follow_normal ? 1.0 : 0.0);
   }
-  data.point_data = {normal_force, pressure, tangential, gap, state_array, zone, penalty};
+  data.point_data = {normal_force, pressure, tangential, gap, state_array, zone, penalty, followed};
   return data;
 }
 

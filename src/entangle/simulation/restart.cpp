@@ -190,7 +190,10 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
   if (p.contact) {
     for (const auto& a : p.contact->contacts) {
       const auto& g = a.geometry;
-      ci.insert(ci.end(), {g.zone, g.element_i, g.element_j, a.history.sliding ? 1 : 0});
+      // The last integer: bit 0 sliding, bit 1 a followed normal (ContactElementGeometry::
+      // follow_normal; earlier versions wrote 0 or 1).
+      ci.insert(ci.end(), {g.zone, g.element_i, g.element_j,
+                           (a.history.sliding ? 1 : 0) | (g.follow_normal ? 2 : 0)});
       cr.insert(cr.end(), {g.particle_i.s, g.particle_i.xi1, g.particle_i.xi2, g.particle_j.s,
                            g.particle_j.xi1, g.particle_j.xi2});
       for (const Vec3* v : {&g.normal, &g.offset_j})
@@ -312,7 +315,11 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
       g.zone = to_int(c, i[0], "integers/contact_integers");
       g.element_i = to_int(c, i[1], "integers/contact_integers");
       g.element_j = to_int(c, i[2], "integers/contact_integers");
-      a.history.sliding = i[3] != 0;
+      if (i[3] < 0 || i[3] > 3)
+        bad(c, fmt::format("integers/contact_integers: flags {} at contact {}, expected 0 to 3",
+                           i[3], k));
+      a.history.sliding = (i[3] & 1) != 0;
+      g.follow_normal = (i[3] & 2) != 0;
       g.particle_i = {r[0], r[1], r[2]};
       g.particle_j = {r[3], r[4], r[5]};
       g.normal = Vec3(r[6], r[7], r[8]);

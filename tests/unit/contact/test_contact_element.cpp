@@ -2,8 +2,10 @@
 // branch continuity, the Coulomb limit, and finite-difference tangents in every regime.
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <cmath>
 #include <random>
+#include <vector>
 
 #include "entangle/contact/contact_element.hpp"
 #include "entangle/contact/contact_law.hpp"
@@ -98,17 +100,23 @@ void turn_sections(ContactInput& in, int side, const Vec3& axis, double angle, d
     }
 }
 
-void expect_tangent_matches_finite_differences(const ContactInput& in, const char* regime) {
-  const ContactOutput out = contact_element(in, true);
-  ContactMatrix fd;
+/// Central differences (step 1e-8) of what `of` takes from the element's output, along each
+/// of the 36 unknowns: column k.
+template <typename Of> auto central_differences(const ContactInput& in, Of of) {
+  Eigen::Matrix<double, decltype(of(ContactOutput{}))::RowsAtCompileTime, 36> fd;
   for (int k = 0; k < 36; ++k) {
     const double h = 1e-8;
     ContactInput plus = in, minus = in;
     plus.current(k) += h;
     minus.current(k) -= h;
-    fd.col(k) =
-        (contact_element(plus, false).force - contact_element(minus, false).force) / (2 * h);
+    fd.col(k) = (of(contact_element(plus, false)) - of(contact_element(minus, false))) / (2 * h);
   }
+  return fd;
+}
+
+void expect_tangent_matches_finite_differences(const ContactInput& in, const char* regime) {
+  const ContactOutput out = contact_element(in, true);
+  const ContactMatrix fd = central_differences(in, [](const ContactOutput& o) { return o.force; });
   ASSERT_GT(out.stiffness.norm(), 0.0) << regime;
   EXPECT_LT((fd - out.stiffness).norm() / out.stiffness.norm(), 1e-6) << regime;
 }
@@ -148,6 +156,104 @@ TEST(ContactElement, TangentMatchesFiniteDifferencesInEveryRegime) {
     const ContactMatrix k = contact_element(in, true).stiffness;
     EXPECT_GT((k - k.transpose()).norm(), 1e-6 * k.norm());
   }
+}
+
+/// The crossing with its normal followed (ContactInput::follow_normal): the chords tilted
+/// (the normal off z), the particles off the crossing along both chords (the support points'
+/// separation has a part across the normal), the frozen normal a little off the chords'.
+ContactInput followed_crossing(std::mt19937& rng, double penetration, const Vec3& slide,
+                               double friction) {
+  ContactInput in = crossing(rng, penetration, slide, friction);
+  in.follow_normal = true;
+  in.current(2) += 0.004; // i's node a up and b down, j's node b sideways: the chords tilt
+  in.current(11) -= 0.004;
+  in.current(27) += 0.003;
+  in.particle_i.s = 0.8;
+  in.particle_j.s = 0.25;
+  return in;
+}
+
+TEST(ContactElement, FollowedNormalTangentMatchesFiniteDifferences) {
+  std::mt19937 rng(11);
+  for (double penetration : {1e-4, 1e-3}) {
+    const ContactInput in = followed_crossing(rng, penetration, Vec3::Zero(), 0.0);
+    const ContactOutput out = contact_element(in, false);
+    ASSERT_LT(out.gap, 0.0);
+    ASSERT_GT((out.normal - in.normal).norm(), 1e-3); // the followed normal is not the frozen one
+    expect_tangent_matches_finite_differences(in, penetration < 2e-4 ? "followed, quadratic"
+                                                                     : "followed, linear");
+  }
+  {
+    ContactInput in = followed_crossing(rng, 1e-3, Vec3(1e-5, 2e-5, 0), 0.3);
+    turn_sections(in, 0, Vec3(1, 0.3, 0.2), 0.5, 1.05);
+    turn_sections(in, 1, Vec3(0.2, 1, -0.1), -0.3, 0.97);
+    expect_tangent_matches_finite_differences(in, "followed, turned sections, stick");
+  }
+  {
+    const ContactInput in = followed_crossing(rng, 1e-3, Vec3(2e-3, -1e-3, 0), 0.3);
+    ASSERT_TRUE(contact_element(in, false).history.sliding);
+    expect_tangent_matches_finite_differences(in, "followed, slip");
+  }
+}
+
+// Without friction a followed element's force is the gradient of its penalty energy (the
+// gap is a function of the unknowns alone: no frozen direction), and at a crossing the gap
+// is the same at every pair of particles along the two chords: the distance of the chords'
+// lines less the radii, so that elements built again elsewhere on the same chords measure
+// the same penetration. A frozen normal tilted by 0.01 rad measures gaps that move with the
+// particles' offset across it.
+TEST(ContactElement, FollowedNormalGapIsTheChordsDistanceWhereverTheParticles) {
+  std::mt19937 rng(12);
+  ContactInput in = followed_crossing(rng, 1e-3, Vec3::Zero(), 0.0);
+  const ContactOutput out = contact_element(in, false);
+  const ContactVector fd = central_differences(in, [](const ContactOutput& o) {
+                             return Eigen::Matrix<double, 1, 1>(o.energy);
+                           }).transpose();
+  EXPECT_LT((fd - out.force).norm(), 1e-6 * out.force.norm());
+  // Sections undeformed (unit directors square to the chords): the border reaches r along
+  // any direction square to the chord, so the gap is the chords' lines' distance - 2 r.
+  in.current = in.start;
+  in.current(2) += 0.004 - 1e-3;
+  in.current(11) -= 0.004 + 1e-3;
+  const Vec3 ai = in.current.segment<3>(0), bi = in.current.segment<3>(9);
+  const Vec3 aj = in.current.segment<3>(18), bj = in.current.segment<3>(27);
+  const Vec3 m = (bi - ai).cross(bj - aj).normalized();
+  const double lines = std::abs(m.dot(ai - aj));
+  // Directors of i square to its tilted chord: the border reaches r along m only then.
+  const Vec3 ti = (bi - ai).normalized();
+  for (int node = 0; node < 2; ++node) {
+    Vec3 g1 = in.current.segment<3>(9 * node + 3), g2 = in.current.segment<3>(9 * node + 6);
+    g1 = (g1 - g1.dot(ti) * ti).normalized();
+    g2 = (g2 - g2.dot(ti) * ti - g2.dot(g1) * g1).normalized();
+    in.current.segment<3>(9 * node + 3) = g1;
+    in.current.segment<3>(9 * node + 6) = g2;
+  }
+  ContactInput frozen = in;
+  frozen.follow_normal = false;
+  frozen.normal = Eigen::AngleAxisd(0.01, Vec3::UnitX()) * m;
+  std::vector<double> followed_gaps, frozen_gaps;
+  for (double si : {0.1, 0.5, 0.9})
+    for (double sj : {0.2, 0.7}) {
+      in.particle_i.s = frozen.particle_i.s = si;
+      in.particle_j.s = frozen.particle_j.s = sj;
+      followed_gaps.push_back(contact_element(in, false).gap);
+      frozen_gaps.push_back(contact_element(frozen, false).gap);
+    }
+  for (double g : followed_gaps) EXPECT_NEAR(g, lines - 0.02, 1e-12);
+  const auto [lo, hi] = std::minmax_element(frozen_gaps.begin(), frozen_gaps.end());
+  EXPECT_GT(*hi - *lo, 1e-4); // 0.01 rad times offsets of up to 0.08 across the normal
+}
+
+// Nearly parallel chords (a sine below kFollowedSine): the frozen normal.
+TEST(ContactElement, FollowedNormalFallsBackToTheFrozenOneOnParallelChords) {
+  std::mt19937 rng(13);
+  ContactInput in = crossing(rng, 1e-3, Vec3::Zero(), 0.0);
+  in.follow_normal = true;
+  // Element j turned to run along x too, 0.02 rad off.
+  const double h = 0.05;
+  in.current.segment<3>(18) = Vec3(-h, -0.02 * h, -0.01 + 1e-3);
+  in.current.segment<3>(27) = Vec3(h, 0.02 * h, -0.01 + 1e-3);
+  EXPECT_EQ(contact_element(in, false).normal, in.normal);
 }
 
 // The normal gap is measured to the border point of each section farthest along the normal,

@@ -82,6 +82,56 @@ TEST(Detection, CrossingGivesOneZoneWithAPointAtTheCrossing) {
   EXPECT_NEAR(std::abs(d.elements[d.elements.size() / 2].normal.z()), 1.0, 1e-12);
 }
 
+// follow_normal: where a point's normal is its two elements' chords' common perpendicular
+// (the crossing regime), its element follows the chords (ContactElementGeometry::
+// follow_normal); the points whose chords' closest approach lies off them (their normal the
+// direction of that approach: the chords' extended lines would see a penetration where the
+// fibres are apart) and those along parallel fibres (the centroids' direction) are frozen.
+// Off by default.
+TEST(Detection, CrossingPointsFollowTheChordsNormal) {
+  const double r = 0.01, gap = 0.002;
+  const model::FibreModel crossing(
+      {{{Vec3(-0.3, 0, 0), Vec3(0.3, 0, 0)}, 24, r},
+       {{Vec3(0.01, -0.2, 2 * r + gap), Vec3(0.01, 0.3, 2 * r + 2 * gap)}, 24, r}},
+      beam::Material{});
+  DetectionSettings follow;
+  follow.follow_normal = true;
+  const Detection d = detect_contacts(crossing, crossing.reference(), std::nullopt, follow);
+  ASSERT_EQ(d.zones.size(), 1u);
+  ASSERT_GE(d.elements.size(), 3u);
+  const auto chord = [&](int element) {
+    const auto& e = crossing.elements()[static_cast<std::size_t>(element)];
+    const VecX& x = crossing.reference();
+    return Vec3(x.segment<3>(model::dof_index(e.node_b, 0)) -
+                x.segment<3>(model::dof_index(e.node_a, 0)));
+  };
+  int followed = 0, frozen = 0;
+  for (const auto& g : d.elements) {
+    const double along =
+        std::abs(g.normal.dot(chord(g.element_i).cross(chord(g.element_j)).normalized()));
+    EXPECT_EQ(g.follow_normal, along > 1.0 - 1e-10) << "cosine " << along;
+    (g.follow_normal ? followed : frozen) += 1;
+  }
+  // The point nearest the crossing (x = 0.01 on fibre i, y = 0 on fibre j) follows.
+  const auto nearest = std::min_element(d.elements.begin(), d.elements.end(), [](auto& a, auto& b) {
+    return std::abs(a.abscissa_i - 0.31) + std::abs(a.abscissa_j - 0.2) <
+           std::abs(b.abscissa_i - 0.31) + std::abs(b.abscissa_j - 0.2);
+  });
+  EXPECT_TRUE(nearest->follow_normal);
+  EXPECT_GE(followed, 1);
+  EXPECT_GE(frozen, 1);
+  for (const auto& g :
+       detect_contacts(crossing, crossing.reference(), std::nullopt, DetectionSettings{}).elements)
+    EXPECT_FALSE(g.follow_normal);
+  const model::FibreModel parallel(
+      {{{Vec3(0, 0, 0), Vec3(0.5, 0, 0)}, 40, r},
+       {{Vec3(0.1, 0, 2 * r + gap), Vec3(0.4, 0, 2 * r + gap)}, 20, r}},
+      beam::Material{});
+  const Detection along = detect_contacts(parallel, parallel.reference(), std::nullopt, follow);
+  ASSERT_FALSE(along.elements.empty());
+  for (const auto& g : along.elements) EXPECT_FALSE(g.follow_normal);
+}
+
 // lateral_reach: at a crossing at 90 degrees every point of the zone measures the crossing's
 // gap along the tangents' cross product, however far its centroids are apart across it. With
 // a reach, a point's load follows the offset of its centroids across the normal (full to a

@@ -299,6 +299,17 @@ TEST(CaseFile, ContactElementsAtThePredictedStateIsAnOption) {
             "case.yaml:11: contact.predict_elements: expected true or false, got 'sometimes'");
 }
 
+TEST(CaseFile, FollowedNormalsAreAnOption) {
+  EXPECT_FALSE(parse(kSmallCase).contact.detection.follow_normal);
+  const CaseSpec spec = parse(kSmallCase, {"contact.follow_normal=true"});
+  EXPECT_TRUE(spec.contact.detection.follow_normal);
+  const YAML::Node resolved = to_yaml(spec);
+  ASSERT_TRUE(resolved["contact"]["follow_normal"]);
+  EXPECT_TRUE(resolved["contact"]["follow_normal"].as<bool>());
+  EXPECT_EQ(error_of(kSmallCase + "contact: {follow_normal: 1.5}\n"),
+            "case.yaml:11: contact.follow_normal: expected true or false, got '1.5'");
+}
+
 // ---- Errors: one line `case.yaml:LINE: key.path: message` ---------------------------------
 
 TEST(CaseFileErrors, MissingFibres) {

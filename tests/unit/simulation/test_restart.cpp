@@ -87,6 +87,7 @@ RunCheckpoint example() {
     c.geometry.abscissa_i = 0.7 + k;
     c.geometry.abscissa_j = 0.9;
     c.geometry.weight = 1.0 - 0.25 * k;
+    c.geometry.follow_normal = k != 0; // with sliding (k = 2) and without (k = 1)
     c.radius = 0.015;
     c.history.elastic_slip = Vec3(1e-5 * k, -2e-5, 0);
     c.history.sliding = k == 2;
@@ -176,6 +177,7 @@ TEST(RunCheckpoint, RoundTripsBitForBitThroughAFile) {
     EXPECT_EQ(q.geometry.abscissa_i, p.geometry.abscissa_i);
     EXPECT_EQ(q.geometry.abscissa_j, p.geometry.abscissa_j);
     EXPECT_EQ(q.geometry.weight, p.geometry.weight);
+    EXPECT_EQ(q.geometry.follow_normal, p.geometry.follow_normal);
     EXPECT_EQ(q.radius, p.radius);
     EXPECT_EQ(q.history.elastic_slip, p.history.elastic_slip);
     EXPECT_EQ(q.history.sliding, p.history.sliding);
@@ -253,6 +255,13 @@ TEST(RunCheckpoint, MissingOrMisshapenEntriesAreInputErrors) {
   EXPECT_NE(message(no_load).find("reals/contact_weights: 0 at contact 1, expected in (0, 1]"),
             std::string::npos)
       << message(no_load);
+  // The flags of a contact: sliding (bit 0) and a followed normal (bit 1), nothing else.
+  io::Checkpoint odd_flags = c;
+  odd_flags.integers["contact_integers"][3] = 4;
+  EXPECT_NE(
+      message(odd_flags).find("integers/contact_integers: flags 4 at contact 0, expected 0 to 3"),
+      std::string::npos)
+      << message(odd_flags);
   io::Checkpoint odd_contacts = c;
   odd_contacts.reals["contact_reals"].push_back(1.0);
   EXPECT_NE(message(odd_contacts).find("reals/contact_reals"), std::string::npos)

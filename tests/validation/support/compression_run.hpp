@@ -45,14 +45,15 @@ struct CompressionRun {
 /// the free unknowns of the last converged increment; `predict_elements` is the case key
 /// contact.predict_elements; `configure`, if given, is handed the problem and the solver's
 /// settings before the run (the work done is handed to the problem at every increment, for
-/// FibreProblem::set_energy_check).
+/// FibreProblem::set_energy_check); `contact_options`, if given, the contact parameters.
 inline CompressionRun
 compress(const sample::Sample& sample, const beam::Material& material, double strain,
          int increments, double mu, double stabilization, bool contact = true,
          bool lateral_free = false, const std::string& linear_solver = "direct",
          const std::function<void(model::FibreProblem&, const VecX&)>& at_end = {},
          bool predict_elements = false,
-         const std::function<void(model::FibreProblem&, solver::SolverSettings&)>& configure = {}) {
+         const std::function<void(model::FibreProblem&, solver::SolverSettings&)>& configure = {},
+         const std::function<void(contact::ContactParameters&)>& contact_options = {}) {
   const model::FibreModel model(sample::fibre_geometries(sample), material,
                                 sample::fibre_links(sample));
   model::Periodicity periodicity = sample::periodic_conditions(sample, model, 2, strain);
@@ -65,6 +66,7 @@ compress(const sample::Sample& sample, const beam::Material& material, double st
   // a random sample by about 20 here: off in these checks of the load's bookkeeping.
   parameters.follow_slip = 0.0;
   parameters.predict_elements = predict_elements;
+  if (contact_options) contact_options(parameters);
   model::FibreProblem problem(model, boundary, parameters);
   double r = std::numeric_limits<double>::infinity(); // the thinnest, as the run does
   for (const auto& f : model.fibres()) r = std::min(r, f.radius);
