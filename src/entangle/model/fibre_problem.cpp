@@ -203,6 +203,7 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
   pass.contact_out = &outputs;
   assemble(x, t, f_int, pass);
   const double energy_before = pass.contact_energy; // of the elements that converged
+  const PairEnergies pairs_before = pair_energies(x, t);
   bool again = contact_->adapt(outputs);
   if (again) spdlog::debug("    redo: penalty raised where a zone's penetration exceeds the limit");
   // Elements that the fibres have slid far past are built again from the converged state.
@@ -226,8 +227,8 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
         contact_->build(model_, x, box(t));
       }
       spdlog::debug("    redo: contact elements built again, fibres slid {:.3g} radius past "
-                    "one of them",
-                    slide);
+                    "one of them{}",
+                    slide, rebuild_change(pairs_before, x, t));
       build_assembler();
       ++follows_;
       last_slide_ = slide;
@@ -273,12 +274,13 @@ solver::IncrementalProblem::Verdict FibreProblem::adapt(const VecX& u, double t)
     const bool helped = redetections_ == 0 || missed->overlap < last_missed_overlap_ - 0.1 * limit;
     last_missed_overlap_ = missed->overlap;
     if (helped && redetections_ < kMaxRedetections) {
-      spdlog::debug("    redo: contact elements built again, {}", missed->description);
       ++redetections_;
       {
         const ScopedTimer timer(timings_.detection);
         contact_->build(model_, x, box(t));
       }
+      spdlog::debug("    redo: contact elements built again, {}{}", missed->description,
+                    rebuild_change(pairs_before, x, t));
       build_assembler();
       increment_rebuild_energy_ += contact_energy(x, t) - energy_before;
       return Verdict::redo;
@@ -354,12 +356,14 @@ bool FibreProblem::rebuild_in_solve(const VecX& u, double t) {
     return false;
   const VecX x = full_state(u, t);
   const double before = contact_energy(x, t);
+  const PairEnergies pairs_before = pair_energies(x, t);
   contact::ContactSet kept = *contact_;
   {
     const ScopedTimer timer(timings_.detection);
     contact_->build(model_, x, box(t));
   }
   const double added = contact_energy(x, t) - before;
+  const std::string change = rebuild_change(pairs_before, x, t);
   if (added > kInSolveRebuildShare * work_done_) {
     // An iterate is no converged state: where the fibres overlap there, elements built on it
     // would hold energy that the solve does not give back. Those wait for the converged state
@@ -367,8 +371,8 @@ bool FibreProblem::rebuild_in_solve(const VecX& u, double t) {
     *contact_ = std::move(kept);
     in_solve_refused_ = true;
     spdlog::debug("    contact elements kept in the solve: built again they would add {:.3e} "
-                  "(the work done {:.3e})",
-                  added, work_done_);
+                  "(the work done {:.3e}){}",
+                  added, work_done_, change);
     return false;
   }
   build_assembler();
@@ -376,8 +380,8 @@ bool FibreProblem::rebuild_in_solve(const VecX& u, double t) {
   last_slide_ = slide;
   increment_rebuild_energy_ += added;
   spdlog::debug("    contact elements built again in the solve: fibres slid {:.3g} radius past "
-                "one of them",
-                slide);
+                "one of them{}",
+                slide, change);
   return true;
 }
 
@@ -629,6 +633,38 @@ double FibreProblem::contact_energy(const VecX& x, double t) const {
   for (std::size_t k = 0; k < contact_->contacts().size(); ++k)
     energy += contact::contact_element(contact_input(k, x, l_now, l_start, dofs), false).energy;
   return energy;
+}
+
+FibreProblem::PairEnergies FibreProblem::pair_energies(const VecX& x, double t) const {
+  PairEnergies energies;
+  if (!spdlog::should_log(spdlog::level::debug)) return energies;
+  const Vec3 l_now = lengths(t);
+  const Vec3 l_start = lengths(t_start_);
+  std::array<int, 36> dofs{};
+  for (std::size_t k = 0; k < contact_->contacts().size(); ++k) {
+    const auto& zone =
+        contact_->zones()[static_cast<std::size_t>(contact_->contacts()[k].geometry.zone)].zone;
+    energies[{zone.fibre_i, zone.fibre_j, zone.image(0), zone.image(1), zone.image(2)}] +=
+        contact::contact_element(contact_input(k, x, l_now, l_start, dofs), false).energy;
+  }
+  return energies;
+}
+
+std::string FibreProblem::rebuild_change(const PairEnergies& before, const VecX& x,
+                                         double t) const {
+  if (!spdlog::should_log(spdlog::level::debug)) return {};
+  PairEnergies change = pair_energies(x, t);
+  for (const auto& [key, energy] : before) change[key] -= energy;
+  const auto largest = std::max_element(change.begin(), change.end(), [](auto& a, auto& b) {
+    return std::abs(a.second) < std::abs(b.second);
+  });
+  if (largest == change.end()) return {};
+  const auto& k = largest->first;
+  const auto old = before.find(k);
+  return fmt::format("; the contact energy changed most between fibres {} and {} (image {} {} "
+                     "{}): {:+.3e}, from {:.3e}",
+                     k[0], k[1], k[2], k[3], k[4], largest->second,
+                     old == before.end() ? 0.0 : old->second);
 }
 
 solver::Evaluation FibreProblem::evaluate(const VecX& u, double t,

@@ -4,6 +4,7 @@
 /// element kernels into the residual and tangent seen by the generic solver.
 
 #include <array>
+#include <map>
 #include <memory>
 #include <optional>
 #include <string>
@@ -247,6 +248,13 @@ private:
                                       const Vec3& l_start, std::array<int, 36>& dofs) const;
   /// Energy of the current contact elements at the full state x, load factor t.
   double contact_energy(const VecX& x, double t) const;
+  /// The same by pair of fibres and image (fibre i, fibre j, image: a zone's own key), for the
+  /// log of what a rebuild of the elements changes (`-v`).
+  using PairEnergies = std::map<std::array<int, 5>, double>;
+  PairEnergies pair_energies(const VecX& x, double t) const;
+  /// What a rebuild at x did, from elements whose pair energies were `before`, for the log:
+  /// the pair whose contact energy it changed most (empty where the log does not show it).
+  std::string rebuild_change(const PairEnergies& before, const VecX& x, double t) const;
   void build_assembler();
   Vec3 lengths(double t) const;
   /// The box force at free unknowns `u`, load factor `t`.

@@ -2,9 +2,12 @@
 // bitwise independence of the assembled residual and tangent from the thread count.
 #include <gtest/gtest.h>
 #include <omp.h>
+#include <spdlog/sinks/ostream_sink.h>
+#include <spdlog/spdlog.h>
 
 #include <cmath>
 #include <random>
+#include <sstream>
 
 #include "entangle/model/boundary.hpp"
 #include "entangle/model/fibre_model.hpp"
@@ -257,6 +260,37 @@ TEST(FibreProblem, CutsBackAnIncrementWhoseFibresSlidFarPastTheirContactElements
           << problem.rejection();
     }
   }
+}
+
+// With `-v` (the debug log) a rebuild of the contact elements names the pair of fibres (and
+// image) whose contact energy it changed most: where a run's rebuilds add energy, the log
+// says where. The second fibre slid 0.3 radius along the first: the rebuild after it.
+TEST(FibreProblem, RebuildLogNamesThePairWhoseEnergyChangedMost) {
+  const CrossingFibres crossing;
+  const FibreModel& model = crossing.model;
+  const BoundaryConditions& bc = crossing.bc;
+  const VecX u0 = bc.free_values(model.reference());
+  const VecX u1 = second_fibre_slid(crossing);
+  contact::ContactParameters parameters;
+  parameters.enabled = true;
+  parameters.friction = 0.0;
+  parameters.adapt_penalty = false;
+  FibreProblem problem(model, bc, parameters);
+  std::ostringstream log;
+  const auto previous = spdlog::default_logger();
+  auto logger = std::make_shared<spdlog::logger>(
+      "test", std::make_shared<spdlog::sinks::ostream_sink_mt>(log));
+  logger->set_level(spdlog::level::debug);
+  spdlog::set_default_logger(logger);
+  problem.begin_increment(u0, 0.0, nullptr, 0.5);
+  const auto verdict = problem.adapt(u1, 0.5);
+  spdlog::set_default_logger(previous);
+  EXPECT_EQ(verdict, solver::IncrementalProblem::Verdict::redo);
+  EXPECT_NE(log.str().find("redo: contact elements built again, fibres slid"), std::string::npos)
+      << log.str();
+  EXPECT_NE(log.str().find("the contact energy changed most between fibres 0 and 1 (image 0 0 0)"),
+            std::string::npos)
+      << log.str();
 }
 
 // hold_parameters: the contact elements of the last converged increment through the next
