@@ -141,15 +141,20 @@ bool ContactSet::adapt(const std::vector<ContactOutput>& outputs) {
     double& w = worst[static_cast<std::size_t>(contacts_[k].geometry.zone)];
     w = std::max(w, penetration);
   }
+  // A zone at the ceiling (max_penalty_raise) is stiffened no further.
+  const double ceiling = parameters_.max_penalty_raise * default_penalty_;
   bool changed = false;
-  for (std::size_t z = 0; z < zones_.size(); ++z) changed |= worst[z] > parameters_.max_penetration;
+  for (std::size_t z = 0; z < zones_.size(); ++z)
+    changed |= worst[z] > parameters_.max_penetration && zones_[z].penalty < ceiling;
   if (!changed) return false;
   // The increment is solved again anyway: the zones close to the limit are stiffened with
   // those beyond it (to about half the limit), rather than one increment later, each with a
   // solve of its own, as the load grows.
   for (std::size_t z = 0; z < zones_.size(); ++z)
     if (worst[z] > kStiffenAlong * parameters_.max_penetration)
-      zones_[z].penalty *= std::min(10.0, 2.0 * worst[z] / parameters_.max_penetration);
+      zones_[z].penalty =
+          std::min(ceiling, zones_[z].penalty *
+                                std::min(10.0, 2.0 * worst[z] / parameters_.max_penetration));
   return true;
 }
 

@@ -22,6 +22,14 @@ struct ContactParameters {
   double regularization = 0.01;  ///< length of the quadratic branch of the penalty
   double reversible_slip = 0.01; ///< u_T,rev of the regularized Coulomb law
   bool adapt_penalty = true;
+  /// The adaptive penalty raises a zone's penalty to at most this times the starting one.
+  /// Where fibres are pressed into a jammed packing (volume fractions of a quarter and more),
+  /// holding every penetration under max_penetration took penalties thousands of times the
+  /// starting one, and each rebuild of the elements then changed the contact energy by far
+  /// more than the work done (docs/theory.md §6, "Work balance, measured"); at the ceiling a
+  /// zone's penetration may exceed max_penetration (the history's max_penetration says by how
+  /// much), and the zone asks for no more solves again.
+  double max_penalty_raise = 100.0;
   /// Contact elements follow sliding: once an increment has converged, if the material
   /// particles of an element in contact have slid further apart than this (radii) since the
   /// elements were built, they are built again from the converged state and the increment is

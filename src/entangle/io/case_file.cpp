@@ -256,7 +256,8 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c,
        "regularization",    "reversible_slip",  "adapt_penalty",      "follow_slip",
        "max_slide",         "predict_elements", "proximity",          "point_spacing",
        "min_points",        "self_exclusion",   "parallel_angle_deg", "crossing_angle_deg",
-       "closest_tolerance", "crossing_patch",   "lateral_reach",      "follow_normal"});
+       "closest_tolerance", "crossing_patch",   "lateral_reach",      "follow_normal",
+       "max_penalty_raise"});
   c.enabled = node.get_bool("enabled", true);
   c.friction = node.get_double("friction", c.friction, Range::non_negative());
   c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
@@ -268,6 +269,8 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c,
   c.regularization = node.get_double("regularization", c.regularization, Range::positive());
   c.reversible_slip = node.get_double("reversible_slip", c.reversible_slip, Range::positive());
   c.adapt_penalty = node.get_bool("adapt_penalty", c.adapt_penalty);
+  c.max_penalty_raise =
+      node.get_double("max_penalty_raise", c.max_penalty_raise, Range::closed(1.0, 1e12));
   c.follow_slip = node.get_double("follow_slip", c.follow_slip, Range::non_negative());
   c.max_slide = node.get_double("max_slide", c.max_slide, Range::non_negative());
   c.predict_elements = node.get_bool("predict_elements", c.predict_elements);
@@ -621,6 +624,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["regularization"] = number(c.regularization);
     n["reversible_slip"] = number(c.reversible_slip);
     n["adapt_penalty"] = c.adapt_penalty;
+    n["max_penalty_raise"] = number(c.max_penalty_raise);
     n["follow_slip"] = number(c.follow_slip);
     n["max_slide"] = number(c.max_slide);
     n["predict_elements"] = c.predict_elements;

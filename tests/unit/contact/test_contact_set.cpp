@@ -9,7 +9,8 @@
 namespace entangle::contact {
 namespace {
 
-/// A set of `penetrations.size()` zones of penalty 100 with one element each (radius 0.5),
+/// A set of `penetrations.size()` zones of penalty 100 (the starting penalty 1) with one
+/// element each (radius 0.5),
 /// and the kernel outputs that give each element its penetration (fraction of the radius).
 struct Fixture {
   ContactParameters parameters;
@@ -19,6 +20,7 @@ struct Fixture {
   explicit Fixture(const std::vector<double>& penetrations) {
     parameters.enabled = true;
     parameters.max_penetration = 0.05;
+    parameters.max_penalty_raise = 1e6; // no ceiling but where a test sets one
     for (std::size_t z = 0; z < penetrations.size(); ++z) {
       ZoneState zone;
       zone.zone.fibre_i = 0;
@@ -81,6 +83,23 @@ TEST(ContactSet, PenaltyRaisedTenfoldAtMost) {
   ContactSet set = f.set();
   ASSERT_TRUE(set.adapt(f.outputs));
   EXPECT_NEAR(set.zones()[0].penalty, 1000.0, 1e-9);
+}
+
+// contact.max_penalty_raise: no zone is stiffened beyond that times the starting penalty, and a
+// zone at the ceiling asks for no solve again, however deep its penetration.
+TEST(ContactSet, PenaltyRaisedToTheCeilingAtMost) {
+  Fixture f({0.9, 0.06});
+  f.parameters.max_penalty_raise = 300.0; // the starting penalty is 1
+  ContactSet set = f.set();
+  ASSERT_TRUE(set.adapt(f.outputs));
+  EXPECT_EQ(set.zones()[0].penalty, 300.0); // tenfold would be 1000
+  EXPECT_NEAR(set.zones()[1].penalty, 100.0 * 2.0 * 0.06 / 0.05, 1e-9);
+  ASSERT_TRUE(set.adapt(f.outputs)); // the second zone is still below the ceiling
+  EXPECT_EQ(set.zones()[0].penalty, 300.0);
+  EXPECT_EQ(set.zones()[1].penalty, 300.0);
+  EXPECT_FALSE(set.adapt(f.outputs)); // both at the ceiling
+  EXPECT_EQ(set.zones()[0].penalty, 300.0);
+  EXPECT_EQ(set.zones()[1].penalty, 300.0);
 }
 
 TEST(ContactSet, PenaltyNeverAdaptedWhenTheCaseSaysSo) {

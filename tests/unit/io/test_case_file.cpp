@@ -299,6 +299,17 @@ TEST(CaseFile, ContactElementsAtThePredictedStateIsAnOption) {
             "case.yaml:11: contact.predict_elements: expected true or false, got 'sometimes'");
 }
 
+TEST(CaseFile, PenaltyCeilingDefaultsToAHundredTimesTheStart) {
+  EXPECT_EQ(parse(kSmallCase).contact.max_penalty_raise, 100.0);
+  const CaseSpec spec = parse(kSmallCase, {"contact.max_penalty_raise=1e4"});
+  EXPECT_EQ(spec.contact.max_penalty_raise, 1e4);
+  const YAML::Node resolved = to_yaml(spec);
+  ASSERT_TRUE(resolved["contact"]["max_penalty_raise"]);
+  EXPECT_EQ(resolved["contact"]["max_penalty_raise"].as<double>(), 1e4);
+  EXPECT_EQ(error_of(kSmallCase + "contact: {max_penalty_raise: 0.5}\n"),
+            "case.yaml:11: contact.max_penalty_raise: must be in [1, 1e+12], got 0.5");
+}
+
 TEST(CaseFile, FollowedNormalsAreAnOption) {
   EXPECT_FALSE(parse(kSmallCase).contact.detection.follow_normal);
   const CaseSpec spec = parse(kSmallCase, {"contact.follow_normal=true"});
