@@ -61,6 +61,7 @@ contact:
   regularization: 0.04
   reversible_slip: 0.01
   adapt_penalty: true
+  max_penalty_raise: 100
   follow_slip: 0.1
   max_slide: 0
   predict_elements: false
@@ -72,3 +73,5 @@ contact:
   crossing_angle_deg: 30
   closest_tolerance: 0.05
   crossing_patch: 0
+  lateral_reach: 0
+  follow_normal: false
