@@ -61,22 +61,6 @@ bool support_particle(const Eigen::Matrix<double, 18, 1>& q, const Particle& fro
   return true;
 }
 
-/// The support point's part of the tangent, -p d2gap/dq2 = p r / |v| J^T (I - u u^T) J with
-/// u the unit offset of the support point in the section plane: I - u u^T = w w^T with w = u
-/// turned by 90 degrees, so the block is p r / |v| a a^T with a = J^T w (18, six of them zero).
-void add_support_stiffness(ContactMatrix& stiffness, int offset, const Particle& support,
-                           const Vec3& direction, double pressure_r_over_v) {
-  const Eigen::Vector2d unit = Eigen::Vector2d(support.xi1, support.xi2).normalized();
-  const Eigen::Vector2d w(-unit(1), unit(0));
-  const double shape[2] = {1.0 - support.s, support.s};
-  Eigen::Matrix<double, 18, 1> a = Eigen::Matrix<double, 18, 1>::Zero();
-  for (int node = 0; node < 2; ++node) {
-    a.segment<3>(9 * node + 3) = (shape[node] * w(0)) * direction;
-    a.segment<3>(9 * node + 6) = (shape[node] * w(1)) * direction;
-  }
-  stiffness.block<18, 18>(offset, offset).noalias() += (pressure_r_over_v * a) * a.transpose();
-}
-
 /// The skew matrix of a: [a] b = a x b.
 Mat3 skew(const Vec3& a) {
   Mat3 s;
@@ -98,6 +82,8 @@ Vec3 support_turn(const Eigen::Matrix<double, 18, 1>& q, const Particle& support
   return t;
 }
 
+/// a = J^T w for a support point: w the unit in-plane direction square to its offset, J the
+/// 2 x 18 map from the element's unknowns to v = G^T direction (18 entries, six of them zero).
 Eigen::Matrix<double, 18, 1> support_a(const Particle& support, const Vec3& direction) {
   const Eigen::Vector2d unit = Eigen::Vector2d(support.xi1, support.xi2).normalized();
   const double shape[2] = {1.0 - support.s, support.s};
@@ -107,6 +93,15 @@ Eigen::Matrix<double, 18, 1> support_a(const Particle& support, const Vec3& dire
     a.segment<3>(9 * node + 6) = (shape[node] * unit(0)) * direction;
   }
   return a;
+}
+
+/// The support point's part of the tangent, -p d2gap/dq2 = p r / |v| J^T (I - u u^T) J with
+/// u the unit offset of the support point in the section plane: I - u u^T = w w^T with w = u
+/// turned by 90 degrees, so the block is p r / |v| a a^T with a = J^T w (support_a).
+void add_support_stiffness(ContactMatrix& stiffness, int offset, const Particle& support,
+                           const Vec3& direction, double pressure_r_over_v) {
+  const Eigen::Matrix<double, 18, 1> a = support_a(support, direction);
+  stiffness.block<18, 18>(offset, offset).noalias() += (pressure_r_over_v * a) * a.transpose();
 }
 
 /// A normal that follows the element chords (ContactInput::follow_normal): n = sigma m / |m|,
