@@ -183,6 +183,14 @@ struct CrossingFibres {
                           {{Vec3(0.5, 0, 0.5 + 1.8 * r), Vec3(0.5, 1, 0.5 + 1.8 * r)}, 10, r}},
                          beam::Material{1e4, 0.3}};
   const BoundaryConditions bc{model, held_ends(model)};
+  /// Contact without friction, its penalty never adapted.
+  static contact::ContactParameters frictionless_fixed_penalty() {
+    contact::ContactParameters parameters;
+    parameters.enabled = true;
+    parameters.friction = 0.0;
+    parameters.adapt_penalty = false;
+    return parameters;
+  }
 };
 
 // The contact energy that the contact elements' changes add at a fixed configuration
@@ -271,10 +279,7 @@ TEST(FibreProblem, RebuildLogNamesThePairWhoseEnergyChangedMost) {
   const BoundaryConditions& bc = crossing.bc;
   const VecX u0 = bc.free_values(model.reference());
   const VecX u1 = second_fibre_slid(crossing);
-  contact::ContactParameters parameters;
-  parameters.enabled = true;
-  parameters.friction = 0.0;
-  parameters.adapt_penalty = false;
+  const contact::ContactParameters parameters = CrossingFibres::frictionless_fixed_penalty();
   FibreProblem problem(model, bc, parameters);
   std::ostringstream log;
   const auto previous = spdlog::default_logger();
@@ -305,10 +310,7 @@ TEST(FibreProblem, HeldContactElementsStayAsTheyConverged) {
   const VecX u0 = bc.free_values(model.reference());
   const VecX u1 = second_fibre_slid(crossing);
   using Verdict = solver::IncrementalProblem::Verdict;
-  contact::ContactParameters parameters;
-  parameters.enabled = true;
-  parameters.friction = 0.0;
-  parameters.adapt_penalty = false;
+  const contact::ContactParameters parameters = CrossingFibres::frictionless_fixed_penalty();
   FibreProblem problem(model, bc, parameters);
   auto abscissae = [&] {
     std::vector<double> a;
