@@ -108,8 +108,7 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
 }
 
 Vec3 ContactSet::image(int k) const {
-  const ActiveContact& c = contacts_[static_cast<std::size_t>(k)];
-  return zones_[static_cast<std::size_t>(c.geometry.zone)].zone.image.cast<double>();
+  return contacts_[static_cast<std::size_t>(k)].geometry.image.cast<double>();
 }
 
 ContactInput ContactSet::input(int k, const ContactVector& current, const ContactVector& start,
@@ -123,7 +122,7 @@ ContactInput ContactSet::input(int k, const ContactVector& current, const Contac
   in.particle_j = c.geometry.particle_j;
   in.normal = c.geometry.normal;
   in.follow_normal = c.geometry.follow_normal;
-  const Vec3 image = z.zone.image.cast<double>();
+  const Vec3 image = c.geometry.image.cast<double>();
   in.offset_j = image.cwiseProduct(lengths);
   in.offset_j_start = image.cwiseProduct(lengths_start);
   in.normal_law = {z.penalty * c.geometry.weight, parameters_.regularization * c.radius};

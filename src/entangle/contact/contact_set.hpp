@@ -97,7 +97,8 @@ public:
   /// fibre j follows the box: image times lengths; any lengths without a box).
   ContactInput input(int k, const ContactVector& current, const ContactVector& start,
                      const Vec3& lengths, const Vec3& lengths_start) const;
-  /// The periodic image of fibre j of contact k, in box lengths.
+  /// The periodic image of fibre j of contact k, in box lengths
+  /// (ContactElementGeometry::image).
   Vec3 image(int k) const;
 
   /// Adaptive penalty (seed section 4): after convergence, a zone whose largest penetration

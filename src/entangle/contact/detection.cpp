@@ -15,36 +15,48 @@ namespace entangle::contact {
 
 namespace {
 
-/// The current centreline of one fibre, by reference arc length.
+/// The current centreline of one line (a chain of fibres tied across the box faces, or a
+/// fibre alone), by reference arc length along it: its elements in order, each fibre's placed
+/// at the image that continues the line (model::Fibre::chain_image).
 struct Curve {
-  const model::Fibre* fibre;
-  const VecX* state;
-  int first_element;
+  const VecX* state = nullptr;
+  int head = 0;             ///< the line's first fibre
+  double radius = 0;        ///< of its fibres (the pieces of one line)
+  std::vector<int> element; ///< global element index of each of its elements
+  std::vector<int> node_a, node_b;
+  std::vector<int> image_index;        ///< per element: index into `images`
+  std::vector<Eigen::Vector3i> images; ///< the pieces' images along the line
+  std::vector<Vec3> shifts;            ///< images times the box lengths
+  std::vector<double> arc;             ///< elements + 1 arc lengths
 
-  int elements() const { return fibre->n_nodes - 1; }
-  double length() const { return fibre->arc_length.back(); }
-  Vec3 node(int k, int component) const {
-    return state->segment<3>(model::dof_index(fibre->first_node + k, component));
+  int elements() const { return static_cast<int>(element.size()); }
+  double length() const { return arc.back(); }
+  const Eigen::Vector3i& image(int k) const {
+    return images[static_cast<std::size_t>(image_index[static_cast<std::size_t>(k)])];
   }
-  /// Element and local coordinate of arc length sigma (clamped to the fibre).
+  /// End 0 (first node) or 1 of element k, placed on the line (positions shifted).
+  Vec3 end(int k, int side, int component) const {
+    const auto kk = static_cast<std::size_t>(k);
+    const Vec3 v =
+        state->segment<3>(model::dof_index(side == 0 ? node_a[kk] : node_b[kk], component));
+    return component == 0 ? Vec3(v + shifts[static_cast<std::size_t>(image_index[kk])]) : v;
+  }
+  double arc_at(int k) const { return arc[static_cast<std::size_t>(k)]; }
+  /// Element and local coordinate of arc length sigma (clamped to the line).
   std::pair<int, double> locate(double sigma) const {
-    const auto& arc = fibre->arc_length;
     sigma = std::clamp(sigma, 0.0, arc.back());
     int k = static_cast<int>(std::upper_bound(arc.begin(), arc.end(), sigma) - arc.begin()) - 1;
     k = std::clamp(k, 0, elements() - 1);
-    return {k, (sigma - arc[static_cast<std::size_t>(k)]) /
-                   (arc[static_cast<std::size_t>(k) + 1] - arc[static_cast<std::size_t>(k)])};
+    return {k, (sigma - arc_at(k)) / (arc_at(k + 1) - arc_at(k))};
   }
   Vec3 at(double sigma, int component = 0) const {
     const auto [k, s] = locate(sigma);
-    return (1.0 - s) * node(k, component) + s * node(k + 1, component);
+    return (1.0 - s) * end(k, 0, component) + s * end(k, 1, component);
   }
   /// d x0 / d sigma (the element chord direction, scaled by its stretch).
   Vec3 derivative(double sigma) const {
-    const auto [k, s] = locate(sigma);
-    const auto& arc = fibre->arc_length;
-    return (node(k + 1, 0) - node(k, 0)) /
-           (arc[static_cast<std::size_t>(k) + 1] - arc[static_cast<std::size_t>(k)]);
+    const int k = locate(sigma).first;
+    return (end(k, 1, 0) - end(k, 0, 0)) / (arc_at(k + 1) - arc_at(k));
   }
 };
 
@@ -53,7 +65,6 @@ struct Curve {
 /// plane, or does not cross it there, the point of the centreline nearest to c instead.
 double section_in_plane(const Curve& curve, const Vec3& shift, const Vec3& c, const Vec3& t,
                         double expected, double lo, double hi) {
-  const auto& arc = curve.fibre->arc_length;
   lo = std::max(lo, 0.0);
   hi = std::min(hi, curve.length());
   const int k0 = curve.locate(lo).first;
@@ -63,10 +74,10 @@ double section_in_plane(const Curve& curve, const Vec3& shift, const Vec3& c, co
   double closest = expected;
   double closest_distance = INFINITY;
   for (int k = k0; k <= k1; ++k) {
-    const Vec3 xa = curve.node(k, 0) + shift;
-    const Vec3 xb = curve.node(k + 1, 0) + shift;
-    const double sa = arc[static_cast<std::size_t>(k)];
-    const double sb = arc[static_cast<std::size_t>(k) + 1];
+    const Vec3 xa = curve.end(k, 0, 0) + shift;
+    const Vec3 xb = curve.end(k, 1, 0) + shift;
+    const double sa = curve.arc_at(k);
+    const double sb = curve.arc_at(k + 1);
     const Vec3 chord = xb - xa;
     // Nearest point of the element to c (fallback).
     const double u = std::clamp((c - xa).dot(chord) / chord.squaredNorm(), 0.0, 1.0);
@@ -117,13 +128,12 @@ double smoothstep(double x) {
 /// nodes included. The same material points whatever sigma0 within an element's reach, so
 /// elements built on them again after a slide are the same elements.
 std::vector<double> lattice_near(const Curve& curve, double sigma0, int k, double spacing) {
-  const auto& arc = curve.fibre->arc_length;
   const int e0 = curve.locate(sigma0).first;
   const double reach = (k + 0.5) * spacing;
   std::vector<double> out;
   const int first = std::max(0, e0 - k - 1), last = std::min(curve.elements() - 1, e0 + k + 1);
   for (int e = first; e <= last; ++e) {
-    const double a = arc[static_cast<std::size_t>(e)], b = arc[static_cast<std::size_t>(e) + 1];
+    const double a = curve.arc_at(e), b = curve.arc_at(e + 1);
     const int parts = std::max(1, static_cast<int>(std::lround((b - a) / spacing)));
     for (int q = e == first ? 0 : 1; q <= parts; ++q) {
       const double sigma = q == parts ? b : a + (b - a) * q / parts;
@@ -134,10 +144,10 @@ std::vector<double> lattice_near(const Curve& curve, double sigma0, int k, doubl
 }
 
 struct ClosePair {
-  int element_p, element_q; // global, p < q
-  int fibre_p, fibre_q;
-  int local_p, local_q;
-  Eigen::Vector3i image; // of q, relative to p
+  int element_p, element_q; // global
+  int fibre_p, fibre_q;     // lines (indices of their curves), p <= q
+  int local_p, local_q;     // elements along the lines
+  Eigen::Vector3i image;    // of q's line, relative to p's
   double sigma_p, sigma_q, distance;
 };
 
@@ -160,16 +170,12 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
   const auto& fibres = model.fibres();
   const auto& elements = model.elements();
   if (elements.empty()) return out;
-  std::vector<Curve> curves;
   std::vector<int> first_element(fibres.size(), 0);
   for (std::size_t e = elements.size(); e-- > 0;)
     first_element[static_cast<std::size_t>(elements[e].fibre)] = static_cast<int>(e);
   double r_max = 0.0, longest = 0.0;
   Vec3 lower = Vec3::Constant(INFINITY), upper = Vec3::Constant(-INFINITY);
-  for (std::size_t f = 0; f < fibres.size(); ++f) {
-    curves.push_back({&fibres[f], &state, first_element[f]});
-    r_max = std::max(r_max, fibres[f].radius);
-  }
+  for (const auto& f : fibres) r_max = std::max(r_max, f.radius);
   for (const auto& e : elements) {
     const Vec3 xa = state.segment<3>(model::dof_index(e.node_a, 0));
     const Vec3 xb = state.segment<3>(model::dof_index(e.node_b, 0));
@@ -188,6 +194,43 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
   }
   const Vec3& lengths = search_box.lengths;
 
+  // The lines: each chain of tied fibres, its pieces in order along it (a ring from its first
+  // fibre: the line's two ends meet there). Without a box, no piece is shifted.
+  std::vector<Curve> curves;
+  std::vector<int> line_of(fibres.size(), -1);
+  std::vector<int> local_of(elements.size(), 0); // an element's index along its line
+  for (std::size_t head = 0; head < fibres.size(); ++head) {
+    if (fibres[head].chain != static_cast<int>(head)) continue;
+    std::vector<int> pieces;
+    for (std::size_t f = 0; f < fibres.size(); ++f)
+      if (fibres[f].chain == static_cast<int>(head)) pieces.push_back(static_cast<int>(f));
+    std::stable_sort(pieces.begin(), pieces.end(), [&](int x, int y) {
+      return fibres[static_cast<std::size_t>(x)].chain_offset <
+             fibres[static_cast<std::size_t>(y)].chain_offset;
+    });
+    Curve c;
+    c.state = &state;
+    c.head = static_cast<int>(head);
+    c.radius = fibres[head].radius;
+    for (const int f : pieces) {
+      const auto& fibre = fibres[static_cast<std::size_t>(f)];
+      line_of[static_cast<std::size_t>(f)] = static_cast<int>(curves.size());
+      c.images.push_back(box ? fibre.chain_image : Eigen::Vector3i::Zero());
+      c.shifts.push_back(c.images.back().cast<double>().cwiseProduct(lengths));
+      if (c.arc.empty()) c.arc.push_back(fibre.chain_offset + fibre.arc_length.front());
+      for (int k = 0; k + 1 < fibre.n_nodes; ++k) {
+        const int e = first_element[static_cast<std::size_t>(f)] + k;
+        local_of[static_cast<std::size_t>(e)] = c.elements();
+        c.element.push_back(e);
+        c.node_a.push_back(elements[static_cast<std::size_t>(e)].node_a);
+        c.node_b.push_back(elements[static_cast<std::size_t>(e)].node_b);
+        c.image_index.push_back(static_cast<int>(c.images.size()) - 1);
+        c.arc.push_back(fibre.chain_offset + fibre.arc_length[static_cast<std::size_t>(k) + 1]);
+      }
+    }
+    curves.push_back(std::move(c));
+  }
+
   // Broad phase and closest points of element pairs.
   std::vector<ClosePair> pairs;
   geometry::SegmentGrid grid(search_box, cutoff, longest);
@@ -195,21 +238,23 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     const auto& el = elements[e];
     const Vec3 xa = state.segment<3>(model::dof_index(el.node_a, 0));
     const Vec3 xb = state.segment<3>(model::dof_index(el.node_b, 0));
-    const Curve& ce = curves[static_cast<std::size_t>(el.fibre)];
-    const int local_e = static_cast<int>(e) - ce.first_element;
+    const model::Fibre& fe = fibres[static_cast<std::size_t>(el.fibre)];
+    const int line_e = line_of[static_cast<std::size_t>(el.fibre)];
+    const int local_e = local_of[e];
     grid.for_each_candidate(xa, xb, [&](int id, const Vec3& a2, const Vec3& b2) {
       const auto& other = elements[static_cast<std::size_t>(id)];
-      const Curve& co = curves[static_cast<std::size_t>(other.fibre)];
-      const int local_o = id - co.first_element;
+      const model::Fibre& fo = fibres[static_cast<std::size_t>(other.fibre)];
+      const int line_o = line_of[static_cast<std::size_t>(other.fibre)];
+      const int local_o = local_of[static_cast<std::size_t>(id)];
       const Vec3 original = state.segment<3>(model::dof_index(other.node_a, 0));
       const Eigen::Vector3i image =
           ((a2 - original).cwiseQuotient(lengths)).array().round().cast<int>();
-      const double r_e = ce.fibre->radius, r_o = co.fibre->radius;
+      const double r_e = fe.radius, r_o = fo.radius;
       // Neighbours along one line (one fibre, or fibres linked across the box faces, met as
       // the image that continues the line) never touch.
       // On a ring, the image k turns further round is the line k loop lengths further.
-      const Eigen::Vector3i delta = image - (co.fibre->chain_image - ce.fibre->chain_image);
-      const Eigen::Vector3i& loop = co.fibre->loop_image;
+      const Eigen::Vector3i delta = image - (fo.chain_image - fe.chain_image);
+      const Eigen::Vector3i& loop = fo.loop_image;
       int turns = 0;
       bool same_line = delta.isZero();
       if (!same_line && !loop.isZero()) {
@@ -217,15 +262,11 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
         turns = delta(axis) / loop(axis);
         same_line = delta == turns * loop;
       }
-      if (ce.fibre->chain == co.fibre->chain && same_line) {
-        const auto& arc_e = ce.fibre->arc_length;
-        const auto& arc_o = co.fibre->arc_length;
-        const double se = ce.fibre->chain_offset;
-        const double so = co.fibre->chain_offset + turns * co.fibre->loop_length;
-        const double gap_along = std::max(se + arc_e[static_cast<std::size_t>(local_e)] -
-                                              (so + arc_o[static_cast<std::size_t>(local_o) + 1]),
-                                          so + arc_o[static_cast<std::size_t>(local_o)] -
-                                              (se + arc_e[static_cast<std::size_t>(local_e) + 1]));
+      if (fe.chain == fo.chain && same_line) {
+        const Curve& line = curves[static_cast<std::size_t>(line_e)];
+        const double so = turns * fo.loop_length;
+        const double gap_along = std::max(line.arc_at(local_e) - (so + line.arc_at(local_o + 1)),
+                                          so + line.arc_at(local_o) - line.arc_at(local_e + 1));
         if (gap_along < settings.self_exclusion * r_e) return;
       }
       const auto closest = geometry::closest_points(a2, b2, xa, xb);
@@ -253,24 +294,33 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
         out.overlap_fibre_j = el.fibre;
       }
       if (closest.distance > r_e + r_o + settings.proximity * std::min(r_e, r_o)) return;
-      // p = the stored element (smaller index), q = e, whose image is -image relative to p.
-      const auto& arc_o = co.fibre->arc_length;
-      const auto& arc_e = ce.fibre->arc_length;
+      // p = the stored element, q = e, whose image is -image relative to p; on the lines,
+      // placed as their pieces continue them, q's line's image is that less the pieces'
+      // own. In each pair the line of smaller index is p (along one line, the element
+      // nearer its start), so that the pairs of one zone are of one kind.
+      auto line_sigma = [&](int line, int local, double u) {
+        const Curve& c = curves[static_cast<std::size_t>(line)];
+        return c.arc_at(local) + u * (c.arc_at(local + 1) - c.arc_at(local));
+      };
       ClosePair p;
       p.element_p = id;
       p.element_q = static_cast<int>(e);
-      p.fibre_p = other.fibre;
-      p.fibre_q = el.fibre;
+      p.fibre_p = line_o;
+      p.fibre_q = line_e;
       p.local_p = local_o;
       p.local_q = local_e;
       p.image = -image;
-      p.sigma_p = arc_o[static_cast<std::size_t>(local_o)] +
-                  closest.s * (arc_o[static_cast<std::size_t>(local_o) + 1] -
-                               arc_o[static_cast<std::size_t>(local_o)]);
-      p.sigma_q = arc_e[static_cast<std::size_t>(local_e)] +
-                  closest.t * (arc_e[static_cast<std::size_t>(local_e) + 1] -
-                               arc_e[static_cast<std::size_t>(local_e)]);
+      if (box) p.image += fo.chain_image - fe.chain_image;
+      p.sigma_p = line_sigma(line_o, local_o, closest.s);
+      p.sigma_q = line_sigma(line_e, local_e, closest.t);
       p.distance = closest.distance;
+      if (std::tie(p.fibre_p, p.local_p) > std::tie(p.fibre_q, p.local_q)) {
+        std::swap(p.element_p, p.element_q);
+        std::swap(p.fibre_p, p.fibre_q);
+        std::swap(p.local_p, p.local_q);
+        std::swap(p.sigma_p, p.sigma_q);
+        p.image = -p.image;
+      }
       pairs.push_back(p);
     });
     grid.add(static_cast<int>(e), xa, xb);
@@ -322,7 +372,7 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       lo_j = std::min(lo_j, p.sigma_q);
       hi_j = std::max(hi_j, p.sigma_q);
     }
-    const double r_i = ci.fibre->radius, r_j = cj.fibre->radius;
+    const double r_i = ci.radius, r_j = cj.radius;
     // Seed 3.2 corrections: a minimal length, centred on the smallest distance, both parts
     // walked in the same direction.
     const double min_half = r_i + r_j;
@@ -333,8 +383,8 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     const double half_i = std::max({mid_i - lo_i, hi_i - mid_i, min_half});
     const double half_j = std::max({mid_j - lo_j, hi_j - mid_j, min_half});
     Zone zone;
-    zone.fibre_i = first.fibre_p;
-    zone.fibre_j = first.fibre_q;
+    zone.fibre_i = ci.head;
+    zone.fibre_j = cj.head;
     zone.image = first.image;
     zone.min_distance = centre->distance;
     zone.a_i = std::max(0.0, mid_i - half_i);
@@ -547,13 +597,13 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       const auto [kj, uj] = cj.locate(sj);
       {
         const auto closest = geometry::closest_points(
-            ci.node(ki, 0), ci.node(ki + 1, 0), cj.node(kj, 0) + shift, cj.node(kj + 1, 0) + shift);
+            ci.end(ki, 0, 0), ci.end(ki, 1, 0), cj.end(kj, 0, 0) + shift, cj.end(kj, 1, 0) + shift);
         const double tolerance = 0.02 * std::min(r_i, r_j);
         if (!ambiguous && closest.distance > std::max(r_i, r_j) &&
             d.dot(normal) < closest.distance - tolerance) {
-          const Vec3 pi = ci.node(ki, 0) + closest.s * (ci.node(ki + 1, 0) - ci.node(ki, 0));
+          const Vec3 pi = ci.end(ki, 0, 0) + closest.s * (ci.end(ki, 1, 0) - ci.end(ki, 0, 0));
           const Vec3 pj =
-              cj.node(kj, 0) + shift + closest.t * (cj.node(kj + 1, 0) - cj.node(kj, 0));
+              cj.end(kj, 0, 0) + shift + closest.t * (cj.end(kj, 1, 0) - cj.end(kj, 0, 0));
           normal = (pi - pj) / closest.distance;
         }
       }
@@ -563,17 +613,19 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       const auto pj = border_particle(cj.at(sj, 3), cj.at(sj, 6), facing, r_j);
       ContactElementGeometry g;
       g.zone = zone_index;
-      g.element_i = ci.first_element + ki;
-      g.element_j = cj.first_element + kj;
+      g.element_i = ci.element[static_cast<std::size_t>(ki)];
+      g.element_j = cj.element[static_cast<std::size_t>(kj)];
       g.particle_i = {ui, pi.first, pi.second};
       g.particle_j = {uj, pj.first, pj.second};
       g.normal = normal;
-      g.offset_j = shift; // the kernel measures x_i - (x_j + offset_j)
+      // The kernel measures x_i - (x_j + offset_j) of the elements' own fibres.
+      g.image = zone.image + cj.image(kj) - ci.image(ki);
+      g.offset_j = g.image.cast<double>().cwiseProduct(lengths);
       g.abscissa_i = si;
       g.abscissa_j = sj;
       if (settings.follow_normal) {
-        const Vec3 ei = ci.node(ki + 1, 0) - ci.node(ki, 0);
-        const Vec3 ej = cj.node(kj + 1, 0) - cj.node(kj, 0);
+        const Vec3 ei = ci.end(ki, 1, 0) - ci.end(ki, 0, 0);
+        const Vec3 ej = cj.end(kj, 1, 0) - cj.end(kj, 0, 0);
         const Vec3 m = ei.cross(ej);
         g.follow_normal = m.norm() > kFollowedSine * ei.norm() * ej.norm() &&
                           std::abs(normal.dot(m.normalized())) > 1.0 - 1e-10;

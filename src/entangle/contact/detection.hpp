@@ -50,8 +50,13 @@ struct DetectionSettings {
 };
 
 /// A zone (seed eq. 8): [a_i, b_i] x [a_j, b_j] in reference arc length, with the periodic
-/// image of fibre j (`image`, in box lengths) that is close to fibre i. b_j < a_j when the
+/// image of line j (`image`, in box lengths) that is close to line i. b_j < a_j when the
 /// fibres run in opposite directions (so that both intervals are walked the same way).
+/// A line is a chain of fibres tied across the box faces (model::Fibre::chain), one line of
+/// the sample cut at the faces: a zone goes on across a tie as the line does. `fibre_i` and
+/// `fibre_j` are the lines' first fibres, the arc lengths along the lines from their starts
+/// (model::Fibre::chain_offset), the image that of line j's pieces placed as they continue
+/// its first fibre (model::Fibre::chain_image). A fibre alone is its own line.
 struct Zone {
   int fibre_i = 0;
   int fibre_j = 0;
@@ -78,8 +83,12 @@ struct ContactElementGeometry {
   Particle particle_i;
   Particle particle_j;
   Vec3 normal = Vec3::UnitZ();  ///< from j to i
-  Vec3 offset_j = Vec3::Zero(); ///< translation of fibre j's image
-  double abscissa_i = 0; ///< reference arc length of the particle on fibre i (history matching)
+  Vec3 offset_j = Vec3::Zero(); ///< translation of fibre j's image (image times the lengths)
+  /// The periodic image of element j's fibre met by element i's (box lengths): the zone's
+  /// image of the lines, plus the pieces' own along their lines.
+  Eigen::Vector3i image = Eigen::Vector3i::Zero();
+  /// Reference arc lengths of the particles along the zone's lines (history matching).
+  double abscissa_i = 0;
   double abscissa_j = 0;
   /// The share of the zone's penalty this point carries, in (0, 1]
   /// (DetectionSettings::lateral_reach).
@@ -90,7 +99,7 @@ struct ContactElementGeometry {
 
 /// The geometric search: close element pairs, zones, contact elements. `previous_normals`,
 /// when given, orient the normals of zones that persist from the previous increment
-/// (matched by fibres, image and overlap on fibre i), so that fibres that have come to
+/// (matched by lines, image and overlap along line i), so that fibres that have come to
 /// interpenetrate are pushed back, not through.
 struct Detection {
   std::vector<Zone> zones;

@@ -642,9 +642,11 @@ FibreProblem::PairEnergies FibreProblem::pair_energies(const VecX& x, double t) 
   const Vec3 l_start = lengths(t_start_);
   std::array<int, 36> dofs{};
   for (std::size_t k = 0; k < contact_->contacts().size(); ++k) {
-    const auto& zone =
-        contact_->zones()[static_cast<std::size_t>(contact_->contacts()[k].geometry.zone)].zone;
-    energies[{zone.fibre_i, zone.fibre_j, zone.image(0), zone.image(1), zone.image(2)}] +=
+    const auto& g = contact_->contacts()[k].geometry;
+    const auto& elements = model_.elements();
+    energies[{elements[static_cast<std::size_t>(g.element_i)].fibre,
+              elements[static_cast<std::size_t>(g.element_j)].fibre, g.image(0), g.image(1),
+              g.image(2)}] +=
         contact::contact_element(contact_input(k, x, l_now, l_start, dofs), false).energy;
   }
   return energies;

@@ -248,7 +248,7 @@ private:
                                       const Vec3& l_start, std::array<int, 36>& dofs) const;
   /// Energy of the current contact elements at the full state x, load factor t.
   double contact_energy(const VecX& x, double t) const;
-  /// The same by pair of fibres and image (fibre i, fibre j, image: a zone's own key), for the
+  /// The same by pair of fibres and image (the elements' fibres i and j, image j), for the
   /// log of what a rebuild of the elements changes (`-v`).
   using PairEnergies = std::map<std::array<int, 5>, double>;
   PairEnergies pair_energies(const VecX& x, double t) const;

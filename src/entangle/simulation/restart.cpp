@@ -202,6 +202,8 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
       for (const Vec3* v : {&a.history.elastic_slip, &a.detected_separation})
         cr.insert(cr.end(), {(*v)(0), (*v)(1), (*v)(2)});
       c.reals["contact_weights"].push_back(g.weight);
+      std::vector<std::int64_t>& images = c.integers["contact_images"];
+      images.insert(images.end(), {g.image(0), g.image(1), g.image(2)});
     }
     for (const auto& z : p.contact->zones) {
       zi.insert(zi.end(), {z.zone.fibre_i, z.zone.fibre_j, z.zone.image(0), z.zone.image(1),
@@ -342,6 +344,17 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
         set.contacts[k].geometry.weight = w[k];
       }
     }
+    // Each element's image (ContactElementGeometry::image); absent in the checkpoints of
+    // earlier versions, whose zones were of single fibres: their zone's image.
+    const bool has_images = c.integers.count("contact_images") != 0;
+    if (has_images) {
+      const auto& images = integers(c, "contact_images", 3 * set.contacts.size());
+      for (std::size_t k = 0; k < set.contacts.size(); ++k)
+        set.contacts[k].geometry.image =
+            Eigen::Vector3i(to_int(c, images[3 * k], "integers/contact_images"),
+                            to_int(c, images[3 * k + 1], "integers/contact_images"),
+                            to_int(c, images[3 * k + 2], "integers/contact_images"));
+    }
     const auto& zi = integers(c, "zone_integers", 0, kZoneIntegers);
     const auto& zr = reals(c, "zone_reals", 0, kZoneReals);
     if (zi.size() / kZoneIntegers != zr.size() / kZoneReals)
@@ -366,6 +379,10 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
       z.max_penetration = r[6];
       set.zones.push_back(z);
     }
+    if (!has_images)
+      for (auto& a : set.contacts)
+        if (a.geometry.zone >= 0 && static_cast<std::size_t>(a.geometry.zone) < set.zones.size())
+          a.geometry.image = set.zones[static_cast<std::size_t>(a.geometry.zone)].zone.image;
     const auto& statistics = integers(c, "contact_statistics", 2);
     set.active_contacts = to_int(c, statistics[0], "integers/contact_statistics");
     set.active_zones = to_int(c, statistics[1], "integers/contact_statistics");

@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <map>
 #include <numbers>
 
 #include "entangle/contact/contact_element.hpp"
@@ -413,6 +414,39 @@ TEST(Detection, ThroughThePeriodicBoxOnly) {
   EXPECT_NEAR(smallest, gap, 1e-9);
 }
 
+// A line cut at a box face is two fibres tied across it (model::FibreLink): a fibre that
+// crosses the line at the tie touches it as it would anywhere else along it. One zone, whose
+// points see the same gaps as where the same crossing is in the middle of a fibre; with a zone
+// per fibre, the two pieces each had a zone there (two sets of points on one crossing, each
+// clamped at the tie).
+TEST(Detection, AZoneGoesOnAcrossATie) {
+  const double r = 0.01, gap = 0.001;
+  const geometry::PeriodicBox box{Vec3(1, 1, 1)};
+  // Line A along x: x from 0.6 to 1 (fibre 0), then on from 0 to 0.4 (fibre 1, met as its
+  // image +x): its nodes every 0.01. Fibre B along y at x_b, 2r + gap above A.
+  auto detect = [&](double x_b) {
+    const model::FibreModel model(
+        {{{Vec3(0.6, 0.5, 0.5), Vec3(1.0, 0.5, 0.5)}, 40, r},
+         {{Vec3(0.0, 0.5, 0.5), Vec3(0.4, 0.5, 0.5)}, 40, r},
+         {{Vec3(x_b, 0.3, 0.5 + 2 * r + gap), Vec3(x_b, 0.7, 0.5 + 2 * r + gap)}, 40, r}},
+        beam::Material{}, {{0, 1, Eigen::Vector3i(1, 0, 0)}});
+    const Detection d = detect_contacts(model, model.reference(), box, DetectionSettings{});
+    expect_well_formed(model, d);
+    std::vector<double> gaps;
+    for (const auto& g : d.elements) gaps.push_back(gap_of(model, g));
+    std::sort(gaps.begin(), gaps.end());
+    return std::make_pair(d.zones.size(), gaps);
+  };
+  // B crosses A 0.001 before the tie, and (the same geometry, 0.2 along) in fibre 0's middle.
+  const auto [zones_at_tie, at_tie] = detect(0.999);
+  const auto [zones_inside, inside] = detect(0.799);
+  EXPECT_EQ(zones_at_tie, 1u);
+  EXPECT_EQ(zones_inside, 1u);
+  ASSERT_EQ(at_tie.size(), inside.size());
+  for (std::size_t k = 0; k < at_tie.size(); ++k) EXPECT_NEAR(at_tie[k], inside[k], 1e-9);
+  EXPECT_NEAR(at_tie.front(), gap, 1e-9);
+}
+
 // A random periodic sample with its fibres moved rigidly at random (overlapping, as in a
 // compression step that went too far): in every zone some contact element sees the fibres as
 // close as the zone's closest element chords are, within a tenth of a radius. The points of
@@ -432,17 +466,21 @@ TEST(Detection, EveryZoneSeesItsClosestApproach) {
       const sample::Sample sample = sample::generate_sample(p);
       const model::FibreModel model(sample::fibre_geometries(sample), beam::Material{},
                                     sample::fibre_links(sample));
-      // Each fibre moved rigidly by up to `shift` radii (sections stay normal to the axes).
+      // Each fibre moved rigidly by up to `shift` radii (sections stay normal to the axes;
+      // the ties across the box faces open).
       VecX x = model.reference();
       std::uint64_t state = seed * 2654435761u + 1;
       auto uniform = [&] {
         state = state * 6364136223846793005u + 1442695040888963407u;
         return static_cast<double>(state >> 11) / 9007199254740992.0 * 2.0 - 1.0;
       };
+      std::map<int, std::vector<double>> ends; // the fibres' ends along each line
       for (const auto& f : model.fibres()) {
         const Vec3 move = shift * p.radius * Vec3(uniform(), uniform(), uniform());
         for (int n = f.first_node; n < f.first_node + f.n_nodes; ++n)
           x.segment<3>(model::dof_index(n, 0)) += move;
+        ends[f.chain].push_back(f.chain_offset);
+        ends[f.chain].push_back(f.chain_offset + f.arc_length.back());
       }
       const geometry::PeriodicBox box = sample.box;
       const Detection d = detect_contacts(model, x, box, DetectionSettings{});
@@ -455,10 +493,11 @@ TEST(Detection, EveryZoneSeesItsClosestApproach) {
         const double chords = zone.min_distance - 2.0 * p.radius;
         if (chords > 0.0) continue; // overlapping zones only
         // Not at a fibre's end: a beam ends in a flat section, which the chords' distance
-        // (a round cap) does not measure (the line goes on in the fibre across the face).
-        auto at_end = [&](int f, double a, double b) {
-          const double length = model.fibres()[static_cast<std::size_t>(f)].arc_length.back();
-          return std::min(a, b) <= 0.0 || std::max(a, b) >= length;
+        // (a round cap) does not measure, and the moves opened the ties (a zone goes on
+        // along its lines across them).
+        auto at_end = [&](int line, double a, double b) {
+          return std::any_of(ends[line].begin(), ends[line].end(),
+                             [&](double s) { return s >= std::min(a, b) && s <= std::max(a, b); });
         };
         if (at_end(zone.fibre_i, zone.a_i, zone.b_i) || at_end(zone.fibre_j, zone.a_j, zone.b_j))
           continue;
@@ -467,7 +506,7 @@ TEST(Detection, EveryZoneSeesItsClosestApproach) {
             << "seed " << seed << " shift " << shift << " zone " << z;
       }
     }
-  EXPECT_GT(zones, 60); // measured: 78
+  EXPECT_GT(zones, 60); // measured: 68 (78 before the zones went on across ties)
 }
 
 // A zone one increment later is matched to its former self, not to another zone of the same

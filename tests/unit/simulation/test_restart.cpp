@@ -84,6 +84,7 @@ RunCheckpoint example() {
     c.geometry.particle_j = {0.5, -0.03, 0.04 * k};
     c.geometry.normal = Vec3(0, 0.6, 0.8);
     c.geometry.offset_j = Vec3(0, 0, 1.0 * k);
+    c.geometry.image = Eigen::Vector3i(0, -k, k); // not the zone's: pieces of lines
     c.geometry.abscissa_i = 0.7 + k;
     c.geometry.abscissa_j = 0.9;
     c.geometry.weight = 1.0 - 0.25 * k;
@@ -174,6 +175,7 @@ TEST(RunCheckpoint, RoundTripsBitForBitThroughAFile) {
     EXPECT_EQ(q.geometry.particle_j.xi2, p.geometry.particle_j.xi2);
     EXPECT_EQ(q.geometry.normal, p.geometry.normal);
     EXPECT_EQ(q.geometry.offset_j, p.geometry.offset_j);
+    EXPECT_EQ(q.geometry.image, p.geometry.image);
     EXPECT_EQ(q.geometry.abscissa_i, p.geometry.abscissa_i);
     EXPECT_EQ(q.geometry.abscissa_j, p.geometry.abscissa_j);
     EXPECT_EQ(q.geometry.weight, p.geometry.weight);
@@ -250,6 +252,20 @@ TEST(RunCheckpoint, MissingOrMisshapenEntriesAreInputErrors) {
   earlier.reals.erase("contact_weights");
   const RunCheckpoint restored = from_checkpoint(earlier);
   for (const auto& a : restored.problem.contact->contacts) EXPECT_EQ(a.geometry.weight, 1.0);
+  // Each element's image: absent in the checkpoints of earlier versions, whose zones were of
+  // single fibres (the zone's image).
+  io::Checkpoint per_fibre = c;
+  per_fibre.integers.erase("contact_images");
+  const RunCheckpoint per_fibre_restored = from_checkpoint(per_fibre);
+  for (const auto& a : per_fibre_restored.problem.contact->contacts)
+    EXPECT_EQ(
+        a.geometry.image,
+        restored.problem.contact->zones[static_cast<std::size_t>(a.geometry.zone)].zone.image);
+  io::Checkpoint short_images = c;
+  short_images.integers["contact_images"].pop_back();
+  EXPECT_NE(message(short_images).find("integers/contact_images: 8 values, expected 9"),
+            std::string::npos)
+      << message(short_images);
   io::Checkpoint no_load = c;
   no_load.reals["contact_weights"][1] = 0.0;
   EXPECT_NE(message(no_load).find("reals/contact_weights: 0 at contact 1, expected in (0, 1]"),
