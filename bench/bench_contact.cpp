@@ -104,4 +104,28 @@ void BM_ContactKernels(benchmark::State& state) {
 }
 BENCHMARK(BM_ContactKernels)->Arg(50)->Arg(1000)->Unit(benchmark::kMillisecond);
 
+/// A contact set built again from the elements and zones it holds, as at every increment: the
+/// detection, each new zone matched to its former self (penalty, normals) and each new element
+/// to the nearest former one of its zone (friction history). On the sample as a run has it,
+/// its fibres tied across the box faces into one line. Argument: fibres.
+void BM_ContactSetBuild(benchmark::State& state) {
+  const int fibres = static_cast<int>(state.range(0));
+  static std::map<int, std::unique_ptr<model::FibreModel>> linked;
+  const Fixture& f = fixture(fibres);
+  auto& model = linked[fibres];
+  if (!model)
+    model = std::make_unique<model::FibreModel>(sample::fibre_geometries(f.sample),
+                                                beam::Material{1e4, 0.3},
+                                                sample::fibre_links(f.sample));
+  contact::ContactParameters parameters;
+  parameters.enabled = true;
+  parameters.detection = wide();
+  contact::ContactSet set(parameters, 150.0);
+  set.build(*model, model->reference(), f.sample.box);
+  for (auto _ : state) set.build(*model, model->reference(), f.sample.box);
+  state.counters["zones"] = static_cast<double>(set.zones().size());
+  state.counters["contact_elements"] = static_cast<double>(set.contacts().size());
+}
+BENCHMARK(BM_ContactSetBuild)->Arg(50)->Arg(1000)->Arg(5000)->Unit(benchmark::kMillisecond);
+
 } // namespace

@@ -56,6 +56,8 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
       detect_contacts(model, state, box, parameters_.detection, previous_zones());
   std::vector<ZoneState> zones;
   std::vector<int> matched(detection.zones.size(), -1);
+  const auto old_by_key =
+      zones_by_key(zones_, [](const ZoneState& z) -> const Zone& { return z.zone; });
   for (std::size_t k = 0; k < detection.zones.size(); ++k) {
     const Zone& z = detection.zones[k];
     ZoneState s;
@@ -64,17 +66,24 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
     // The zone of the last increment that shares the most with this one (two zones of a
     // pair of fibres can abut along one of them: the first that touches it may be the other).
     double shared = -1.0;
-    for (std::size_t p = 0; p < zones_.size(); ++p) {
-      const double overlap = zone_overlap(zones_[p].zone, z);
-      if (overlap > shared) {
-        shared = overlap;
-        s.penalty = zones_[p].penalty;
-        matched[k] = static_cast<int>(p);
+    const auto same_key = old_by_key.find(zone_key(z));
+    if (same_key != old_by_key.end())
+      for (const int p : same_key->second) {
+        const double overlap = zone_overlap(zones_[static_cast<std::size_t>(p)].zone, z);
+        if (overlap > shared) {
+          shared = overlap;
+          s.penalty = zones_[static_cast<std::size_t>(p)].penalty;
+          matched[k] = p;
+        }
       }
-    }
     zones.push_back(s);
   }
   std::vector<ActiveContact> contacts;
+  // The last elements by zone, in their order.
+  std::vector<std::vector<int>> old_contacts(zones_.size());
+  for (std::size_t o = 0; o < contacts_.size(); ++o)
+    old_contacts[static_cast<std::size_t>(contacts_[o].geometry.zone)].push_back(
+        static_cast<int>(o));
   const auto& fibres = model.fibres();
   const auto& elements = model.elements();
   for (const auto& g : detection.elements) {
@@ -89,8 +98,8 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
     const int old_zone = matched[static_cast<std::size_t>(g.zone)];
     if (old_zone >= 0) {
       double best = parameters_.detection.point_spacing * c.radius;
-      for (const auto& old : contacts_) {
-        if (old.geometry.zone != old_zone) continue;
+      for (const int o : old_contacts[static_cast<std::size_t>(old_zone)]) {
+        const ActiveContact& old = contacts_[static_cast<std::size_t>(o)];
         // Nearest along both fibres (a wrap has all its points at one abscissa of one fibre).
         const double d = std::abs(old.geometry.abscissa_i - g.abscissa_i) +
                          std::abs(old.geometry.abscissa_j - g.abscissa_j);

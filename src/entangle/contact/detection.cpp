@@ -355,6 +355,9 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
   for (std::size_t a = 0; a < pairs.size(); ++a)
     clusters[root(static_cast<int>(a))].push_back(static_cast<int>(a));
 
+  const auto previous_by_key =
+      zones_by_key(previous, [](const PreviousZone& pz) -> const Zone& { return pz.zone; });
+  const std::vector<int> no_zones;
   const double cos_parallel = std::sin(settings.parallel_angle_deg * std::numbers::pi / 180.0);
   const double cos_crossing = std::sin(settings.crossing_angle_deg * std::numbers::pi / 180.0);
   for (const auto& [cluster_root, members] : clusters) {
@@ -420,7 +423,9 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     // had them.
     const PreviousZone* previous_zone = nullptr;
     double shared = -1.0;
-    for (const auto& pz : previous) {
+    const auto same_key = previous_by_key.find(zone_key(zone));
+    for (const int pk : same_key == previous_by_key.end() ? no_zones : same_key->second) {
+      const PreviousZone& pz = previous[static_cast<std::size_t>(pk)];
       const double overlap = zone_overlap(pz.zone, zone);
       if (overlap > shared && !pz.normals.empty()) {
         shared = overlap;

@@ -9,6 +9,8 @@
 
 #include <Eigen/Core>
 
+#include <array>
+#include <map>
 #include <optional>
 #include <vector>
 
@@ -74,6 +76,23 @@ struct Zone {
 /// (the same zone one increment later shares the most with its former self: two zones of
 /// one pair of fibres can abut along one of them).
 double zone_overlap(const Zone& a, const Zone& b);
+
+/// Zones by their lines and image: zone_overlap is negative between zones of two keys, so
+/// that matching a zone looks only at the zones of its key (a random sample is one line, and
+/// its zones are told apart by their images).
+using ZoneKey = std::array<int, 5>;
+inline ZoneKey zone_key(const Zone& z) {
+  return {z.fibre_i, z.fibre_j, z.image(0), z.image(1), z.image(2)};
+}
+/// The indices of `zones` grouped by the key of the Zone that `get` gives of each, each group
+/// in the order of the zones.
+template <class Range, class Get>
+std::map<ZoneKey, std::vector<int>> zones_by_key(const Range& zones, Get get) {
+  std::map<ZoneKey, std::vector<int>> out;
+  int k = 0;
+  for (const auto& z : zones) out[zone_key(get(z))].push_back(k++);
+  return out;
+}
 
 /// A contact element as built: which beam elements, which particles, which normal.
 struct ContactElementGeometry {
