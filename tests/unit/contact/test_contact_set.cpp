@@ -1,8 +1,12 @@
 // The contact set's adaptive penalty (seed section 4) and its measure of how far the
-// particles of an element slid, on elements and outputs set by hand (no detection).
+// particles of an element slid, on elements and outputs set by hand (no detection); what a set
+// built again inherits from its former zones and elements.
 #include <gtest/gtest.h>
 
 #include <vector>
+
+#include "entangle/geometry/periodic_box.hpp"
+#include "entangle/model/fibre_model.hpp"
 
 #include "entangle/contact/contact_set.hpp"
 
@@ -143,6 +147,54 @@ TEST(ContactSet, ZonesSlidPastArePatchedOnceAndKeepTheirFlagThroughACommit) {
   EXPECT_TRUE(set.committed_state().zones[0].zone.patched);
   EXPECT_TRUE(set.committed_state().zones[1].zone.patched);
   EXPECT_FALSE(set.committed_state().zones[2].zone.patched);
+}
+
+// Built again, each zone takes the penalty of its former self and each element the friction
+// history of the former element of that zone at its abscissae: here two zones of one pair of
+// fibres, told apart only by the image (fibre A, 1.5 boxes long along x, crosses fibre B and
+// B's image one box along), and a third of A with another fibre.
+TEST(ContactSet, ABuiltAgainSetInheritsFromTheFormerZoneOfItsImage) {
+  const double r = 0.01, z = 0.5 + 2 * r - 0.1 * r; // pressed by a tenth of a radius
+  const geometry::PeriodicBox box{Vec3(1, 1, 1)};
+  const model::FibreModel model({{{Vec3(0.1, 0.2, 0.5), Vec3(1.6, 0.8, 0.5)}, 160, r},
+                                 {{Vec3(0.3, 0.1, z), Vec3(0.3, 0.9, z)}, 80, r},
+                                 {{Vec3(0.8, 0.7, z), Vec3(0.8, 0.3, z)}, 40, r}},
+                                beam::Material{});
+  ContactParameters parameters;
+  parameters.enabled = true;
+  ContactSet set(parameters, 1.0);
+  set.build(model, model.reference(), box);
+  ASSERT_EQ(set.zones().size(), 3u);
+  int images = 0;
+  for (const auto& zs : set.zones()) images += zs.zone.image.x() != 0 ? 1 : 0;
+  EXPECT_EQ(images, 1);
+  // Each zone its own penalty, each element its own history, and the zones' order reversed
+  // (a rebuild matches by what the zones share, not by their places).
+  ContactSetState state;
+  const int n_zones = static_cast<int>(set.zones().size());
+  for (int k = n_zones - 1; k >= 0; --k) {
+    ZoneState zs = set.zones()[static_cast<std::size_t>(k)];
+    zs.penalty = 100.0 * (k + 1);
+    state.zones.push_back(zs);
+  }
+  for (std::size_t k = 0; k < set.contacts().size(); ++k) {
+    ActiveContact c = set.contacts()[k];
+    c.geometry.zone = n_zones - 1 - c.geometry.zone;
+    c.history.elastic_slip = Vec3(1e-6 * static_cast<double>(k + 1), 0, 0);
+    state.contacts.push_back(c);
+  }
+  const std::vector<ActiveContact> first = set.contacts();
+  set.restore(state);
+  set.build(model, model.reference(), box);
+  ASSERT_EQ(set.zones().size(), 3u);
+  for (std::size_t k = 0; k < set.zones().size(); ++k)
+    EXPECT_EQ(set.zones()[k].penalty, 100.0 * static_cast<double>(k + 1)) << "zone " << k;
+  ASSERT_EQ(set.contacts().size(), first.size());
+  for (std::size_t k = 0; k < first.size(); ++k) {
+    EXPECT_EQ(set.contacts()[k].geometry.image, first[k].geometry.image);
+    EXPECT_EQ(set.contacts()[k].history.elastic_slip.x(), 1e-6 * static_cast<double>(k + 1))
+        << "element " << k;
+  }
 }
 
 } // namespace
