@@ -453,8 +453,6 @@ CaseSpec parse_case(const YAML::Node& root_node, std::shared_ptr<const YamlSourc
     if (!(l && l->has("residual_tolerance")))
       spec.loading.residual_tolerance = kCompressionResidualTolerance;
     if (!(l && l->has("rebuild_near"))) spec.loading.rebuild_near = kCompressionRebuildNear;
-    if (!(l && l->has("steady_iterations")))
-      spec.loading.steady_iterations = kCompressionSteadyIterations;
   }
   if (spec.sample) {
     // Ends paired across the box are tied to their partners: no boundary entry may hold them.

@@ -137,16 +137,6 @@ inline constexpr double kCompressionRegularization = 0.04;
 /// Elsewhere the default stays 0 (the capstan validations of the sliding elements).
 inline constexpr double kCompressionRebuildNear = 1e-2;
 
-/// `loading.steady_iterations` of a compression test that does not give it: the step grows at
-/// the end of a window of increments without a cut-back whose first solves took at most 12
-/// Newton iterations on average (8 elsewhere). Where the contacts are dense an increment's
-/// first solve costs 8 to 20 iterations whatever its step, and at 8 a path could crawl at a
-/// step of 1e-4 of the strain for tens of increments without a cut-back (the study's
-/// crimp120_seed1 from 87.1 to 87.6%). The study to 90% in 44 984 Newton iterations against
-/// 47 266, four of nine within 1% in their work balance at 90% against two, the largest
-/// stabilization 3.21% of the work against 3.95% (docs/performance.md, "Session 34").
-inline constexpr int kCompressionSteadyIterations = 12;
-
 /// A whole case, resolved (every default filled in).
 struct CaseSpec {
   std::string file;

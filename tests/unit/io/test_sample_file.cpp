@@ -123,22 +123,6 @@ TEST(SampleCase, CompressionStopsStalledSolvesAndRecoversTheStepByDefault) {
                              kCompressionStepRecovery);
 }
 
-// loading.steady_iterations (kCompressionSteadyIterations): 12 by default in a compression test
-// only (8 elsewhere); what a case gives is kept, and the resolved case runs with it again.
-TEST(SampleCase, CompressionGrowsTheStepAfterDearerWindowsByDefault) {
-  const std::string base = "sample: {box: [0.5, 0.5, 0.5], seed: 3}\n";
-  const std::string compressed = base + "compression: {strain: 0.3}\n";
-  EXPECT_EQ(kCompressionSteadyIterations, 12);
-  EXPECT_EQ(parse_text(compressed).loading.steady_iterations, kCompressionSteadyIterations);
-  EXPECT_EQ(parse_text(compressed + "loading: {steady_iterations: 8}\n").loading.steady_iterations,
-            8);
-  EXPECT_EQ(solver::SolverSettings{}.steady_iterations, 8);
-  EXPECT_EQ(parse_text(base).loading.steady_iterations, 8);
-  YAML::Emitter emitter;
-  emitter << to_yaml(parse_text(compressed + "loading: {steady_iterations: 8}\n"));
-  EXPECT_EQ(parse_text(emitter.c_str()).loading.steady_iterations, 8);
-}
-
 // loading.line_search (kCompressionLineSearch): on by default in a compression test only; what
 // a case gives is kept, and the resolved case runs with it again.
 TEST(SampleCase, CompressionSearchesTheLineByDefault) {

@@ -33,7 +33,7 @@ loading:
   easy_iterations: 4
   growth: 1.5
   steady_increments: 10
-  steady_iterations: 12
+  steady_iterations: 8
   steady_rule: mean
   step_recovery: 1
   linear_solver: auto
