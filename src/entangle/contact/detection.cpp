@@ -144,10 +144,9 @@ std::vector<double> lattice_near(const Curve& curve, double sigma0, int k, doubl
 }
 
 struct ClosePair {
-  int element_p, element_q; // global
-  int fibre_p, fibre_q;     // lines (indices of their curves), p <= q
-  int local_p, local_q;     // elements along the lines
-  Eigen::Vector3i image;    // of q's line, relative to p's
+  int fibre_p, fibre_q;  // lines (indices of their curves), p <= q
+  int local_p, local_q;  // elements along the lines
+  Eigen::Vector3i image; // of q's line, relative to p's
   double sigma_p, sigma_q, distance;
 };
 
@@ -198,12 +197,13 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
   // fibre: the line's two ends meet there). Without a box, no piece is shifted.
   std::vector<Curve> curves;
   std::vector<int> line_of(fibres.size(), -1);
-  std::vector<int> local_of(elements.size(), 0); // an element's index along its line
+  std::vector<int> local_of(elements.size(), 0);          // an element's index along its line
+  std::vector<std::vector<int>> pieces_of(fibres.size()); // by chain head, in fibre order
+  for (std::size_t f = 0; f < fibres.size(); ++f)
+    pieces_of[static_cast<std::size_t>(fibres[f].chain)].push_back(static_cast<int>(f));
   for (std::size_t head = 0; head < fibres.size(); ++head) {
     if (fibres[head].chain != static_cast<int>(head)) continue;
-    std::vector<int> pieces;
-    for (std::size_t f = 0; f < fibres.size(); ++f)
-      if (fibres[f].chain == static_cast<int>(head)) pieces.push_back(static_cast<int>(f));
+    std::vector<int>& pieces = pieces_of[head];
     std::stable_sort(pieces.begin(), pieces.end(), [&](int x, int y) {
       return fibres[static_cast<std::size_t>(x)].chain_offset <
              fibres[static_cast<std::size_t>(y)].chain_offset;
@@ -303,8 +303,6 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
         return c.arc_at(local) + u * (c.arc_at(local + 1) - c.arc_at(local));
       };
       ClosePair p;
-      p.element_p = id;
-      p.element_q = static_cast<int>(e);
       p.fibre_p = line_o;
       p.fibre_q = line_e;
       p.local_p = local_o;
@@ -315,7 +313,6 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       p.sigma_q = line_sigma(line_e, local_e, closest.t);
       p.distance = closest.distance;
       if (std::tie(p.fibre_p, p.local_p) > std::tie(p.fibre_q, p.local_q)) {
-        std::swap(p.element_p, p.element_q);
         std::swap(p.fibre_p, p.fibre_q);
         std::swap(p.local_p, p.local_q);
         std::swap(p.sigma_p, p.sigma_q);
