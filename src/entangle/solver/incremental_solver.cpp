@@ -59,21 +59,64 @@ double line_search(IncrementalProblem& problem, const VecX& u, const VecX& du, d
                    double slope_at_zero) {
   const double s0 = slope_at_zero;
   if (!(s0 < 0.0)) return 1.0;
+  constexpr double kMinStep = 0.1; // the smallest step taken
+  constexpr int kTrials = 6;       // residuals evaluated at most
+  constexpr double kAccept = 0.5;  // a step where |s| <= kAccept |s(0)| is taken
+  // The root of s(a) = du . r(u + a du) bracketed in [lo, hi] once a trial overshot it
+  // (s > 0), by regula falsi with the Illinois rule (an end kept twice in a row has its s
+  // halved, so that a convex s, a contact coming in, does not pin the root estimate at lo).
+  double lo = 0.0;
+  double s_lo = s0;
+  double hi = 1.0;
+  double s_hi = 0.0;
+  bool bracketed = false;
+  int kept_end = 0; // -1: lo kept last time, +1: hi kept
   double step = 1.0;
-  for (int trial = 0; trial < 4; ++trial) {
+  double best_step = kMinStep;
+  double best = INFINITY;
+  for (int trial = 0; trial < kTrials; ++trial) {
     const Evaluation ev = problem.evaluate(u + step * du, t, EvaluationRequest{});
     const double s = du.dot(ev.residual);
     if (!std::isfinite(s)) {
-      step *= 0.5;
+      hi = step;
+      bracketed = false;
+      step = std::max(kMinStep, 0.5 * (lo + hi));
+      if (step >= hi) break;
       continue;
     }
-    if (std::abs(s) <= 0.5 * std::abs(s0)) return step;
-    // Linear model of s between 0 and `step`: s(a) = s0 + (s - s0) a / step.
-    const double root = (s - s0) != 0.0 ? -s0 * step / (s - s0) : step;
-    if (!(root > 0.0) || root >= step) return step; // s still falling: the full step is best
-    step = std::max(0.1, root);
+    if (std::abs(s) <= kAccept * std::abs(s0)) return step;
+    if (std::abs(s) < best) {
+      best = std::abs(s);
+      best_step = step;
+    }
+    if (s < 0.0) {
+      if (!bracketed && step >= 1.0) return step; // s still falling: the full step is best
+      if (kept_end == +1) s_hi *= 0.5;
+      kept_end = +1;
+      lo = step;
+      s_lo = s;
+    } else {
+      if (bracketed && kept_end == -1) s_lo *= 0.5;
+      kept_end = bracketed ? -1 : 0;
+      hi = step;
+      s_hi = s;
+      bracketed = true;
+    }
+    if (!bracketed) {
+      step = std::max(kMinStep, 0.5 * (lo + hi));
+      continue;
+    }
+    const double root = lo + (hi - lo) * (-s_lo) / (s_hi - s_lo);
+    if (!(root > lo && root < hi)) break;
+    if (root <= kMinStep) {
+      // The root below the smallest step: that step, as before (a trial there if not made).
+      if (lo >= kMinStep || hi <= kMinStep) break;
+      step = kMinStep;
+      continue;
+    }
+    step = root;
   }
-  return step;
+  return best_step;
 }
 
 /// Whether the next residual is expected below `tolerance`: the last two fell by a factor q
@@ -177,7 +220,10 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
       return out;
     }
     double step = 1.0;
-    if (settings.line_search) step = line_search(problem, u, du, t_new, du.dot(ev.residual));
+    if (settings.line_search) {
+      step = line_search(problem, u, du, t_new, du.dot(ev.residual));
+      if (step != 1.0) spdlog::debug("      line search: step {:.3g}", step);
+    }
     u += step * du;
   }
   out.why = fmt::format("no convergence in {} iterations (residual {:.3e})",

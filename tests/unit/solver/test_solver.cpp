@@ -1755,5 +1755,58 @@ TEST(IncrementalSolver, LineSearchStepBoundsTheCutBacks) {
   EXPECT_LT(cutbacks[1], cutbacks[0]);
 }
 
+/// r = u - u^2 / 4 + k max(u - 1, 0)^2 - f t: a softening spring that meets a stiff contact
+/// at u = 1 (the penalty's quadratic branch). From below the contact, Newton's correction
+/// ignores it and overshoots deep into it; the energy slope along the correction,
+/// s(a) = du . r(u + a du), is convex there.
+class ContactComingInProblem final : public IncrementalProblem {
+public:
+  static constexpr double kStiffness = 100.0;
+  static constexpr double kForce = 0.8;
+  int size() const override { return 1; }
+  Evaluation evaluate(const VecX& u, double t, const EvaluationRequest& request) override {
+    const double x = u(0);
+    const double pressed = std::max(x - 1.0, 0.0);
+    Evaluation ev;
+    ev.residual = VecX::Constant(1, x - 0.25 * x * x + kStiffness * pressed * pressed - kForce * t);
+    ev.force_scale = 1.0;
+    if (request.tangent) {
+      std::vector<Eigen::Triplet<double>> triplets{
+          {0, 0, 1.0 - 0.5 * x + 2 * kStiffness * pressed}};
+      tangent_.resize(1, 1);
+      tangent_.setFromTriplets(triplets.begin(), triplets.end());
+      ev.tangent = &tangent_;
+    }
+    if (request.load_target)
+      ev.load_change = VecX::Constant(1, -kForce * (*request.load_target - t));
+    return ev;
+  }
+  void commit(const VecX&, double) override {}
+
+private:
+  SparseMatrix tangent_;
+};
+
+// The line search brackets the root of the energy slope once a trial overshot it and finds it
+// by regula falsi: on a convex slope (a contact coming in) the linear model from the start
+// alone puts the step well short of the root, iteration after iteration (14 iterations
+// here, against 6: the root is at u = 1.0200).
+TEST(IncrementalSolver, LineSearchFindsTheRootOfAConvexSlope) {
+  ContactComingInProblem problem;
+  auto linear = make_direct_solver();
+  VecX u = VecX::Zero(1);
+  SolverSettings s;
+  s.increments = 1;
+  s.line_search = true;
+  s.energy_tolerance = 0.0;
+  int iterations = 0;
+  solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+    EXPECT_EQ(r.cutbacks, 0);
+    iterations = r.iterations;
+  });
+  EXPECT_NEAR(u(0), 1.0200222607, 1e-8);
+  EXPECT_LE(iterations, 8);
+}
+
 } // namespace
 } // namespace entangle::solver
