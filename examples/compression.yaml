@@ -9,10 +9,10 @@
 #        go on with  entangle run examples/compression.yaml --restart out/compression
 # The test suite runs this case to 0.5% only (tests/CMakeLists.txt). This is the study's sample
 # crimp90_seed1 (a test checks that they are the same case). Its whole run to 90%, one thread,
-# with the defaults of session 34 (c429438): 304 increments, 4 651 Newton iterations, work
-# balance 0.9971 at 90%, stabilization 1.26% of the work, 76 s in the study with another
+# with the defaults of session 35 (5a86b58): 299 increments, 4 416 Newton iterations, work
+# balance 0.9993 at 90%, stabilization 1.27% of the work, 73 s in the study with another
 # sample beside it. How that time went down from 12 minutes (session 17), and what each
-# change did to this sample's path: docs/performance.md, sections "Session 17" to "Session 34".
+# change did to this sample's path: docs/performance.md, sections "Session 17" to "Session 35".
 # The same case in SI units: examples/compression_si.yaml.
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
