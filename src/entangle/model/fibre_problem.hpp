@@ -111,6 +111,7 @@ public:
   /// after it, no `max_slide` check; the adaptive penalty may still raise a zone's penalty,
   /// and an overlap the elements miss rejects the step); false without contact.
   bool hold_parameters() override;
+  void release_parameters() override { holding_ = false; }
   bool keep_unadapted(const VecX& u, double t) override;
   /// After a lateral step: u moved by its linearized response to the step.
   VecX rebalanced_start(const VecX& u) const override;

@@ -159,7 +159,8 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
                                    s.steady_iterations_sum,
                                    s.recovery_wait,
                                    s.recovering ? 1 : 0,
-                                   s.previous_last_resort ? 1 : 0};
+                                   s.previous_last_resort ? 1 : 0,
+                                   s.held_in_a_row};
   c.scalars["solver_recovery_step"] = s.recovery_step;
   c.reals["solver_unknowns"] = to_vector(s.unknowns);
   c.reals["solver_previous_unknowns"] = to_vector(s.previous_unknowns);
@@ -242,12 +243,12 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
   s.step = c.scalar("solver_step");
   s.previous_load_factor = c.scalar("solver_previous_load_factor");
   if (c.scalars.count("solver_recovery_step")) s.recovery_step = c.scalar("solver_recovery_step");
-  // Three to six, or eight, counters in the checkpoints of earlier versions (no steady
+  // Three to six, eight or nine counters in the checkpoints of earlier versions (no steady
   // increments counted, no line search kept, no steady iterations summed, no step recovery, no
-  // last resort of the last increment recorded).
+  // last resort of the last increment recorded, no held increments counted).
   const auto& counters = c.integer_array("solver_counters");
-  if (counters.size() < 3 || counters.size() > 9 || counters.size() == 7)
-    bad(c, fmt::format("integers/solver_counters: {} values, expected 9", counters.size()));
+  if (counters.size() < 3 || counters.size() > 10 || counters.size() == 7)
+    bad(c, fmt::format("integers/solver_counters: {} values, expected 10", counters.size()));
   s.increment = to_int(c, counters[0], "integers/solver_counters");
   s.easy_in_a_row = to_int(c, counters[1], "integers/solver_counters");
   s.total_cutbacks = to_int(c, counters[2], "integers/solver_counters");
@@ -266,13 +267,14 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
       bad(c, fmt::format("integers/solver_counters: recovering {}, expected 0 or 1", counters[7]));
     s.recovering = counters[7] == 1;
   }
-  if (counters.size() == 9) {
+  if (counters.size() >= 9) {
     if (counters[8] != 0 && counters[8] != 1)
       bad(c, fmt::format(
                  "integers/solver_counters: last increment at the last resort {}, expected 0 or 1",
                  counters[8]));
     s.previous_last_resort = counters[8] == 1;
   }
+  if (counters.size() >= 10) s.held_in_a_row = to_int(c, counters[9], "integers/solver_counters");
   s.unknowns = to_vecx(c.real_array("solver_unknowns"));
   s.previous_unknowns = to_vecx(c.real_array("solver_previous_unknowns"));
   if (s.previous_unknowns.size() != 0 && s.previous_unknowns.size() != s.unknowns.size())

@@ -291,11 +291,18 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
   SolverSettings longer;
   bool previous_last_resort = state.previous_last_resort;
   bool held = false; // the problem holds its parameters for this increment (hold_parameters)
+  int held_in_a_row = state.held_in_a_row;
+  bool held_first = false; // held for this increment's first attempt (after a held increment)
   while (t < 1.0 - 1e-12) {
     if (last_resort) {
       longer = searching ? with_line_search : settings;
       longer.max_iterations = settings.last_resort_iterations;
       longer.stall_iterations = 0; // it may wander before it converges
+    }
+    if (!held && cutbacks_here == 0 && !last_resort && held_in_a_row > 0 &&
+        held_in_a_row < kHeldRun && problem.hold_parameters()) {
+      held = true;
+      held_first = true;
     }
     const SolverSettings& now = last_resort ? longer : searching ? with_line_search : settings;
     step_unclamped = step;
@@ -347,6 +354,17 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
       outcome.converged = false;
       outcome.why = problem.rejection();
       spdlog::debug("    increment rejected after {} redos: {}", kMaxRedo, outcome.why);
+    }
+    if (!outcome.converged && held_first) {
+      // The parameters held since the last increment failed: the same step with them built
+      // again, and the rules below from there.
+      spdlog::debug("    the held parameters released: {}", outcome.why);
+      problem.release_parameters();
+      held = false;
+      held_first = false;
+      held_in_a_row = 0;
+      u = u_committed;
+      continue;
     }
     if (!outcome.converged && !searching && settings.line_search_on_failure &&
         0.5 * step < std::max(settings.min_step, settings.line_search_step)) {
@@ -411,8 +429,12 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     }
     searching = settings.line_search || kept;
     previous_last_resort = last_resort || held;
+    // A hold asked for after failures starts a run of held increments; a first attempt held
+    // goes on with it.
+    held_in_a_row = held ? (held_first ? held_in_a_row + 1 : 1) : 0;
     last_resort = false;
     held = false;
+    held_first = false;
     t_previous = t;
     t = t_new;
     ++increment;
@@ -477,6 +499,7 @@ bool solve_incrementally(IncrementalProblem& problem, SolverState& state,
     state.previous_unknowns = u_previous;
     state.previous_load_factor = t_previous;
     state.previous_last_resort = previous_last_resort;
+    state.held_in_a_row = held_in_a_row;
     on_increment(
         {increment, t, outcome.iterations, outcome.residual, cutbacks, total_cutbacks, method});
     if (t < 1.0 - 1e-12 && stop && stop()) return false;

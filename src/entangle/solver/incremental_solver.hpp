@@ -77,10 +77,17 @@ public:
   /// (contact elements kept as they converged). The driver asks once an increment, where a
   /// step would be cut back below SolverSettings::min_step, whatever failed (after the last
   /// resort's iterations where those apply): a problem whose rebuilt parameters put its
-  /// committed state far out of equilibrium then starts from a nearly balanced one, and builds
-  /// them again one increment later. Whether it can (false by default: the driver then stops
-  /// as before).
+  /// committed state far out of equilibrium then starts from a nearly balanced one. After an
+  /// increment committed so, the driver asks for the hold again for the first attempt of each
+  /// of the next increments, up to kHeldRun in a row (where the parameters built again at
+  /// that state failed once, they fail again from a state a short step further: the step
+  /// would stay at min_step, each increment solved three times), and releases it
+  /// (release_parameters) where such an attempt fails; the next run of held increments starts
+  /// again from a failure of the built ones. Whether it can (false by default: the driver then
+  /// stops as before).
   virtual bool hold_parameters() { return false; }
+  /// Ends a hold before the commit: the next attempt builds the parameters again.
+  virtual void release_parameters() {}
   /// A converged state at load factor t (it ends a hold_parameters()).
   virtual void commit(const VecX& u, double t) = 0;
 };
@@ -216,10 +223,16 @@ struct SolverState {
   /// starts from the tangent predictor, not the secant through it (its motion held a jump that
   /// no step could shorten, fibres found overlapping pushed apart).
   bool previous_last_resort = false;
+  /// Increments committed in a row with the problem's parameters held (hold_parameters).
+  int held_in_a_row = 0;
 
   /// The start of a path at load factor `t` from the free unknowns `u`.
   static SolverState start(const VecX& u, double t = 0.0);
 };
+
+/// Increments in a row whose first attempt holds the problem's parameters after an increment
+/// that needed the hold (IncrementalProblem::hold_parameters).
+inline constexpr int kHeldRun = 8;
 
 /// Steps the load factor from `start` to 1. Calls `on_increment` after each converged
 /// increment (after `problem.commit`). Throws SolverError when the step falls below

@@ -45,6 +45,8 @@ RunCheckpoint example() {
   r.solver.recovery_step = 1.0 / 7.0;
   r.solver.recovery_wait = 3;
   r.solver.recovering = true;
+  r.solver.previous_last_resort = true;
+  r.solver.held_in_a_row = 5;
   r.solver.total_cutbacks = 4;
   r.solver.unknowns = vec({1.0, -0.0, std::numeric_limits<double>::denorm_min()});
   r.solver.previous_unknowns = vec({0.5, 1e-300, -2.0});
@@ -144,6 +146,8 @@ TEST(RunCheckpoint, RoundTripsBitForBitThroughAFile) {
   EXPECT_TRUE(same_bits(b.solver.recovery_step, a.solver.recovery_step));
   EXPECT_EQ(b.solver.recovery_wait, a.solver.recovery_wait);
   EXPECT_EQ(b.solver.recovering, a.solver.recovering);
+  EXPECT_EQ(b.solver.previous_last_resort, a.solver.previous_last_resort);
+  EXPECT_EQ(b.solver.held_in_a_row, a.solver.held_in_a_row);
   EXPECT_EQ(b.solver.total_cutbacks, a.solver.total_cutbacks);
   EXPECT_TRUE(same_bits(b.solver.unknowns, a.solver.unknowns));
   EXPECT_TRUE(same_bits(b.solver.previous_unknowns, a.solver.previous_unknowns));

@@ -1510,6 +1510,108 @@ TEST(IncrementalSolver, HeldParametersPassWhereRebuiltOnesCannotConverge) {
   }
 }
 
+/// Parameters built again at an increment's start leave a residual of 1 whatever u where the
+/// increment starts in [broken_from, broken_to) (as contact elements that cannot hold a
+/// jammed state); held ones give r = 0 but from `held_fails_from` on. Counts the attempts,
+/// those with the parameters built and those held, and the releases.
+class BrokenWindowProblem final : public IncrementalProblem {
+public:
+  BrokenWindowProblem(double broken_from, double broken_to, double held_fails_from)
+      : from_(broken_from), to_(broken_to), held_fails_from_(held_fails_from) {}
+  int size() const override { return 1; }
+  void begin_increment(const VecX&, double t, const VecX*, double) override {
+    if (holding_) {
+      ++held_attempts;
+      failing_ = t >= held_fails_from_;
+    } else {
+      ++built_attempts;
+      failing_ = t >= from_ && t < to_;
+    }
+  }
+  Evaluation evaluate(const VecX&, double, const EvaluationRequest& request) override {
+    return constant_residual(failing_ ? 1.0 : 0.0, request, tangent_);
+  }
+  bool hold_parameters() override {
+    holding_ = true;
+    return true;
+  }
+  void release_parameters() override {
+    holding_ = false;
+    ++releases;
+  }
+  void commit(const VecX&, double) override { holding_ = false; }
+  int built_attempts = 0;
+  int held_attempts = 0;
+  int releases = 0;
+
+private:
+  double from_, to_, held_fails_from_;
+  bool holding_ = false;
+  bool failing_ = false;
+  SparseMatrix tangent_;
+};
+
+SolverSettings held_run_settings() {
+  SolverSettings s;
+  s.increments = 32; // steps of 1/32, load factors exact in binary
+  s.min_step = 0.02;
+  s.max_iterations = 10;
+  s.line_search_on_failure = false;
+  s.energy_tolerance = 0.0;
+  return s;
+}
+
+// After an increment that needed the held parameters, the next ones hold them from their first
+// attempt (up to kHeldRun in a row): where the parameters built again fail over a stretch of
+// the path, each increment there is solved once, not twice (the built attempt, then the held
+// one), and a run that ends tries the built ones again. The count is in the state (for a
+// restart).
+TEST(IncrementalSolver, HeldParametersStayHeldForARunOfIncrements) {
+  const SolverSettings s = held_run_settings();
+  BrokenWindowProblem problem(0.25, 0.6875, 2.0); // 14 increments; held ones never fail
+  auto linear = make_direct_solver();
+  SolverState state = SolverState::start(VecX::Zero(1));
+  std::vector<double> reached;
+  std::vector<int> held_runs;
+  ASSERT_TRUE(solve_incrementally(problem, state, s, *linear, [&](const IncrementReport& r) {
+    reached.push_back(r.load_factor);
+    held_runs.push_back(state.held_in_a_row);
+  }));
+  ASSERT_EQ(reached.size(), 32u);
+  EXPECT_EQ(reached.back(), 1.0);
+  // Two runs of 8 held increments, from 0.25 and 0.5, each started by two built attempts that
+  // failed (the step, then the same step with the last resort's iterations: a cut-back would
+  // go below min_step), then the hold at that step; the second run goes on past the window's
+  // end at 0.6875, to 0.75. Before, every increment of the window was tried so: 14 held
+  // attempts and 28 failed built ones.
+  EXPECT_EQ(problem.held_attempts, 16);
+  EXPECT_EQ(problem.built_attempts, 8 + 2 * 2 + 8);
+  EXPECT_EQ(*std::max_element(held_runs.begin(), held_runs.end()), kHeldRun);
+  EXPECT_EQ(held_runs[8], 1); // the increment that ends at 0.28125
+  EXPECT_EQ(held_runs.back(), 0);
+  EXPECT_EQ(problem.releases, 0);
+}
+
+// A first attempt held after a held increment that fails is released: the same step with the
+// parameters built again, which pass there, without a cut-back.
+TEST(IncrementalSolver, HeldParametersThatFailAreReleased) {
+  const SolverSettings s = held_run_settings();
+  BrokenWindowProblem problem(0.25, 0.375, 0.375); // held ones fail from 0.375 on
+  auto linear = make_direct_solver();
+  VecX u = VecX::Zero(1);
+  std::vector<double> reached;
+  int cutbacks = -1;
+  solve_incrementally(problem, u, s, *linear, [&](const IncrementReport& r) {
+    reached.push_back(r.load_factor);
+    cutbacks = r.total_cutbacks;
+  });
+  EXPECT_EQ(reached.back(), 1.0);
+  EXPECT_EQ(reached.size(), 32u);
+  EXPECT_EQ(problem.releases, 1);
+  EXPECT_EQ(problem.held_attempts, 5); // from 0.25 to 0.375, and the one released there
+  EXPECT_EQ(cutbacks, 0);              // the cut-back that gave the hold is not counted
+}
+
 /// r = y^3 + y of y = u - t - d, where d moves by `shift` the first time a solve asks
 /// rebuild_in_solve in each increment (as contact elements built again where the fibres slid
 /// move the equilibrium); records the residual norms it was asked at.
