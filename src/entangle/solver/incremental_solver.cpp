@@ -52,9 +52,10 @@ bool finite(const VecX& v) {
 
 /// Energy line search (Bonet and Wood, Nonlinear Continuum Mechanics, 2008, sect. 9.5):
 /// s(a) = du . r(u + a du) is the slope of the potential along du, s(0) < 0 for a descent
-/// direction. The full step is kept when |s(1)| <= 0.5 |s(0)|; otherwise the step is the
-/// root of s interpolated linearly, a few times, kept within [0.1, 1]. The residual norm is
-/// not used as merit: for slender beams it may rise on the way to the solution.
+/// direction. The full step is kept when |s(1)| <= 0.5 |s(0)|; otherwise the root of s is
+/// sought within [0.1, 1] (below), and the first trial with |s| <= 0.5 |s(0)| is taken, or the
+/// trial of smallest |s|. The residual norm is not used as merit: for slender beams it may rise
+/// on the way to the solution.
 double line_search(IncrementalProblem& problem, const VecX& u, const VecX& du, double t,
                    double slope_at_zero) {
   const double s0 = slope_at_zero;
@@ -109,7 +110,8 @@ double line_search(IncrementalProblem& problem, const VecX& u, const VecX& du, d
     const double root = lo + (hi - lo) * (-s_lo) / (s_hi - s_lo);
     if (!(root > lo && root < hi)) break;
     if (root <= kMinStep) {
-      // The root below the smallest step: that step, as before (a trial there if not made).
+      // The root below the smallest step: a trial there if not made yet, else the trial of
+      // smallest |s| (0.1 itself, unless the full step's |s| was smaller).
       if (lo >= kMinStep || hi <= kMinStep) break;
       step = kMinStep;
       continue;

@@ -79,14 +79,15 @@ public:
   /// resort's iterations where those apply): a problem whose rebuilt parameters put its
   /// committed state far out of equilibrium then starts from a nearly balanced one. After an
   /// increment committed so, the driver asks for the hold again for the first attempt of each
-  /// of the next increments, up to kHeldRun in a row (where the parameters built again at
-  /// that state failed once, they fail again from a state a short step further: the step
-  /// would stay at min_step, each increment solved three times), and releases it
+  /// of the next increments, up to kHeldRun held increments in a row (that one included) (where the
+  /// parameters built again at that state failed once, they fail again from a state a short step
+  /// further: the step would stay at min_step, each increment solved three times), and releases it
   /// (release_parameters) where such an attempt fails; the next run of held increments starts
   /// again from a failure of the built ones. Whether it can (false by default: the driver then
   /// stops as before).
   virtual bool hold_parameters() { return false; }
-  /// Ends a hold before the commit: the next attempt builds the parameters again.
+  /// Ends a hold before the commit: the next attempt builds the parameters again (a problem
+  /// that can hold must release too; nothing to do for one that cannot).
   virtual void release_parameters() {}
   /// A converged state at load factor t (it ends a hold_parameters()).
   virtual void commit(const VecX& u, double t) = 0;
@@ -230,8 +231,8 @@ struct SolverState {
   static SolverState start(const VecX& u, double t = 0.0);
 };
 
-/// Increments in a row whose first attempt holds the problem's parameters after an increment
-/// that needed the hold (IncrementalProblem::hold_parameters).
+/// Held increments in a row at most: the one that needed the hold
+/// (IncrementalProblem::hold_parameters) and the next ones, whose first attempt holds.
 inline constexpr int kHeldRun = 8;
 
 /// Steps the load factor from `start` to 1. Calls `on_increment` after each converged
