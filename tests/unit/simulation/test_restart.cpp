@@ -270,6 +270,22 @@ TEST(RunCheckpoint, MissingOrMisshapenEntriesAreInputErrors) {
   EXPECT_NE(message(short_images).find("integers/contact_images: 8 values, expected 9"),
             std::string::npos)
       << message(short_images);
+  // The solver's counters: nine in the checkpoints of earlier versions (no held increments
+  // counted: 0), seven never.
+  io::Checkpoint nine_counters = c;
+  nine_counters.integers["solver_counters"].pop_back();
+  const RunCheckpoint nine_restored = from_checkpoint(nine_counters);
+  EXPECT_EQ(nine_restored.solver.held_in_a_row, 0);
+  EXPECT_EQ(nine_restored.solver.previous_last_resort, true);
+  io::Checkpoint seven_counters = c;
+  seven_counters.integers["solver_counters"].resize(7);
+  EXPECT_NE(message(seven_counters).find("integers/solver_counters: 7 values, expected 10"),
+            std::string::npos)
+      << message(seven_counters);
+  io::Checkpoint eleven_counters = c;
+  eleven_counters.integers["solver_counters"].push_back(0);
+  EXPECT_NE(message(eleven_counters).find("integers/solver_counters: 11 values"), std::string::npos)
+      << message(eleven_counters);
   io::Checkpoint no_load = c;
   no_load.reals["contact_weights"][1] = 0.0;
   EXPECT_NE(message(no_load).find("reals/contact_weights: 0 at contact 1, expected in (0, 1]"),
