@@ -79,12 +79,12 @@ public:
   /// resort's iterations where those apply): a problem whose rebuilt parameters put its
   /// committed state far out of equilibrium then starts from a nearly balanced one. After an
   /// increment committed so, the driver asks for the hold again for the first attempt of each
-  /// of the next increments, up to kHeldRun held increments in a row (that one included) (where the
-  /// parameters built again at that state failed once, they fail again from a state a short step
-  /// further: the step would stay at min_step, each increment solved three times), and releases it
-  /// (release_parameters) where such an attempt fails; the next run of held increments starts
-  /// again from a failure of the built ones. Whether it can (false by default: the driver then
-  /// stops as before).
+  /// of the next increments, up to kHeldRun held increments in a row, that one included: where
+  /// the parameters built again at that state failed once, they fail again from a state a short
+  /// step further (the step would stay at min_step, each increment solved three times). It
+  /// releases the hold (release_parameters) where such an attempt fails; the next run of held
+  /// increments starts again from a failure of the built ones. Whether it can (false by
+  /// default: the driver then stops as before).
   virtual bool hold_parameters() { return false; }
   /// Ends a hold before the commit: the next attempt builds the parameters again (a problem
   /// that can hold must release too; nothing to do for one that cannot).

@@ -1454,6 +1454,7 @@ public:
     ++holds_;
     return true;
   }
+  void release_parameters() override { holding_ = false; }
   void commit(const VecX&, double) override {
     holding_ = false;
     ++commits_;
