@@ -256,6 +256,26 @@ int study(const char* argv0, const StudyArgs& a, bool quiet, const std::string& 
   return status;
 }
 
+/// A compression run's energy account at its last increment (metadata.json "energy"), and a
+/// warning where a finished run's balance misses its goal.
+void report_energy(const entangle::simulation::RunSummary& summary) {
+  namespace sim = entangle::simulation;
+  if (!summary.energy || !(summary.energy->external_work > 0.0)) return;
+  const sim::EnergyAccount& e = *summary.energy;
+  spdlog::info("energy at load factor {:.6g}: work balance {:.4f} ((elastic + friction + "
+               "stabilization) / external work), stabilization {:.2f}% of the work (the goals at "
+               "the end of a run: the balance within {:g}% of 1, the stabilization under {:g}%)",
+               summary.load_factor, e.balance(), 100.0 * e.stabilization_share(),
+               100.0 * sim::kBalanceGoal, 100.0 * sim::kStabilizationGoal);
+  if (summary.completed && std::abs(e.balance() - 1.0) > sim::kBalanceGoal)
+    spdlog::warn("warning: the work balance is {:.2f}% {} 1, outside its goal: energy was {} "
+                 "where no column of history.csv counts it (the contact elements' rebuilds "
+                 "changed the contact energy by {:.3g} times the work, contact_rebuild_energy; "
+                 "docs/theory.md section 6, \"Work balance, measured\", says where it goes)",
+                 100.0 * std::abs(e.balance() - 1.0), e.balance() < 1.0 ? "below" : "above",
+                 e.balance() < 1.0 ? "lost" : "gained", e.contact_rebuild_energy / e.external_work);
+}
+
 } // namespace
 
 int main(int argc, char** argv) {
@@ -452,6 +472,7 @@ int main(int argc, char** argv) {
     const auto summary = entangle::simulation::run_case(spec, options, progress);
     if (summary.exit_status != 0 || !summary.completed) {
       if (tty) std::fprintf(stderr, "\n");
+      report_energy(summary);
       if (summary.exit_status == entangle::simulation::kExitSolver) {
         spdlog::error("error: {}", summary.message);
       } else {
@@ -463,6 +484,7 @@ int main(int argc, char** argv) {
                   summary.checkpoint.empty() ? "" : ", its checkpoint " + summary.checkpoint);
       return summary.exit_status;
     }
+    report_energy(summary);
     spdlog::info("done: {} increments in {:.2f} s; results in {}", summary.increments,
                  summary.wall_time, options.output_directory);
   } catch (const entangle::InputError& e) {

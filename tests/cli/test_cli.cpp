@@ -689,6 +689,22 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
   EXPECT_GT(meta["linear_solver_calls"].value("factorizations", 0), 0);
   EXPECT_GT(meta.value("peak_memory_mib", 0.0), 1.0);
   EXPECT_GE(meta.value("energy_rejections", -1), 0) << "counted, the energy check on by default";
+  // The energy account at the end: the last row's columns, the balance computed from them,
+  // and said on the terminal.
+  ASSERT_TRUE(meta.contains("energy"));
+  const nlohmann::json& energy = meta["energy"];
+  EXPECT_EQ(energy.value("external_work", -1.0), last[21]);
+  EXPECT_EQ(energy.value("elastic_energy", -1.0), last[20]);
+  EXPECT_EQ(energy.value("stabilization_energy", -1.0), last[19]);
+  EXPECT_EQ(energy.value("contact_rebuild_energy", -1.0), last[18]);
+  EXPECT_EQ(energy.value("friction_dissipation", -1.0), last[17]);
+  ASSERT_GT(last[21], 0.0) << "work done on the box";
+  EXPECT_NEAR(energy.value("work_balance", -1.0), (last[20] + last[17] + last[19]) / last[21],
+              1e-12);
+  EXPECT_NEAR(energy.value("stabilization_share", -1.0), last[19] / last[21], 1e-12);
+  EXPECT_NE(r.err.find("energy at load factor 1: work balance"), std::string::npos) << r.err;
+  const bool off = std::abs(energy.value("work_balance", 1.0) - 1.0) > 0.01;
+  EXPECT_EQ(r.err.find("warning: the work balance is") != std::string::npos, off) << r.err;
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("max_energy_loss: 0.01"), std::string::npos);
   EXPECT_NE(read_file(out / "case.resolved.yaml").find("\n  line_search: true\n"),
             std::string::npos)
@@ -1330,6 +1346,19 @@ TEST_F(CliTest, StudyRunsItsSamplesAndTheAnalysisAndResumes) {
   std::snprintf(mean_text, sizeof mean_text, "%.3g +- ", n_mean);
   EXPECT_NE(r.out.find(mean_text), std::string::npos) << mean_text << "\n" << r.out;
   EXPECT_NE(r.err.find("start crimp60_seed3"), std::string::npos) << r.err;
+  // Each sample's end says its energy account, as its metadata.json has it.
+  for (const std::string& name : names) {
+    const auto meta = nlohmann::json::parse(read_file(out / "samples" / name / "metadata.json"));
+    const std::string said = name + ": done in ";
+    const auto at = r.err.find(said);
+    ASSERT_NE(at, std::string::npos) << r.err;
+    const std::string line = r.err.substr(at, r.err.find('\n', at) - at);
+    char account[96];
+    std::snprintf(account, sizeof account, "work balance %.4f, stabilization %.2f%% of the work",
+                  meta["energy"]["work_balance"].get<double>(),
+                  100.0 * meta["energy"]["stabilization_share"].get<double>());
+    EXPECT_NE(line.find(account), std::string::npos) << line;
+  }
 
   // Again: nothing is run.
   const std::string meta60 = read_file(out / "samples" / names[0] / "metadata.json");

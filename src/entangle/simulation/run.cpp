@@ -576,6 +576,16 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     row += fmt::format(",{:.17g}", problem.elastic_energy());
     if (compression) row += fmt::format(",{:.17g}", compression->external_work());
     row += fmt::format(",{},{:.3f}\n", r.cutbacks, elapsed());
+    if (compression) {
+      EnergyAccount& e = summary.energy.emplace();
+      e.external_work = compression->external_work();
+      e.elastic_energy = problem.elastic_energy();
+      e.stabilization_energy = problem.stabilization_work();
+      if (const auto* c = problem.contact()) {
+        e.friction_dissipation = c->dissipation();
+        e.contact_rebuild_energy = problem.contact_rebuild_energy();
+      }
+    }
     history << row;
     history.flush();
     history_text += row;
@@ -672,6 +682,18 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                            ? nlohmann::json()
                            : nlohmann::json(fs::relative(summary.checkpoint, out_dir).string());
   meta["restarts"] = restarts;
+  if (summary.energy) {
+    const EnergyAccount& e = *summary.energy;
+    const bool worked = e.external_work > 0.0;
+    meta["energy"] = {{"external_work", e.external_work},
+                      {"elastic_energy", e.elastic_energy},
+                      {"friction_dissipation", e.friction_dissipation},
+                      {"stabilization_energy", e.stabilization_energy},
+                      {"contact_rebuild_energy", e.contact_rebuild_energy},
+                      {"work_balance", worked ? nlohmann::json(e.balance()) : nlohmann::json()},
+                      {"stabilization_share",
+                       worked ? nlohmann::json(e.stabilization_share()) : nlohmann::json()}};
+  }
   if (restart) {
     nlohmann::json from;
     from["checkpoint"] = fs::relative(restart_file, out_dir).string();

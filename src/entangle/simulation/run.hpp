@@ -5,6 +5,7 @@
 
 #include <csignal>
 #include <functional>
+#include <optional>
 #include <string>
 
 #include "entangle/io/case_file.hpp"
@@ -35,6 +36,31 @@ struct RunOptions {
   const volatile std::sig_atomic_t* interrupt = nullptr;
 };
 
+/// The energy account of a compression run at its last converged increment (the last row of
+/// history.csv): the work on the box against what the sample stored and dissipated.
+struct EnergyAccount {
+  double external_work = 0.0;
+  double elastic_energy = 0.0;
+  double friction_dissipation = 0.0;
+  double stabilization_energy = 0.0;
+  double contact_rebuild_energy = 0.0;
+  /// (elastic + friction + stabilization) / external work; 0 without work done.
+  double balance() const {
+    return external_work > 0.0
+               ? (elastic_energy + friction_dissipation + stabilization_energy) / external_work
+               : 0.0;
+  }
+  /// stabilization / external work; 0 without work done.
+  double stabilization_share() const {
+    return external_work > 0.0 ? stabilization_energy / external_work : 0.0;
+  }
+};
+
+/// The goals of the compression test's energy account (issue text, docs/theory.md §6): the
+/// balance within this of 1, the stabilization under this share of the work.
+inline constexpr double kBalanceGoal = 0.01;
+inline constexpr double kStabilizationGoal = 0.01;
+
 /// How the run ended.
 struct RunSummary {
   /// 0: reached load factor 1, or stopped by stop_after; 3 (kExitSolver): the solver could not
@@ -46,6 +72,9 @@ struct RunSummary {
   double load_factor = 0.0;
   double wall_time = 0.0; ///< seconds, restarts included
   std::string checkpoint; ///< the last checkpoint written (empty: none)
+  /// A compression run's account at its last increment of this session (none: not a
+  /// compression test, or no increment converged in this session).
+  std::optional<EnergyAccount> energy;
 };
 
 /// The checkpoint a restart continues from, read and checked against the case.

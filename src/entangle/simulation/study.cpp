@@ -508,8 +508,17 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
       if (completed) {
         o.state = SampleOutcome::State::completed;
         times.push_back(elapsed);
-        spdlog::info("[{}/{}] {}: done in {}", finished, total, sample.name,
-                     format_duration(elapsed));
+        // The sample's energy account at its end (metadata.json "energy"), where it has one.
+        std::string energy;
+        if (meta.contains("energy") && meta["energy"].is_object()) {
+          const nlohmann::json& e = meta["energy"];
+          if (e.contains("work_balance") && e["work_balance"].is_number())
+            energy = fmt::format("; work balance {:.4f}, stabilization {:.2f}% of the work",
+                                 e["work_balance"].get<double>(),
+                                 100.0 * e.value("stabilization_share", 0.0));
+        }
+        spdlog::info("[{}/{}] {}: done in {}{}", finished, total, sample.name,
+                     format_duration(elapsed), energy);
       } else if (stop_signal != 0 && code == kExitSignal + stop_signal) {
         o.state = SampleOutcome::State::interrupted;
         --finished;
