@@ -120,6 +120,15 @@ ElementOutput beam_element(const ElementVector& reference, const ElementVector& 
 
 ElementOutput beam_element(const ElementReference& reference, const ElementVector& current,
                            const Material& material, Need need) {
+  ElementOutput out;
+  beam_element(reference, current, material, need, out);
+  return out;
+}
+
+void beam_element(const ElementReference& reference, const ElementVector& current,
+                  const Material& material, Need need, ElementOutput& out) {
+  out.energy = 0.0;
+  out.force.setZero();
   const int n_points = static_cast<int>(reference.points.size());
   if (n_points > kMaxSectionPoints)
     throw std::invalid_argument("beam_element: section rule too large");
@@ -157,7 +166,6 @@ ElementOutput beam_element(const ElementReference& reference, const ElementVecto
   }
   axial_mean /= weight_sum;
 
-  ElementOutput out;
   std::array<MatY, kMaxSectionPoints> bmat;
   std::array<Vec6, kMaxSectionPoints> stress;
   std::array<Mat6, kMaxSectionPoints> elasticity;
@@ -203,7 +211,7 @@ ElementOutput beam_element(const ElementReference& reference, const ElementVecto
     b.block<1, 3>(5, kM2) = g1.transpose();
     bmat_axial_mean += weight[p] * b.row(kAxial);
   }
-  if (need == Need::energy) return out;
+  if (need == Need::energy) return;
   bmat_axial_mean /= weight_sum;
   stress_axial_mean /= weight_sum;
   fluct_stress_mean /= weight_sum;
@@ -270,7 +278,7 @@ ElementOutput beam_element(const ElementReference& reference, const ElementVecto
   for (int a = 0; a < 6; ++a)
     for (const Entry& e : map[a])
       if (e.factor != 0.0) out.force.segment<3>(3 * a) += e.factor * force_y.segment<3>(e.y);
-  if (need != Need::tangent) return out;
+  if (need != Need::tangent) return;
 
   for (int a = 0; a < 5; ++a)
     for (int b = 0; b < 5; ++b) k_y.block<3, 3>(3 * a, 3 * b).diagonal().array() += geometric(a, b);
@@ -283,7 +291,6 @@ ElementOutput beam_element(const ElementReference& reference, const ElementVecto
             block.noalias() += (ea.factor * eb.factor) * k_y.block<3, 3>(ea.y, eb.y);
       out.stiffness.block<3, 3>(3 * a, 3 * b) = block;
     }
-  return out;
 }
 
 } // namespace entangle::beam

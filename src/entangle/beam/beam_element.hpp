@@ -71,6 +71,12 @@ ElementReference element_reference(const ElementVector& reference, double radius
 ElementOutput beam_element(const ElementReference& reference, const ElementVector& current,
                            const Material& material, Need need);
 
+/// The same into `out`, for an assembly that keeps its outputs: energy and force are written,
+/// the stiffness only where `need` is Need::tangent (left as it was otherwise), so that no
+/// 18 x 18 matrix is zeroed or copied per element.
+void beam_element(const ElementReference& reference, const ElementVector& current,
+                  const Material& material, Need need, ElementOutput& out);
+
 /// The same from the stress-free state itself (element_reference, then beam_element).
 ElementOutput beam_element(const ElementVector& reference, const ElementVector& current,
                            double radius, const Material& material, Need need,

@@ -116,6 +116,19 @@ struct FollowedNormal {
 
 ContactOutput contact_element(const ContactInput& in, bool need_tangent) {
   ContactOutput out;
+  contact_element(in, need_tangent, out);
+  return out;
+}
+
+void contact_element(const ContactInput& in, bool need_tangent, ContactOutput& out) {
+  // Every field but the stiffness, which is written where it is computed (below).
+  out.gap = 0.0;
+  out.pressure = 0.0;
+  out.tangential_force.setZero();
+  out.force.setZero();
+  out.history = FrictionState{};
+  out.dissipation = 0.0;
+  out.energy = 0.0;
   const Eigen::Matrix<double, 18, 1> qi = in.current.head<18>();
   const Eigen::Matrix<double, 18, 1> qj = in.current.tail<18>();
   // The normal: frozen, or the common perpendicular of the chords now, on the frozen side.
@@ -250,7 +263,7 @@ ContactOutput contact_element(const ContactInput& in, bool need_tangent) {
   out.history = in.history;
   if (in.friction <= 0.0 || normal.pressure <= 0.0) {
     out.history = FrictionState{}; // out of contact: no memory of slip
-    return out;
+    return;
   }
   // Seed eq. (12): tangential relative displacement in this increment, in the plane of the
   // frozen normal (a followed one only measures the gap).
@@ -297,7 +310,6 @@ ContactOutput contact_element(const ContactInput& in, bool need_tangent) {
       }
     }
   }
-  return out;
 }
 
 } // namespace entangle::contact

@@ -81,4 +81,9 @@ inline constexpr double kFollowedSine = 0.05;
 
 ContactOutput contact_element(const ContactInput& input, bool need_tangent);
 
+/// The same into `out`, for an assembly that keeps one output: every field is written but the
+/// stiffness, which is written only where it is computed (`need_tangent` and a pressure) and
+/// left as it was otherwise, so that no 36 x 36 matrix is zeroed per element.
+void contact_element(const ContactInput& input, bool need_tangent, ContactOutput& out);
+
 } // namespace entangle::contact

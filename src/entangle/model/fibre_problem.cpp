@@ -491,7 +491,10 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
   if (tangent) assembler_->zero();
   const std::vector<int>& free_index = boundary_.free_index();
   auto free_of = [&](int d) { return free_index[static_cast<std::size_t>(d)]; };
-  std::vector<beam::ElementOutput> block(static_cast<std::size_t>(std::min(kBlock, n_elements)));
+  // Kept from one assembly to the next: 2.7 kB an element, zeroed and freed at every
+  // evaluation otherwise.
+  std::vector<beam::ElementOutput>& block = beam_outputs_;
+  block.resize(static_cast<std::size_t>(std::min(kBlock, n_elements)));
   const Stopwatch beam_clock;
   for (int start = 0; start < n_elements; start += kBlock) {
     const int count = std::min(kBlock, n_elements - start);
@@ -501,8 +504,8 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
       const int* dofs = element_global_dofs_.data() + 18 * static_cast<std::size_t>(e);
       beam::ElementVector q;
       for (int k = 0; k < 18; ++k) q(k) = x(dofs[k]);
-      block[static_cast<std::size_t>(i)] = beam::beam_element(
-          beam_references_[static_cast<std::size_t>(e)], q, model_.material(), need);
+      beam::beam_element(beam_references_[static_cast<std::size_t>(e)], q, model_.material(), need,
+                         block[static_cast<std::size_t>(i)]);
     }
     // Fixed-order sums: the result does not depend on the number of threads.
     for (int i = 0; i < count; ++i) {
@@ -540,7 +543,8 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
       std::array<int, 36> dofs{};
       const contact::ContactInput in = contact_input(k, x, l_now, l_start, dofs);
       const contact::ContactVector& current = in.current;
-      const contact::ContactOutput out = contact::contact_element(in, tangent || dx);
+      contact::ContactOutput& out = contact_output_;
+      contact::contact_element(in, tangent || dx, out);
       for (int m = 0; m < 36; ++m) f_int(dofs[static_cast<std::size_t>(m)]) += out.force(m);
       pass.contact_energy += out.energy;
       pass.largest_slide = std::max(pass.largest_slide, contact_->slide(k, out));
@@ -571,7 +575,12 @@ void FibreProblem::assemble(const VecX& x, double t, VecX& f_int, Pass& pass) {
           }
         }
       }
-      if (pass.contact_out) (*pass.contact_out)[k] = out;
+      if (pass.contact_out) {
+        contact::ContactOutput& kept = (*pass.contact_out)[k];
+        kept = out;
+        // The scratch output's stiffness is another element's where this one has none.
+        if (!(stiff && (tangent || dx))) kept.stiffness.setZero();
+      }
     }
     timings_.contact_assembly += contact_clock.seconds();
   }

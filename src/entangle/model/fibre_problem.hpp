@@ -324,8 +324,10 @@ private:
   Vec3 box_force_ = Vec3::Zero();
   Vec3 virial_ = Vec3::Zero();
   double stabilization_work_ = 0.0;
-  double contact_rebuild_energy_ = 0.0;   ///< committed (contact_rebuild_energy())
-  double increment_rebuild_energy_ = 0.0; ///< ... added by the attempt in progress
+  double contact_rebuild_energy_ = 0.0;           ///< committed (contact_rebuild_energy())
+  double increment_rebuild_energy_ = 0.0;         ///< ... added by the attempt in progress
+  std::vector<beam::ElementOutput> beam_outputs_; ///< assemble's block of element outputs
+  contact::ContactOutput contact_output_;         ///< assemble's output of a contact element
 };
 
 } // namespace entangle::model

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstddef>
 #include <cstdint>
 #include <vector>
 
@@ -17,15 +18,32 @@
 
 namespace entangle::solver::detail {
 
-/// A cheap fingerprint of a sparsity pattern (sizes and a hash of the indices).
+/// A cheap fingerprint of a sparsity pattern (sizes and a hash of the indices): four
+/// FNV-1a-style lanes over pairs of indices, folded at the end. With one lane over single
+/// indices, its chain of multiplications (one an entry) was about 1% of the paper's sample's
+/// run (docs/performance.md, "Session 36").
 inline std::uint64_t pattern_signature(const SparseMatrix& a) {
-  std::uint64_t h = 1469598103934665603ull ^ static_cast<std::uint64_t>(a.rows());
-  auto mix = [&h](std::uint64_t v) { h = (h ^ v) * 1099511628211ull; };
-  mix(static_cast<std::uint64_t>(a.nonZeros()));
-  for (Eigen::Index c = 0; c <= a.outerSize(); ++c)
-    mix(static_cast<std::uint64_t>(a.outerIndexPtr()[c]));
-  for (Eigen::Index k = 0; k < a.nonZeros(); ++k)
-    mix(static_cast<std::uint64_t>(a.innerIndexPtr()[k]));
+  constexpr std::uint64_t kPrime = 1099511628211ull;
+  std::uint64_t lane[4] = {1469598103934665603ull ^ static_cast<std::uint64_t>(a.rows()),
+                           0x9e3779b97f4a7c15ull ^ static_cast<std::uint64_t>(a.nonZeros()),
+                           0xc2b2ae3d27d4eb4full, 0x165667b19e3779f9ull};
+  const auto pair = [](const int* p) {
+    return static_cast<std::uint64_t>(static_cast<std::uint32_t>(p[0])) |
+           (static_cast<std::uint64_t>(static_cast<std::uint32_t>(p[1])) << 32);
+  };
+  const auto mix = [&lane, &pair](const int* p, std::size_t n) {
+    std::size_t k = 0;
+    for (; k + 8 <= n; k += 8)
+      for (int l = 0; l < 4; ++l) lane[l] = (lane[l] ^ pair(p + k + 2 * l)) * kPrime;
+    for (; k < n; ++k)
+      lane[0] = (lane[0] ^ static_cast<std::uint64_t>(static_cast<std::uint32_t>(p[k]))) * kPrime;
+  };
+  mix(a.outerIndexPtr(), static_cast<std::size_t>(a.outerSize() + 1));
+  lane[1] = (lane[1] ^ 0xffull) * kPrime; // the outer and inner indices kept apart
+  mix(a.innerIndexPtr(), static_cast<std::size_t>(a.nonZeros()));
+  std::uint64_t h = lane[0];
+  for (int l = 1; l < 4; ++l)
+    h = (h ^ (lane[l] + 0x9e3779b97f4a7c15ull + (h << 6) + (h >> 2))) * kPrime;
   return h;
 }
 

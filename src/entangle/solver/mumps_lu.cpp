@@ -88,6 +88,7 @@ void MumpsLu::analyzePattern(const SparseMatrix& a) {
   columns_.resize(nnz);
   values_.assign(a.valuePtr(), a.valuePtr() + nnz);
   diagonal_.assign(static_cast<std::size_t>(n), -1);
+  column_start_.assign(a.outerIndexPtr(), a.outerIndexPtr() + n + 1);
   for (int c = 0; c < n; ++c)
     for (int k = a.outerIndexPtr()[c]; k < a.outerIndexPtr()[c + 1]; ++k) {
       rows_[static_cast<std::size_t>(k)] = a.innerIndexPtr()[k] + 1;
@@ -152,22 +153,25 @@ int MumpsLu::delayed_pivots() const {
 }
 
 void MumpsLu::scale() {
+  // values_ is in column order (analyzePattern): each column's entries are one run, from
+  // column_start_.
   const std::size_t n = diagonal_.size();
-  VecX largest = VecX::Zero(static_cast<Eigen::Index>(n));
-  for (std::size_t k = 0; k < values_.size(); ++k) {
-    double& l = largest(columns_[k] - 1);
-    l = std::max(l, std::abs(values_[k]));
-  }
-  scale_ = VecX::Ones(static_cast<Eigen::Index>(n));
+  scale_.resize(static_cast<Eigen::Index>(n));
   for (std::size_t c = 0; c < n; ++c) {
-    const auto i = static_cast<Eigen::Index>(c);
+    double largest = 0.0;
+    for (std::size_t k = column_start_[c]; k < column_start_[c + 1]; ++k)
+      largest = std::max(largest, std::abs(values_[k]));
     const double d =
         diagonal_[c] >= 0 ? std::abs(values_[static_cast<std::size_t>(diagonal_[c])]) : 0.0;
-    const double w = d >= kSmallDiagonal * largest(i) ? d : largest(i);
-    if (w > 0.0 && std::isfinite(w)) scale_(i) = 1.0 / std::sqrt(w);
+    const double w = d >= kSmallDiagonal * largest ? d : largest;
+    scale_(static_cast<Eigen::Index>(c)) = w > 0.0 && std::isfinite(w) ? 1.0 / std::sqrt(w) : 1.0;
   }
-  for (std::size_t k = 0; k < values_.size(); ++k)
-    values_[k] *= scale_(rows_[k] - 1) * scale_(columns_[k] - 1);
+  const double* s = scale_.data();
+  for (std::size_t c = 0; c < n; ++c) {
+    const double sc = s[c];
+    for (std::size_t k = column_start_[c]; k < column_start_[c + 1]; ++k)
+      values_[k] *= s[rows_[k] - 1] * sc;
+  }
 }
 
 } // namespace entangle::solver::detail

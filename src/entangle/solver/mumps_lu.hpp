@@ -60,10 +60,11 @@ private:
   /// scale_ from values_ (the matrix as given), then values_ scaled to D A D.
   void scale();
   std::unique_ptr<Instance> mumps_;
-  std::vector<int> rows_, columns_;    ///< the pattern, 1-based coordinates in column order
-  std::vector<double> values_;         ///< the values of the matrix being factorized, scaled
-  std::vector<std::int64_t> diagonal_; ///< each column's diagonal entry in values_ (-1: none)
-  VecX scale_;                         ///< D of the factorized D A D
+  std::vector<int> rows_, columns_;       ///< the pattern, 1-based coordinates in column order
+  std::vector<double> values_;            ///< the values of the matrix being factorized, scaled
+  std::vector<std::int64_t> diagonal_;    ///< each column's diagonal entry in values_ (-1: none)
+  std::vector<std::size_t> column_start_; ///< each column's first entry in values_, then nnz
+  VecX scale_;                            ///< D of the factorized D A D
   Eigen::ComputationInfo info_ = Eigen::InvalidInput;
   bool analysed_ = false;
   bool factorized_ = false;

@@ -99,6 +99,35 @@ TEST(BeamElement, TangentMatchesFiniteDifferenceOfForce) {
   }
 }
 
+// The in-place evaluation an assembly keeps its outputs in: the by-value one's numbers, bit
+// for bit, from an output left by another element; its stiffness untouched below
+// Need::tangent.
+TEST(BeamElement, InPlaceEvaluationEqualsTheReturnedOneAndKeepsTheStiffnessBelowTangent) {
+  std::mt19937 rng(5);
+  const ElementVector ref = curved_reference(0.1);
+  const ElementReference reference = element_reference(ref, 0.02);
+  const Material material = some_material(0.3);
+  ElementOutput kept;
+  kept.energy = 7.0;
+  kept.force.setConstant(3.0);
+  kept.stiffness.setConstant(-2.0);
+  for (Need need : {Need::tangent, Need::force, Need::energy}) {
+    const ElementVector q = deformed(ref, rng, 0.05);
+    const ElementMatrix before = kept.stiffness;
+    beam_element(reference, q, material, need, kept);
+    const ElementOutput fresh = beam_element(reference, q, material, need);
+    EXPECT_EQ(kept.energy, fresh.energy);
+    if (need != Need::energy) {
+      EXPECT_EQ((kept.force - fresh.force).norm(), 0.0);
+    }
+    if (need == Need::tangent) {
+      EXPECT_EQ((kept.stiffness - fresh.stiffness).norm(), 0.0);
+    } else {
+      EXPECT_EQ((kept.stiffness - before).norm(), 0.0) << "left as it was";
+    }
+  }
+}
+
 TEST(BeamElement, CurvedReferenceIsStressFree) {
   const ElementVector ref = curved_reference(0.1);
   const ElementOutput out = beam_element(ref, ref, 0.02, some_material(0.3), Need::tangent);

@@ -158,6 +158,40 @@ TEST(ContactElement, TangentMatchesFiniteDifferencesInEveryRegime) {
   }
 }
 
+// The in-place evaluation an assembly keeps one output for: every field as the by-value one's,
+// bit for bit, from an output another element left; the stiffness written where the element
+// presses (with a tangent) and left as it was out of contact or without one.
+TEST(ContactElement, InPlaceEvaluationEqualsTheReturnedOne) {
+  std::mt19937 rng(9);
+  ContactOutput kept;
+  kept = contact_element(crossing(rng, 1e-3, Vec3(2e-3, -1e-3, 0), 0.3), true); // sliding
+  for (const double penetration : {1e-3, -1e-3, 1e-4})
+    for (const bool tangent : {true, false}) {
+      const ContactInput in = crossing(rng, penetration, Vec3(1e-5, 2e-5, 0), 0.3);
+      const ContactMatrix before = kept.stiffness;
+      contact_element(in, tangent, kept);
+      const ContactOutput fresh = contact_element(in, tangent);
+      EXPECT_EQ(kept.gap, fresh.gap);
+      EXPECT_EQ(kept.pressure, fresh.pressure);
+      EXPECT_EQ(kept.energy, fresh.energy);
+      EXPECT_EQ(kept.dissipation, fresh.dissipation);
+      EXPECT_EQ((kept.force - fresh.force).norm(), 0.0);
+      EXPECT_EQ((kept.tangential_force - fresh.tangential_force).norm(), 0.0);
+      EXPECT_EQ((kept.history.elastic_slip - fresh.history.elastic_slip).norm(), 0.0);
+      EXPECT_EQ(kept.history.sliding, fresh.history.sliding);
+      EXPECT_EQ((kept.separation - fresh.separation).norm(), 0.0);
+      EXPECT_EQ((kept.normal - fresh.normal).norm(), 0.0);
+      if (tangent && fresh.pressure > 0.0) {
+        EXPECT_EQ((kept.stiffness - fresh.stiffness).norm(), 0.0);
+      } else {
+        EXPECT_EQ((kept.stiffness - before).norm(), 0.0) << "left as it was";
+      }
+      if (penetration < 0.0) {
+        EXPECT_EQ(fresh.pressure, 0.0) << "apart";
+      }
+    }
+}
+
 /// The crossing with its normal followed (ContactInput::follow_normal): the chords tilted
 /// (the normal off z), the particles off the crossing along both chords (the support points'
 /// separation has a part across the normal), the frozen normal a little off the chords'.

@@ -7,6 +7,7 @@
 #include <algorithm>
 #include <array>
 #include <cmath>
+#include <cstdint>
 #include <cstdio>
 #include <functional>
 #include <numeric>
@@ -143,6 +144,56 @@ TEST(DirectSolver, DropsTheExplicitZerosButTheDiagonal) {
   detail::drop_explicit_zeros(uncompressed, dropped);
   EXPECT_EQ(dropped.nonZeros(), expected.nonZeros());
   EXPECT_EQ(Eigen::MatrixXd(dropped), Eigen::MatrixXd(a));
+}
+
+// A pattern's signature follows its indices only: the values do not change it; one entry
+// moved, one more or one less, a column boundary moved (the same row indices), or another size
+// does, whatever the count of entries (the four lanes' tail included).
+TEST(DirectSolver, PatternSignatureSeesEveryChangeOfThePattern) {
+  std::mt19937 rng(3);
+  std::uniform_int_distribution<int> pick(0, 5);
+  for (const int n : {7, 30, 61}) {
+    std::vector<Eigen::Triplet<double>> t;
+    for (int i = 0; i < n; ++i)
+      for (int j = 0; j < n; ++j)
+        if (i == j || pick(rng) == 0) t.emplace_back(i, j, 1.0 + i + 2.0 * j);
+    SparseMatrix a(n, n);
+    a.setFromTriplets(t.begin(), t.end());
+    a.makeCompressed();
+    const std::uint64_t base = detail::pattern_signature(a);
+    SparseMatrix values = a;
+    for (Eigen::Index k = 0; k < values.nonZeros(); ++k) values.valuePtr()[k] *= -3.0;
+    EXPECT_EQ(detail::pattern_signature(values), base) << n;
+    // Each single entry moved to a free row of its column.
+    int moved = 0;
+    for (Eigen::Index c = 0; c < n && moved < 12; ++c) {
+      const int first = a.outerIndexPtr()[c], last = a.outerIndexPtr()[c + 1];
+      for (int k = first; k < last && moved < 12; ++k) {
+        const int row = a.innerIndexPtr()[k];
+        if (row == c || (k + 1 < last && a.innerIndexPtr()[k + 1] == row + 1) || row + 1 >= n)
+          continue;
+        SparseMatrix b = a;
+        b.innerIndexPtr()[k] = row + 1; // still sorted: row + 1 is free
+        EXPECT_NE(detail::pattern_signature(b), base) << n << " entry " << k;
+        ++moved;
+      }
+    }
+    EXPECT_GT(moved, 0);
+    SparseMatrix more = a;
+    more.coeffRef(n - 1, 0) += 1.0;
+    more.coeffRef(0, n - 1) += 1.0;
+    more.makeCompressed();
+    ASSERT_GT(more.nonZeros(), a.nonZeros()) << "(n - 1, 0) and (0, n - 1) were not both there";
+    EXPECT_NE(detail::pattern_signature(more), base);
+    // A column boundary moved: column 1 takes column 0's last entry, the rows the same.
+    SparseMatrix shifted = a;
+    if (a.outerIndexPtr()[1] - a.outerIndexPtr()[0] > 1) {
+      shifted.outerIndexPtr()[1] -= 1;
+      EXPECT_NE(detail::pattern_signature(shifted), base) << n;
+    }
+    EXPECT_NE(detail::pattern_signature(tridiagonal(n + 1, 1.0)),
+              detail::pattern_signature(tridiagonal(n, 1.0)));
+  }
 }
 
 // The factorizations leave the explicit zeros out: the symbolic analysis follows the entries
