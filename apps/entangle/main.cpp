@@ -268,12 +268,16 @@ void report_energy(const entangle::simulation::RunSummary& summary) {
                summary.load_factor, e.balance(), 100.0 * e.stabilization_share(),
                100.0 * sim::kBalanceGoal, 100.0 * sim::kStabilizationGoal);
   if (summary.completed && std::abs(e.balance() - 1.0) > sim::kBalanceGoal)
-    spdlog::warn("warning: the work balance is {:.2f}% {} 1, outside its goal: energy was {} "
-                 "where no column of history.csv counts it (the contact elements' rebuilds "
-                 "changed the contact energy by {:.3g} times the work, contact_rebuild_energy; "
-                 "docs/theory.md section 6, \"Work balance, measured\", says where it goes)",
-                 100.0 * std::abs(e.balance() - 1.0), e.balance() < 1.0 ? "below" : "above",
-                 e.balance() < 1.0 ? "lost" : "gained", e.contact_rebuild_energy / e.external_work);
+    spdlog::warn("warning: the work balance is {:.4f}, outside its goal: the stored and "
+                 "dissipated energies hold {:.2f}% {} than the work done on the box{} "
+                 "(docs/theory.md section 6, \"Work balance, measured\", says where it goes)",
+                 e.balance(), 100.0 * std::abs(e.balance() - 1.0),
+                 e.balance() < 1.0 ? "less" : "more",
+                 e.contact_rebuild_energy != 0.0
+                     ? fmt::format("; the contact elements' rebuilds changed the contact energy "
+                                   "by {:.3g} times that work (contact_rebuild_energy)",
+                                   e.contact_rebuild_energy / e.external_work)
+                     : std::string());
 }
 
 } // namespace

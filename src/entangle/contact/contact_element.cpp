@@ -189,7 +189,8 @@ void contact_element(const ContactInput& in, bool need_tangent, ContactOutput& o
   // The normal reaction pushes i along +N: residual contribution -p dgap/dq.
   out.force = -normal.pressure * grad;
   // Out of contact (gap >= 0) the element has no stiffness: the zero it was built with.
-  if (need_tangent && normal.stiffness != 0.0) {
+  // Written wherever the element presses (the in-place variant leaves it as it was elsewhere).
+  if (need_tangent && (normal.stiffness != 0.0 || normal.pressure > 0.0)) {
     out.stiffness.noalias() = (normal.stiffness * grad) * grad.transpose();
     // The gap is -r |v| in each section's unknowns: -p d2gap/dq2 = p r / |v| J^T (I - vv^T) J.
     if (normal.pressure > 0.0) {

@@ -27,9 +27,12 @@ inline std::uint64_t pattern_signature(const SparseMatrix& a) {
   std::uint64_t lane[4] = {1469598103934665603ull ^ static_cast<std::uint64_t>(a.rows()),
                            0x9e3779b97f4a7c15ull ^ static_cast<std::uint64_t>(a.nonZeros()),
                            0xc2b2ae3d27d4eb4full, 0x165667b19e3779f9ull};
+  // Two indices in one word, its high half folded into the low one so that a change of the
+  // second index reaches every bit of the lane.
   const auto pair = [](const int* p) {
-    return static_cast<std::uint64_t>(static_cast<std::uint32_t>(p[0])) |
-           (static_cast<std::uint64_t>(static_cast<std::uint32_t>(p[1])) << 32);
+    const std::uint64_t v = static_cast<std::uint64_t>(static_cast<std::uint32_t>(p[0])) |
+                            (static_cast<std::uint64_t>(static_cast<std::uint32_t>(p[1])) << 32);
+    return v ^ (v >> 29);
   };
   const auto mix = [&lane, &pair](const int* p, std::size_t n) {
     std::size_t k = 0;
