@@ -942,8 +942,18 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
   for (std::size_t k = 1; k < killed_timings.size(); ++k)
     EXPECT_EQ(cells_of(killed_timings[k])[0], std::to_string(k));
 
+  // The account at the stop is the last row's.
+  const auto row_25 = cells_of(lines_of(read_file(path("part") / "history.csv"))[25]);
+  const auto stopped_energy =
+      nlohmann::json::parse(read_file(path("part") / "metadata.json"))["energy"];
+  EXPECT_EQ(stopped_energy.value("external_work", -1.0), std::stod(row_25[row_25.size() - 3]));
+  EXPECT_EQ(stopped_energy.value("elastic_energy", -1.0), std::stod(row_25[row_25.size() - 4]));
+
   const Result restarted = run("run case.yaml --restart part --threads 1");
   ASSERT_EQ(restarted.exit_code, 0) << restarted.err;
+  EXPECT_EQ(nlohmann::json::parse(read_file(path("part") / "metadata.json"))["energy"],
+            nlohmann::json::parse(read_file(path("straight") / "metadata.json"))["energy"])
+      << "the same account as the run that did not stop";
   const std::string history = read_file(path("part") / "history.csv");
   EXPECT_EQ(without_last_column(history), without_last_column(expected))
       << "the same rows, bit for bit (all but wall_time)";
@@ -966,6 +976,26 @@ TEST_F(CliTest, RestartContinuesBitForBit) {
   // wall_time goes on from the checkpoint's.
   const auto rows = lines_of(history);
   EXPECT_GE(std::stod(cells_of(rows.back()).back()), std::stod(cells_of(rows[25]).back()));
+}
+
+// A restart whose first increment fails (a step that may not be cut back) converges nothing:
+// its account is the checkpoint's, the last row's, in metadata.json and on the terminal.
+TEST_F(CliTest, RestartThatConvergesNothingKeepsTheCheckpointsEnergyAccount) {
+  write("case.yaml", kRestartCase);
+  ASSERT_EQ(run("run case.yaml -o part --threads 1 --stop-after 5 -q").exit_code, 0);
+  const Result failed =
+      run("run case.yaml --restart part --threads 1 --set "
+          "loading.max_iterations=1 --set loading.last_resort_iterations=1 "
+          "--set loading.line_search_on_failure=false --set loading.min_step=0.5");
+  EXPECT_NE(failed.err.find("cannot go past"), std::string::npos) << failed.err;
+  EXPECT_NE(failed.err.find("energy at load factor"), std::string::npos) << failed.err;
+  const std::vector<std::string> rows = lines_of(read_file(path("part") / "history.csv"));
+  ASSERT_EQ(rows.size(), 6u) << "no increment after the checkpoint's 5";
+  const auto last = cells_of(rows.back());
+  const auto energy = nlohmann::json::parse(read_file(path("part") / "metadata.json"))["energy"];
+  EXPECT_EQ(energy.value("external_work", -1.0), std::stod(last[last.size() - 3]));
+  EXPECT_EQ(energy.value("elastic_energy", -1.0), std::stod(last[last.size() - 4]));
+  EXPECT_EQ(energy.value("stabilization_energy", -1.0), std::stod(last[last.size() - 5]));
 }
 
 // With free lateral sides the lateral lengths and their rate are in the checkpoint: a run

@@ -238,6 +238,19 @@ std::string history_header(const io::CaseSpec& spec) {
   return header;
 }
 
+/// The energy account of a compression run at its committed state: history.csv's last row.
+EnergyAccount energy_account(const model::FibreProblem& problem, const Compression& compression) {
+  EnergyAccount e;
+  e.external_work = compression.external_work();
+  e.elastic_energy = problem.elastic_energy();
+  e.stabilization_energy = problem.stabilization_work();
+  if (const auto* c = problem.contact()) {
+    e.friction_dissipation = c->dissipation();
+    e.contact_rebuild_energy = problem.contact_rebuild_energy();
+  }
+  return e;
+}
+
 } // namespace
 
 RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options) {
@@ -481,6 +494,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     }
     summary.increments = last_written = last_checkpoint = solver_state.increment;
     summary.load_factor = solver_state.load_factor;
+    // The account at the checkpoint, until an increment of this session converges.
+    if (compression) summary.energy = energy_account(problem, *compression);
   } else {
     write_vtk(0, 0.0);
   }
@@ -576,16 +591,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     row += fmt::format(",{:.17g}", problem.elastic_energy());
     if (compression) row += fmt::format(",{:.17g}", compression->external_work());
     row += fmt::format(",{},{:.3f}\n", r.cutbacks, elapsed());
-    if (compression) {
-      EnergyAccount& e = summary.energy.emplace();
-      e.external_work = compression->external_work();
-      e.elastic_energy = problem.elastic_energy();
-      e.stabilization_energy = problem.stabilization_work();
-      if (const auto* c = problem.contact()) {
-        e.friction_dissipation = c->dissipation();
-        e.contact_rebuild_energy = problem.contact_rebuild_energy();
-      }
-    }
+    if (compression) summary.energy = energy_account(problem, *compression);
     history << row;
     history.flush();
     history_text += row;

@@ -72,8 +72,8 @@ struct RunSummary {
   double load_factor = 0.0;
   double wall_time = 0.0; ///< seconds, restarts included
   std::string checkpoint; ///< the last checkpoint written (empty: none)
-  /// A compression run's account at its last increment of this session (none: not a
-  /// compression test, or no increment converged in this session).
+  /// A compression run's account at its last converged increment, this session's or the
+  /// checkpoint's it restarted from (none: not a compression test).
   std::optional<EnergyAccount> energy;
 };
 
