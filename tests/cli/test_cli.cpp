@@ -1164,6 +1164,13 @@ TEST_F(CliTest, BadRestartExitsWithTwoAndWritesNothing) {
   EXPECT_EQ(r.exit_code, 2);
   EXPECT_NE(r.err.find("boundary.1.force"), std::string::npos) << r.err;
   EXPECT_EQ(listing(path("out")), files) << "nothing written";
+  // A stop at or before the checkpoint's increment (the run would go one increment past it).
+  r = run("run case.yaml --restart out --stop-after 1");
+  EXPECT_EQ(r.exit_code, 2);
+  expect_one_line(r.err);
+  EXPECT_NE(r.err.find("--stop-after 1: the checkpoint"), std::string::npos) << r.err;
+  EXPECT_NE(r.err.find("(at least 2)"), std::string::npos) << r.err;
+  EXPECT_EQ(listing(path("out")), files) << "nothing written";
   // A damaged checkpoint.
   {
     std::ofstream damaged(path("out") / "checkpoints" / "checkpoint_000002.h5", std::ios::binary);

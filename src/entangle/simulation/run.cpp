@@ -322,6 +322,12 @@ RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options) {
     throw InputError(fmt::format("{}: the checkpoint {} is at load factor 1: nothing left to do",
                                  spec.file, plan.file));
   }
+  if (options.stop_after > 0 && options.stop_after <= plan.checkpoint.solver.increment)
+    throw InputError(fmt::format(
+        "--stop-after {}: the checkpoint {} is at increment {} already; give a later increment "
+        "(at least {}), or none",
+        options.stop_after, plan.file, plan.checkpoint.solver.increment,
+        plan.checkpoint.solver.increment + 1));
   // Its rows go on under this version's column names.
   const std::string header = history_header(spec);
   if (plan.checkpoint.history_csv.compare(0, header.size(), header) != 0)
