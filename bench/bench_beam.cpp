@@ -65,10 +65,33 @@ void BM_ElementKernel(benchmark::State& state, beam::Need need) {
     benchmark::DoNotOptimize(out);
     benchmark::ClobberMemory();
   }
-  state.SetItemsProcessed(state.iterations());  // items = elements
+  state.SetItemsProcessed(state.iterations()); // items = elements
 }
 BENCHMARK_CAPTURE(BM_ElementKernel, force, beam::Need::force)->MinTime(1.0);
 BENCHMARK_CAPTURE(BM_ElementKernel, tangent, beam::Need::tangent)->MinTime(1.0);
+
+/// The kernel as the assembly calls it: the reference part computed once (with the material's
+/// elasticity, or without: `cached`), the output kept from one call to the next.
+void BM_ElementKernelFromReference(benchmark::State& state, beam::Need need, bool cached) {
+  const beam::ElementVector ref = curved_reference(0.1);
+  const beam::ElementVector q = deformed_element(ref);
+  const beam::Material material{2.0e5, 0.3};
+  const beam::ElementReference reference =
+      cached ? beam::element_reference(ref, 0.02, material) : beam::element_reference(ref, 0.02);
+  beam::ElementOutput out;
+  for (auto _ : state) {
+    beam::beam_element(reference, q, material, need, out);
+    benchmark::DoNotOptimize(out);
+    benchmark::ClobberMemory();
+  }
+  state.SetItemsProcessed(state.iterations()); // items = elements
+}
+BENCHMARK_CAPTURE(BM_ElementKernelFromReference, force, beam::Need::force, false)->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_ElementKernelFromReference, force_cached, beam::Need::force, true)
+    ->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_ElementKernelFromReference, tangent, beam::Need::tangent, false)->MinTime(1.0);
+BENCHMARK_CAPTURE(BM_ElementKernelFromReference, tangent_cached, beam::Need::tangent, true)
+    ->MinTime(1.0);
 
 // ---------------------------------------------------------------------------------------------
 // The 10^5-element model: 1000 gently curved fibres of 100 elements, each clamped at its first
@@ -152,7 +175,8 @@ struct Assembly {
   VecX residual;
 
   Assembly() {
-    const solver::Evaluation ev = problem.evaluate(u, 1.0, solver::EvaluationRequest{true, nullptr});
+    const solver::Evaluation ev =
+        problem.evaluate(u, 1.0, solver::EvaluationRequest{true, nullptr});
     tangent = *ev.tangent;
     residual = ev.residual;
   }
@@ -171,13 +195,15 @@ void add_model_counters(benchmark::State& state, const Assembly& a) {
 
 /// Sets the OpenMP thread count for the life of a benchmark, then restores it.
 class ThreadScope {
- public:
-  explicit ThreadScope(int threads) : previous_(omp_get_max_threads()) { omp_set_num_threads(threads); }
+public:
+  explicit ThreadScope(int threads) : previous_(omp_get_max_threads()) {
+    omp_set_num_threads(threads);
+  }
   ~ThreadScope() { omp_set_num_threads(previous_); }
   ThreadScope(const ThreadScope&) = delete;
   ThreadScope& operator=(const ThreadScope&) = delete;
 
- private:
+private:
   int previous_;
 };
 
@@ -195,7 +221,7 @@ void BM_Assembly(benchmark::State& state) {
     benchmark::DoNotOptimize(ev.tangent);
     benchmark::ClobberMemory();
   }
-  state.SetItemsProcessed(state.iterations() * kElements);  // items = elements
+  state.SetItemsProcessed(state.iterations() * kElements); // items = elements
   add_model_counters(state, a);
 }
 BENCHMARK(BM_Assembly)
@@ -228,7 +254,7 @@ void BM_FactorizeFirst(benchmark::State& state) {
   std::unique_ptr<solver::LinearSolver> linear;
   for (auto _ : state) {
     state.PauseTiming();
-    linear.reset();  // frees the previous factor outside the timing
+    linear.reset(); // frees the previous factor outside the timing
     linear = solver::make_direct_solver();
     state.ResumeTiming();
     const bool ok = linear->factorize(a.tangent);
@@ -305,9 +331,12 @@ void BM_NewtonIteration(benchmark::State& state) {
     factorize_s += std::chrono::duration<double>(t2 - t1).count();
     solve_s += std::chrono::duration<double>(t3 - t2).count();
   }
-  state.counters["assemble_ms"] = benchmark::Counter(1e3 * assemble_s, benchmark::Counter::kAvgIterations);
-  state.counters["factorize_ms"] = benchmark::Counter(1e3 * factorize_s, benchmark::Counter::kAvgIterations);
-  state.counters["solve_ms"] = benchmark::Counter(1e3 * solve_s, benchmark::Counter::kAvgIterations);
+  state.counters["assemble_ms"] =
+      benchmark::Counter(1e3 * assemble_s, benchmark::Counter::kAvgIterations);
+  state.counters["factorize_ms"] =
+      benchmark::Counter(1e3 * factorize_s, benchmark::Counter::kAvgIterations);
+  state.counters["solve_ms"] =
+      benchmark::Counter(1e3 * solve_s, benchmark::Counter::kAvgIterations);
   add_model_counters(state, a);
 }
 BENCHMARK(BM_NewtonIteration)
@@ -332,7 +361,7 @@ std::string cpu_model() {
   return {};
 }
 
-}  // namespace
+} // namespace
 
 int main(int argc, char** argv) {
   benchmark::Initialize(&argc, argv);

@@ -112,6 +112,18 @@ ElementReference element_reference(const ElementVector& reference, double radius
   return out;
 }
 
+ElementReference element_reference(const ElementVector& reference, double radius,
+                                   const Material& material,
+                                   const std::vector<SectionPoint>& rule) {
+  ElementReference out = element_reference(reference, radius, rule);
+  const double lambda = material.lame_lambda();
+  const double mu = material.shear_modulus();
+  for (SectionPointReference& point : out.points)
+    point.elasticity = voigt_elasticity(point.inverse_metric, lambda, mu);
+  out.lame = std::array<double, 2>{lambda, mu};
+  return out;
+}
+
 ElementOutput beam_element(const ElementVector& reference, const ElementVector& current,
                            double radius, const Material& material, Need need,
                            const std::vector<SectionPoint>& rule) {
@@ -137,6 +149,8 @@ void beam_element(const ElementReference& reference, const ElementVector& curren
   const double mu = material.shear_modulus();
   const double young = material.young_modulus;
   const VecY y_cur = section_coordinates(current, length);
+  const bool cached =
+      reference.lame && (*reference.lame)[0] == lambda && (*reference.lame)[1] == mu;
 
   std::array<Vec6, kMaxSectionPoints> strain;
   std::array<double, kMaxSectionPoints> weight;
@@ -178,7 +192,8 @@ void beam_element(const ElementReference& reference, const ElementVector& curren
     // Strain with the axial component replaced by its section mean (the split of the law).
     Vec6 strain_mean_axial = strain[p];
     strain_mean_axial(kAxial) = axial_mean;
-    elasticity[p] = voigt_elasticity(ginv[p], lambda, mu);
+    elasticity[p] = cached ? reference.points[static_cast<std::size_t>(p)].elasticity
+                           : voigt_elasticity(ginv[p], lambda, mu);
     const Vec6 s = elasticity[p] * strain_mean_axial;
     fluct_modulus[p] = young * ginv[p](2, 2) * ginv[p](2, 2);
     const double fluct = strain[p](kAxial) - axial_mean;

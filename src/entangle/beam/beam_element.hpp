@@ -25,6 +25,8 @@
 
 #include <Eigen/Core>
 
+#include <array>
+#include <optional>
 #include <vector>
 
 #include "entangle/beam/material.hpp"
@@ -56,15 +58,27 @@ struct SectionPointReference {
   double weight = 0.0;
   double xi1 = 0.0;
   double xi2 = 0.0;
+  /// The elasticity in convected components (6 x 6, Voigt) of ElementReference::material,
+  /// where it has one.
+  Eigen::Matrix<double, 6, 6> elasticity;
 };
 struct ElementReference {
   double length = 0.0; ///< the centroid chord of the reference state
   std::vector<SectionPointReference> points;
+  /// The Lame constants (lambda, mu) the points' elasticity was computed for (none: not
+  /// computed). beam_element takes it for a material of these constants, computes it otherwise.
+  std::optional<std::array<double, 2>> lame;
 };
 
 /// The reference part of an element: `reference` is the stress-free state (its centroid chord
 /// gives the element length), `radius` the section radius. Pure function.
 ElementReference element_reference(const ElementVector& reference, double radius,
+                                   const std::vector<SectionPoint>& rule = default_section_rule());
+
+/// The same with each point's elasticity for `material` (the same numbers beam_element would
+/// compute at every evaluation: its results do not change, bit for bit).
+ElementReference element_reference(const ElementVector& reference, double radius,
+                                   const Material& material,
                                    const std::vector<SectionPoint>& rule = default_section_rule());
 
 /// Evaluates the element in the state `current` from its reference part. Pure function.

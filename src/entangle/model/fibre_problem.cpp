@@ -47,7 +47,8 @@ FibreProblem::FibreProblem(const FibreModel& model, const BoundaryConditions& bo
     beam::ElementVector q_ref;
     for (int k = 0; k < 18; ++k) q_ref(k) = ref(dofs[k]);
     beam_references_.push_back(beam::element_reference(
-        q_ref, model.fibres()[static_cast<std::size_t>(elements[e].fibre)].radius));
+        q_ref, model.fibres()[static_cast<std::size_t>(elements[e].fibre)].radius,
+        model.material()));
   }
   build_assembler();
   // Round-off level of the residual. Positions are absolute, so the axial base vector

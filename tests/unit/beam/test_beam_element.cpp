@@ -128,6 +128,32 @@ TEST(BeamElement, InPlaceEvaluationEqualsTheReturnedOneAndKeepsTheStiffnessBelow
   }
 }
 
+// A reference part with the material's elasticity computed once gives the evaluation's numbers
+// bit for bit; given another material, the kernel computes that one's (the cache is not used).
+TEST(BeamElement, ReferenceWithTheElasticityGivesTheSameNumbers) {
+  std::mt19937 rng(13);
+  const ElementVector ref = curved_reference(0.1);
+  const Material material = some_material(0.3);
+  const ElementReference plain = element_reference(ref, 0.02);
+  const ElementReference cached = element_reference(ref, 0.02, material);
+  ASSERT_TRUE(cached.lame.has_value());
+  EXPECT_FALSE(plain.lame.has_value());
+  for (int trial = 0; trial < 3; ++trial) {
+    const ElementVector q = deformed(ref, rng, 0.05);
+    const ElementOutput a = beam_element(plain, q, material, Need::tangent);
+    const ElementOutput b = beam_element(cached, q, material, Need::tangent);
+    EXPECT_EQ(a.energy, b.energy);
+    EXPECT_EQ((a.force - b.force).norm(), 0.0);
+    EXPECT_EQ((a.stiffness - b.stiffness).norm(), 0.0);
+    const Material other = some_material(0.45);
+    const ElementOutput c = beam_element(plain, q, other, Need::tangent);
+    const ElementOutput d = beam_element(cached, q, other, Need::tangent);
+    EXPECT_EQ(c.energy, d.energy) << "another material: its own elasticity";
+    EXPECT_EQ((c.stiffness - d.stiffness).norm(), 0.0);
+    EXPECT_NE(c.energy, a.energy);
+  }
+}
+
 TEST(BeamElement, CurvedReferenceIsStressFree) {
   const ElementVector ref = curved_reference(0.1);
   const ElementOutput out = beam_element(ref, ref, 0.02, some_material(0.3), Need::tangent);
