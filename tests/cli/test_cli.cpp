@@ -734,6 +734,12 @@ TEST_F(CliTest, CompressionWithEachLinearSolver) {
   const Result i =
       run("run case.yaml -o iterative --threads 1 -q --set loading.linear_solver=iterative");
   ASSERT_EQ(i.exit_code, 0) << i.err;
+  // `auto` with a limit that every factorization passes: the iterative solver from the first.
+  const Result s =
+      run("run case.yaml -o switched --threads 1 --set loading.direct_operations_limit=1");
+  ASSERT_EQ(s.exit_code, 0) << s.err;
+  EXPECT_NE(s.err.find("the direct one declined the LU"), std::string::npos) << s.err;
+  EXPECT_NE(s.err.find("the iterative one from here on"), std::string::npos) << s.err;
   const auto direct = nlohmann::json::parse(read_file(path("direct") / "metadata.json"));
   const auto automatic = nlohmann::json::parse(read_file(path("default") / "metadata.json"));
   const auto split = nlohmann::json::parse(read_file(path("split") / "metadata.json"));
@@ -752,8 +758,15 @@ TEST_F(CliTest, CompressionWithEachLinearSolver) {
   EXPECT_EQ(automatic["linear_solver_calls"].value("krylov_iterations", -1), 0);
   EXPECT_EQ(split.value("linear_solver", ""), "symmetric_part");
   EXPECT_EQ(iterative.value("linear_solver", ""), "iterative");
+  EXPECT_EQ(automatic["linear_solver_calls"].value("switched", -1), 0);
+  const auto switched = nlohmann::json::parse(read_file(path("switched") / "metadata.json"));
+  EXPECT_EQ(switched.value("linear_solver", ""), "iterative");
+  EXPECT_EQ(switched["linear_solver_calls"].value("switched", -1), 1);
+  EXPECT_GT(switched["linear_solver_calls"].value("reuses", 0), 0) << "GMRES solves";
+  EXPECT_NE(read_file(path("default") / "case.resolved.yaml").find("direct_memory_limit: 8"),
+            std::string::npos);
   const auto a = cells_of(lines_of(read_file(path("direct") / "history.csv")).back());
-  for (const char* other : {"default", "split", "reuse", "iterative"}) {
+  for (const char* other : {"default", "split", "reuse", "iterative", "switched"}) {
     const auto b = cells_of(lines_of(read_file(path(other) / "history.csv")).back());
     EXPECT_EQ(a[2], b[2]) << other << ": the same strain reached";
     EXPECT_NEAR(std::stod(b[6]), std::stod(a[6]), 1e-6 * std::abs(std::stod(a[6])))
@@ -766,6 +779,10 @@ TEST_F(CliTest, CompressionWithEachLinearSolver) {
   const Result bad = run("run case.yaml -o bad --set loading.linear_solver=multigrid");
   EXPECT_EQ(bad.exit_code, 2);
   EXPECT_NE(bad.err.find("iterative"), std::string::npos) << "the allowed values: " << bad.err;
+  const Result no_memory = run("run case.yaml -o bad --set loading.direct_memory_limit=0");
+  EXPECT_EQ(no_memory.exit_code, 2);
+  EXPECT_NE(no_memory.err.find("direct_memory_limit"), std::string::npos) << no_memory.err;
+  EXPECT_FALSE(fs::exists(path("bad")));
 }
 
 // lateral: free is accepted and written back; the run writes the lateral lengths, which move,

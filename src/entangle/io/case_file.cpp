@@ -317,6 +317,8 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
                     "step_recovery",
                     "linear_solver",
                     "lu",
+                    "direct_memory_limit",
+                    "direct_operations_limit",
                     "linear_forcing",
                     "rebuild_near"});
   s.increments = static_cast<int>(node.get_int("increments", s.increments, Range::closed(1, 1e8)));
@@ -352,6 +354,10 @@ void parse_loading(const CheckedNode& node, solver::SolverSettings& s) {
   s.linear_solver = node.get_choice("linear_solver", s.linear_solver,
                                     {"auto", "symmetric_part", "direct", "reuse", "iterative"});
   s.lu = node.get_choice("lu", s.lu, {"umfpack", "mumps"});
+  s.direct_memory_limit =
+      node.get_double("direct_memory_limit", s.direct_memory_limit, Range::closed(1e-3, 1e6));
+  s.direct_operations_limit = node.get_double("direct_operations_limit", s.direct_operations_limit,
+                                              Range::closed(1.0, 1e15));
   s.linear_forcing = node.get_double("linear_forcing", s.linear_forcing, Range::closed(0.0, 0.5));
   s.rebuild_near = node.get_double("rebuild_near", s.rebuild_near, Range::closed(0.0, 1e3));
 }
@@ -597,6 +603,8 @@ YAML::Node to_yaml(const CaseSpec& spec) {
   root["loading"]["step_recovery"] = s.step_recovery;
   root["loading"]["linear_solver"] = s.linear_solver;
   root["loading"]["lu"] = s.lu;
+  root["loading"]["direct_memory_limit"] = number(s.direct_memory_limit);
+  root["loading"]["direct_operations_limit"] = number(s.direct_operations_limit);
   root["loading"]["linear_forcing"] = number(s.linear_forcing);
   root["loading"]["rebuild_near"] = number(s.rebuild_near);
   root["output"]["directory"] = spec.output.directory;

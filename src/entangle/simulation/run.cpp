@@ -251,6 +251,45 @@ EnergyAccount energy_account(const model::FibreProblem& problem, const Compressi
   return e;
 }
 
+/// The linear solver a run used: `loading.linear_solver`, `auto` as `direct` or (once it
+/// switched) `iterative`.
+std::string linear_used(const std::string& choice, const solver::LinearSolver& linear) {
+  if (choice != "auto") return choice;
+  return linear.stats().switched != 0 ? "iterative" : "direct";
+}
+
+/// The linear solver of `loading.linear_solver` (solver::SolverSettings::linear_solver): for
+/// `auto`, the direct one within the limits `loading.direct_memory_limit` and
+/// `loading.direct_operations_limit`, the iterative one once the direct one declined a
+/// factorization beyond them (its fallback held to the memory limit).
+std::unique_ptr<solver::LinearSolver> make_linear_solver(const solver::SolverSettings& loading,
+                                                         const model::FibreProblem& problem) {
+  using solver::UnsymmetricMethod;
+  const auto lu = loading.lu == "mumps" ? solver::LuPackage::mumps : solver::LuPackage::umfpack;
+  const std::string& choice = loading.linear_solver;
+  if (choice == "direct") return solver::make_direct_solver(UnsymmetricMethod::lu, lu);
+  if (choice == "symmetric_part")
+    return solver::make_direct_solver(UnsymmetricMethod::symmetric_part, lu);
+  if (choice == "reuse")
+    return solver::make_reusing_solver(solver::make_direct_solver(UnsymmetricMethod::lu, lu));
+  // The iterative solver's first level is the ILUT: no strong pattern.
+  if (choice == "iterative")
+    return solver::make_iterative_solver(
+        solver::SparseMatrix(), problem.coarse_basis(),
+        solver::make_direct_solver(UnsymmetricMethod::symmetric_part, lu));
+  constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
+  const double memory = loading.direct_memory_limit * kGiB;
+  return solver::make_auto_solver(
+      solver::make_direct_solver(UnsymmetricMethod::lu, lu,
+                                 {memory, loading.direct_operations_limit}),
+      [&problem, lu, memory] {
+        return solver::make_iterative_solver(
+            solver::SparseMatrix(), problem.coarse_basis(),
+            solver::make_direct_solver(UnsymmetricMethod::symmetric_part, lu,
+                                       {memory, std::numeric_limits<double>::infinity()}));
+      });
+}
+
 } // namespace
 
 RestartPlan check_restart(const io::CaseSpec& spec, const RunOptions& options) {
@@ -506,20 +545,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
     write_vtk(0, 0.0);
   }
 
-  const std::string linear_choice =
-      solver::resolve_linear_solver(spec.loading.linear_solver, problem.size());
-  std::unique_ptr<solver::LinearSolver> linear = solver::make_direct_solver(
-      linear_choice == "direct" || linear_choice == "reuse"
-          ? solver::UnsymmetricMethod::lu
-          : solver::UnsymmetricMethod::symmetric_part,
-      spec.loading.lu == "mumps" ? solver::LuPackage::mumps : solver::LuPackage::umfpack);
-  if (linear_choice == "reuse") linear = solver::make_reusing_solver(std::move(linear));
-  if (linear_choice == "iterative")
-    linear = solver::make_iterative_solver(solver::SparseMatrix(), problem.coarse_basis(),
-                                           std::move(linear)); // the ILUT level: no pattern
-  if (linear_choice != spec.loading.linear_solver)
-    spdlog::info("linear solver: {} ({} free unknowns, loading.linear_solver: {})", linear_choice,
-                 problem.size(), spec.loading.linear_solver);
+  std::unique_ptr<solver::LinearSolver> linear = make_linear_solver(spec.loading, problem);
   if (restart) linear->restore_adaptive_state(restart->linear_solver);
 
   const int restarts = restart ? restart->restarts + 1 : 0;
@@ -661,8 +687,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
         "out of memory in the increment after {} (load factor {:.6g}): {} free unknowns with "
         "the {} linear solver need more memory than this process may use (peak so far {:.0f} "
         "MiB; docs/performance.md, section \"Scale\", gives the memory of large samples)",
-        summary.increments, summary.load_factor, boundary.n_free(), linear_choice,
-        peak_memory_mib());
+        summary.increments, summary.load_factor, boundary.n_free(),
+        linear_used(spec.loading.linear_solver, *linear), peak_memory_mib());
   }
   if (loaded) {
     if (last_written != summary.increments) write_vtk(summary.increments, summary.load_factor);
@@ -734,7 +760,7 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                             {"krylov", t.krylov},
                             {"other", std::max(0.0, session - t.measured())},
                             {"total", session}};
-    meta["linear_solver"] = linear_choice;
+    meta["linear_solver"] = linear_used(spec.loading.linear_solver, *linear);
     meta["linear_solver_calls"] = {{"analyses", l.analyses},
                                    {"factorizations", l.factorizations},
                                    {"padded_factorizations", l.padded},
@@ -744,7 +770,8 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                                    {"krylov_iterations", l.krylov_iterations},
                                    {"krylov_failures", l.krylov_failures},
                                    {"krylov_inexact", l.krylov_inexact},
-                                   {"diagonal_shifts", l.shifts}};
+                                   {"diagonal_shifts", l.shifts},
+                                   {"switched", l.switched}};
     meta["peak_memory_mib"] = peak_memory_mib();
     // This session's increments cut back by compression.max_energy_loss.
     meta["energy_rejections"] = problem.energy_rejections();

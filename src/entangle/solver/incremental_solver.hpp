@@ -173,11 +173,18 @@ struct SolverSettings {
   /// (every tangent factorized, the unsymmetric ones by LU) or "reuse" (make_reusing_solver
   /// around "direct": a tangent is solved by GMRES with the last factorization as
   /// preconditioner while that converges fast), "iterative" (make_iterative_solver: GMRES
-  /// around the factorization of the beams' part of the tangent, for large samples) or "auto"
-  /// (resolve_linear_solver: "iterative" for large problems, "direct" otherwise).
+  /// preconditioned by an incomplete LU, for large samples) or "auto" (make_auto_solver:
+  /// "direct" until its analysis estimates a factorization beyond direct_memory_limit or
+  /// direct_operations_limit, "iterative" from there on).
   std::string linear_solver = "auto";
   /// The library of the direct solvers' LU factorizations: "umfpack" or "mumps" (LuPackage).
   std::string lu = "mumps";
+  /// "auto": the most memory (GiB, 2^30 bytes) a direct factorization may take (DirectLimits);
+  /// also the limit of the iterative solver's direct fallback after the switch.
+  double direct_memory_limit = 8.0;
+  /// "auto": the most floating-point operations per entry of the matrix a direct
+  /// factorization may take (DirectLimits).
+  double direct_operations_limit = 1e4;
 };
 
 /// The case file's name of a steady rule (`loading.steady_rule`).

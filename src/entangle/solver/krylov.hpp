@@ -198,20 +198,30 @@ inline std::vector<Eigen::Index> transpose_map(const SparseMatrix& a) {
 /// The symbolic analysis of `a` by `factorization` when its pattern is not `analysed`'s (then
 /// it is; 0 where the analysis failed, so that nothing is kept of it), and the numeric
 /// factorization, timed and counted in `stats`; whether it succeeded.
-template <class Factorization>
+/// With `fits`: called after the analysis (or with the analysis kept), the numeric
+/// factorization only where it returns true (false returned otherwise, nothing counted).
+template <class Factorization, class Fits>
 bool analyse_and_factorize(Factorization& factorization, std::uint64_t& analysed,
-                           const SparseMatrix& a, std::uint64_t signature,
-                           LinearSolverStats& stats) {
+                           const SparseMatrix& a, std::uint64_t signature, LinearSolverStats& stats,
+                           Fits&& fits) {
   if (signature != analysed) {
     const ScopedTimer timer(stats.analysis_seconds);
     ++stats.analyses;
     factorization.analyzePattern(a);
     analysed = factorization.info() == Eigen::Success ? signature : 0;
   }
+  if (analysed != 0 && !fits()) return false;
   const ScopedTimer timer(stats.factorization_seconds);
   ++stats.factorizations;
   factorization.factorize(a);
   return factorization.info() == Eigen::Success;
+}
+
+template <class Factorization>
+bool analyse_and_factorize(Factorization& factorization, std::uint64_t& analysed,
+                           const SparseMatrix& a, std::uint64_t signature,
+                           LinearSolverStats& stats) {
+  return analyse_and_factorize(factorization, analysed, a, signature, stats, [] { return true; });
 }
 
 } // namespace entangle::solver::detail

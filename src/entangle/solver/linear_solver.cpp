@@ -2,6 +2,8 @@
 
 #include <Eigen/CholmodSupport>
 #include <Eigen/UmfPackSupport>
+#include <fmt/format.h>
+#include <spdlog/spdlog.h>
 
 #include <algorithm>
 #include <cmath>
@@ -20,8 +22,8 @@ namespace {
 
 class DirectSolver final : public LinearSolver {
 public:
-  DirectSolver(UnsymmetricMethod unsymmetric, LuPackage lu)
-      : unsymmetric_(unsymmetric), package_(lu) {
+  DirectSolver(UnsymmetricMethod unsymmetric, LuPackage lu, DirectLimits limits)
+      : unsymmetric_(unsymmetric), package_(lu), limits_(limits) {
     // Quiet: a non-positive-definite matrix is an expected event handled by the fallback.
     cholesky_.cholmod().print = 0;
     // No iterative refinement of the LU's solves: Newton's next iteration corrects what is
@@ -49,6 +51,7 @@ public:
     // saved in analyses), but for the LU where the new pattern lies within the analysed one
     // (factorize_lu). The diagonal stays, zero or not (SparseAssembler). The symmetric
     // part's GMRES needs the whole pattern (structurally symmetric).
+    declined_.clear();
     const bool split = !symmetric && unsymmetric_ == UnsymmetricMethod::symmetric_part;
     if (!split) {
       const ScopedTimer timer(stats_.factorization_seconds);
@@ -61,12 +64,16 @@ public:
       if (unsymmetric_ == UnsymmetricMethod::symmetric_part && lu_only_for_ == 0 &&
           factorize_split(a, signature))
         return true;
+      if (!declined_.empty()) return false;
       if (lu_only_for_ > 0) --lu_only_for_;
       return factorize_lu(a, signature);
     }
     if (factorize_cholesky(a, signature)) return true;
+    if (!declined_.empty()) return false;
     return factorize_lu(a, signature);
   }
+
+  std::string declined() const override { return declined_; }
 
   VecX solve(const VecX& b) override {
     if (mode_ == Mode::split) {
@@ -180,8 +187,31 @@ private:
     backoff_ = std::min(2 * backoff_, kMaxBackoff);
   }
 
+  /// Whether a factorization of `a` whose analysis estimated `bytes` and `flops` is within
+  /// limits_; where it is not, declined_ says so.
+  bool fits(const char* what, const SparseMatrix& a, double bytes, double flops) {
+    const double entries = std::max<double>(1.0, static_cast<double>(a.nonZeros()));
+    if (stats_.analyses != logged_analyses_) {
+      logged_analyses_ = stats_.analyses;
+      spdlog::debug("direct solver: {} analysed, {} unknowns, {} entries: {:.3g} GB and {:.3g} "
+                    "operations estimated, {:.0f} an entry",
+                    what, a.rows(), a.nonZeros(), 1e-9 * bytes, flops, flops / entries);
+    }
+    if (bytes <= limits_.memory_bytes && flops <= limits_.flops_per_entry * entries) return true;
+    declined_ = fmt::format("the {} of {} unknowns ({} entries): its analysis estimated {:.3g} GB "
+                            "and {:.3g} operations, {:.0f} an entry (limits: {:.3g} GB, {:.0f} an "
+                            "entry)",
+                            what, a.rows(), a.nonZeros(), 1e-9 * bytes, flops, flops / entries,
+                            1e-9 * limits_.memory_bytes, limits_.flops_per_entry);
+    return false;
+  }
+
   bool factorize_cholesky(const SparseMatrix& a, std::uint64_t signature) {
-    if (!detail::analyse_and_factorize(cholesky_, cholesky_pattern_, a, signature, stats_))
+    // CHOLMOD's analysis counts the entries of L and the operations of its factorization.
+    if (!detail::analyse_and_factorize(cholesky_, cholesky_pattern_, a, signature, stats_, [&] {
+          auto& c = cholesky_.cholmod();
+          return fits("Cholesky factorization", a, 8.0 * c.lnz, c.fl);
+        }))
       return false;
     mode_ = Mode::cholesky;
     return true;
@@ -212,6 +242,7 @@ private:
       shifted_symmetric_part(a, shift_);
       ++split_attempts_;
       if (factorize_cholesky(symmetric_part_, signature)) break;
+      if (!declined_.empty()) return false;
       since_shift_change_ = 0;
       if (shift_ >= kMaxShift) {
         back_off();
@@ -257,13 +288,19 @@ private:
     const std::uint64_t pattern = padded ? lu_pattern_ : signature;
     if (package_ != LuPackage::mumps)
       return detail::analyse_and_factorize(lu_, lu_pattern_, m, pattern, stats_);
-    const bool factorized = detail::analyse_and_factorize(mumps_, lu_pattern_, m, pattern, stats_);
+    const bool factorized =
+        detail::analyse_and_factorize(mumps_, lu_pattern_, m, pattern, stats_, [&] {
+          return fits("LU", m, mumps_.estimated_bytes(), mumps_.estimated_flops());
+        });
     stats_.delayed_pivots += mumps_.delayed_pivots();
     return factorized;
   }
 
   UnsymmetricMethod unsymmetric_;
   LuPackage package_;
+  DirectLimits limits_;
+  std::string declined_;     ///< why the last factorize() was declined (empty: it was not)
+  long logged_analyses_ = 0; ///< stats_.analyses when fits() last logged its estimates
   Eigen::CholmodSupernodalLLT<SparseMatrix, Eigen::Lower> cholesky_;
   Eigen::UmfPackLU<SparseMatrix> lu_; ///< LuPackage::umfpack
   detail::MumpsLu mumps_;             ///< LuPackage::mumps
@@ -382,21 +419,113 @@ private:
   long failures_ = 0;
 };
 
+/// a + b, field by field.
+LinearSolverStats combined(LinearSolverStats a, const LinearSolverStats& b) {
+  a.analysis_seconds += b.analysis_seconds;
+  a.factorization_seconds += b.factorization_seconds;
+  a.solve_seconds += b.solve_seconds;
+  a.krylov_seconds += b.krylov_seconds;
+  a.analyses += b.analyses;
+  a.factorizations += b.factorizations;
+  a.solves += b.solves;
+  a.reuses += b.reuses;
+  a.krylov_iterations += b.krylov_iterations;
+  a.krylov_failures += b.krylov_failures;
+  a.krylov_inexact += b.krylov_inexact;
+  a.shifts += b.shifts;
+  a.padded += b.padded;
+  a.delayed_pivots += b.delayed_pivots;
+  a.switched += b.switched;
+  return a;
+}
+
+class AutoSolver final : public LinearSolver {
+public:
+  AutoSolver(std::unique_ptr<LinearSolver> direct,
+             std::function<std::unique_ptr<LinearSolver>()> make_large)
+      : direct_(std::move(direct)), make_large_(std::move(make_large)) {}
+
+  bool factorize(const SparseMatrix& a, bool symmetric) override {
+    if (!large_) {
+      if (direct_->factorize(a, symmetric)) return true;
+      const std::string why = direct_->declined();
+      if (why.empty()) return false;
+      spdlog::info("linear solver: the direct one declined {}; the iterative one from here on",
+                   why);
+      switch_to_large();
+      large_->begin_attempt();
+    }
+    return large_->factorize(a, symmetric);
+  }
+
+  VecX solve(const VecX& b) override { return active().solve(b); }
+  void set_forcing(double relative_residual) override {
+    forcing_ = relative_residual;
+    active().set_forcing(relative_residual);
+  }
+  std::string last_method() const override {
+    return large_ ? large_->last_method() : direct_->last_method();
+  }
+  LinearSolverStats stats() const override {
+    if (!large_) return direct_->stats();
+    LinearSolverStats s = combined(direct_stats_, large_->stats());
+    s.switched = 1;
+    return s;
+  }
+  std::vector<double> adaptive_state() const override {
+    std::vector<double> state{kStateTag, large_ ? 1.0 : 0.0};
+    const std::vector<double> inner = active().adaptive_state();
+    state.insert(state.end(), inner.begin(), inner.end());
+    return state;
+  }
+  void restore_adaptive_state(const std::vector<double>& state) override {
+    if (state.size() < 2 || state[0] != kStateTag) {
+      active().restore_adaptive_state(state); // of another kind: ignored there
+      return;
+    }
+    if (state[1] != 0.0 && !large_) switch_to_large();
+    active().restore_adaptive_state(std::vector<double>(state.begin() + 2, state.end()));
+  }
+  void begin_attempt() override { active().begin_attempt(); }
+  std::string declined() const override { return active().declined(); }
+
+private:
+  /// The first entry of adaptive_state() (DirectSolver's is 1, the iterative solver's 3).
+  static constexpr double kStateTag = 4.0;
+
+  LinearSolver& active() const { return large_ ? *large_ : *direct_; }
+
+  void switch_to_large() {
+    direct_stats_ = direct_->stats();
+    direct_.reset(); // its factors and analyses freed
+    large_ = make_large_();
+    large_->set_forcing(forcing_);
+  }
+
+  std::unique_ptr<LinearSolver> direct_;
+  std::function<std::unique_ptr<LinearSolver>()> make_large_;
+  std::unique_ptr<LinearSolver> large_;
+  LinearSolverStats direct_stats_; ///< the direct solver's, at the switch
+  double forcing_ = 0.0;
+};
+
 } // namespace
 
-std::unique_ptr<LinearSolver> make_direct_solver(UnsymmetricMethod unsymmetric, LuPackage lu) {
+std::unique_ptr<LinearSolver>
+make_auto_solver(std::unique_ptr<LinearSolver> direct,
+                 std::function<std::unique_ptr<LinearSolver>()> make_large) {
+  return std::make_unique<AutoSolver>(std::move(direct), std::move(make_large));
+}
+
+std::unique_ptr<LinearSolver> make_direct_solver(UnsymmetricMethod unsymmetric, LuPackage lu,
+                                                 DirectLimits limits) {
   keep_freed_memory_for_reuse();
-  return std::make_unique<DirectSolver>(unsymmetric, lu);
+  return std::make_unique<DirectSolver>(unsymmetric, lu, limits);
 }
 
 std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> inner,
                                                   ReuseSettings settings) {
   return std::make_unique<ReusingSolver>(std::move(inner), settings);
-}
-
-std::string resolve_linear_solver(const std::string& choice, int unknowns) {
-  if (choice != "auto") return choice;
-  return unknowns >= kIterativeFromUnknowns ? "iterative" : "direct";
 }
 
 } // namespace entangle::solver

@@ -2,6 +2,8 @@
 /// @file
 /// Sparse direct solvers behind one interface.
 
+#include <functional>
+#include <limits>
 #include <memory>
 #include <string>
 #include <vector>
@@ -28,6 +30,9 @@ struct LinearSolverStats {
   long shifts = 0;            ///< diagonal shifts raised to make a symmetric part positive definite
   long padded = 0;         ///< factorizations on an earlier analysis's pattern, which held theirs
   long delayed_pivots = 0; ///< MUMPS's pivots delayed by its threshold test, over the LUs
+  /// make_auto_solver: 1 once it went on with the iterative solver (this session, or the
+  /// checkpoint it restarted from), 0 before.
+  long switched = 0;
 };
 
 /// Factorizes and solves A x = b for a sparse A whose pattern may be reused across calls.
@@ -59,6 +64,20 @@ public:
   /// analysis of the same pattern gives the same ordering), so that a restarted run factorizes
   /// bit for bit as one that did not stop.
   virtual void begin_attempt() {}
+  /// Why the last factorize() was declined without being tried (a direct solver whose analysis
+  /// estimated more than its DirectLimits); empty where it was not.
+  virtual std::string declined() const { return {}; }
+};
+
+/// What a direct solver may take on (make_direct_solver): a factorization whose symbolic
+/// analysis estimates more memory, or more floating-point operations per entry of the matrix,
+/// is declined before its numeric phase (factorize() returns false, declined() says why). The
+/// estimates: MUMPS's of its data in core (INFOG(17)) and of the elimination's operations
+/// (RINFOG(1)); CHOLMOD's entries of L (8 bytes each) and operations. UMFPACK's LU is never
+/// declined. Counts, not timings: the same choices on every run.
+struct DirectLimits {
+  double memory_bytes = std::numeric_limits<double>::infinity();
+  double flops_per_entry = std::numeric_limits<double>::infinity();
 };
 
 /// How a direct solver takes an unsymmetric matrix (make_direct_solver).
@@ -95,9 +114,20 @@ enum class LuPackage {
 /// next 4 unsymmetric matrices get the LU, 8 after a second such event in a row, and so on up
 /// to 256. A pattern that is not structurally symmetric always gets the LU. Exact to the
 /// tolerance.
+///
+/// `limits`: factorizations estimated beyond them are declined (DirectLimits); by default none.
 std::unique_ptr<LinearSolver>
 make_direct_solver(UnsymmetricMethod unsymmetric = UnsymmetricMethod::lu,
-                   LuPackage lu = LuPackage::mumps);
+                   LuPackage lu = LuPackage::mumps, DirectLimits limits = {});
+
+/// `loading.linear_solver: auto`: `direct` (a direct solver made with DirectLimits) until it
+/// declines a factorization, then, for that matrix and every later one, the solver that
+/// `make_large` makes (the iterative one); the switch is logged, kept in adaptive_state() (a
+/// restarted run makes it where the run that did not stop made it) and never undone. Its stats
+/// add both solvers'.
+std::unique_ptr<LinearSolver>
+make_auto_solver(std::unique_ptr<LinearSolver> direct,
+                 std::function<std::unique_ptr<LinearSolver>()> make_large);
 
 /// When to reuse a factorization (make_reusing_solver).
 struct ReuseSettings {
@@ -115,16 +145,5 @@ struct ReuseSettings {
 /// tolerance: Newton's iterates are those of a direct solve but for round-off.
 std::unique_ptr<LinearSolver> make_reusing_solver(std::unique_ptr<LinearSolver> inner,
                                                   ReuseSettings settings = {});
-
-/// Free unknowns from which `loading.linear_solver: auto` takes the iterative solver
-/// (make_iterative_solver) rather than the direct one (docs/performance.md, "Scale").
-inline constexpr int kIterativeFromUnknowns = 100000;
-
-/// The linear solver that a case's `loading.linear_solver` means for a problem of `unknowns`
-/// free unknowns: `auto` is `iterative` from kIterativeFromUnknowns on, `direct` below (since
-/// session 16: with ATLAS's BLAS and without iterative refinement an LU costs about what the
-/// symmetric part's Cholesky does, and `symmetric_part`'s GMRES iterations came on top:
-/// docs/performance.md, "Session 16"); the others are themselves.
-std::string resolve_linear_solver(const std::string& choice, int unknowns);
 
 } // namespace entangle::solver

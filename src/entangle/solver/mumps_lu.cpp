@@ -79,6 +79,7 @@ void MumpsLu::analyzePattern(const SparseMatrix& a) {
   factorized_ = false;
   analysed_ = false;
   error_ = 0;
+  estimated_bytes_ = estimated_flops_ = 0.0;
   info_ = Eigen::InvalidInput;
   if (a.rows() != a.cols() || !a.isCompressed()) return;
   start();
@@ -104,6 +105,8 @@ void MumpsLu::analyzePattern(const SparseMatrix& a) {
   call(kJobAnalyse);
   if (out_of_memory(error_)) throw std::bad_alloc();
   analysed_ = error_ == 0;
+  estimated_bytes_ = analysed_ ? 1e6 * static_cast<double>(id.infog[16]) : 0.0;
+  estimated_flops_ = analysed_ ? static_cast<double>(id.rinfog[0]) : 0.0;
   if (analysed_) info_ = Eigen::Success; // as Eigen's: info() reports the last step
 }
 

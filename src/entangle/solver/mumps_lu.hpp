@@ -52,6 +52,11 @@ public:
   /// Pivots of the last factorization that failed the threshold test where the ordering put
   /// them and were delayed to a later front (INFOG(13)).
   int delayed_pivots() const;
+  /// What the last successful analysis estimated for a factorization in core: the memory of
+  /// MUMPS's data in bytes (INFOG(17), in millions of bytes) and the floating-point operations
+  /// of the elimination (RINFOG(1)); 0 before an analysis succeeded.
+  double estimated_bytes() const { return estimated_bytes_; }
+  double estimated_flops() const { return estimated_flops_; }
 
 private:
   struct Instance;
@@ -69,6 +74,8 @@ private:
   bool analysed_ = false;
   bool factorized_ = false;
   int error_ = 0;
+  double estimated_bytes_ = 0.0;
+  double estimated_flops_ = 0.0;
 };
 
 } // namespace entangle::solver::detail

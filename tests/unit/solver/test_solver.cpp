@@ -679,10 +679,98 @@ TEST(IterativeSolver, GmresAroundTheStrongPartOrTheFallback) {
   ASSERT_TRUE(ilut->factorize(weak, true));
   EXPECT_LT((weak * ilut->solve(b) - b).norm(), 1e-9 * b.norm());
   EXPECT_THROW(ilut->factorize(tridiagonal(10, 2.5), true), std::invalid_argument);
-  // `auto`: the iterative solver for large problems only.
-  EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns), "iterative");
-  EXPECT_EQ(resolve_linear_solver("auto", kIterativeFromUnknowns - 1), "direct");
-  EXPECT_EQ(resolve_linear_solver("direct", 10 * kIterativeFromUnknowns), "direct");
+}
+
+/// A dense n x n matrix stored sparse: its LU takes about 2 n^3 / 3 operations, 2 n / 3 an
+/// entry (a tridiagonal one's: about 1 an entry). Symmetric positive definite where `skew` is 0.
+SparseMatrix dense_block(int n, double skew) {
+  Eigen::MatrixXd d = Eigen::MatrixXd::Constant(n, n, 0.5);
+  for (int i = 0; i < n; ++i) {
+    d(i, i) = 2.0 * n;
+    for (int j = i + 1; j < n; ++j) d(i, j) += skew;
+  }
+  return d.sparseView();
+}
+
+// A direct solver with limits declines, before the numeric phase, the factorizations whose
+// analysis estimates more operations an entry or more memory than they allow, and says why;
+// the others it factorizes as without limits. Both the Cholesky (symmetric) and the LU.
+TEST(DirectSolver, DeclinesFactorizationsBeyondItsLimits) {
+  const SparseMatrix thin = tridiagonal(60, 2.5);
+  for (const double skew : {0.0, 0.3}) {
+    const bool symmetric = skew == 0.0;
+    const SparseMatrix full = dense_block(60, skew); // 40 operations an entry (LU)
+    const VecX b = VecX::LinSpaced(60, 1.0, 2.0);
+    auto limited = make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps, {1e9, 10.0});
+    ASSERT_TRUE(limited->factorize(thin, true));
+    EXPECT_TRUE(limited->declined().empty());
+    EXPECT_LT((thin * limited->solve(b) - b).norm(), 1e-10 * b.norm());
+    const long factorizations = limited->stats().factorizations;
+    EXPECT_FALSE(limited->factorize(full, symmetric));
+    EXPECT_NE(limited->declined().find("operations"), std::string::npos) << limited->declined();
+    EXPECT_NE(limited->declined().find(symmetric ? "Cholesky" : "LU"), std::string::npos)
+        << limited->declined();
+    EXPECT_EQ(limited->stats().factorizations, factorizations); // no numeric phase
+    // Within a looser limit the same matrix is factorized and solved.
+    auto loose = make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps, {1e9, 100.0});
+    ASSERT_TRUE(loose->factorize(full, symmetric));
+    EXPECT_TRUE(loose->declined().empty());
+    EXPECT_LT((full * loose->solve(b) - b).norm(), 1e-10 * b.norm());
+    // A dense block of 600 unknowns has 2.9 MB of factors: beyond a limit of 1 MB, within 1 GB.
+    const SparseMatrix large = dense_block(600, skew);
+    auto small_memory = make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps, {1e6, 1e9});
+    EXPECT_FALSE(small_memory->factorize(large, symmetric));
+    EXPECT_NE(small_memory->declined().find("GB"), std::string::npos);
+    ASSERT_TRUE(small_memory->factorize(thin, symmetric));
+    auto large_memory = make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps, {1e9, 1e9});
+    ASSERT_TRUE(large_memory->factorize(large, symmetric));
+  }
+}
+
+// `auto`: the direct solver until it declines a factorization, then the other one for that
+// matrix and every later one; the switch is kept in the adaptive state, so that a solver
+// restored from it goes on with the other one without trying the direct one.
+TEST(LinearSolver, AutoSwitchesWhereTheDirectSolverDeclines) {
+  const SparseMatrix thin = tridiagonal(60, 2.5);
+  const SparseMatrix full = dense_block(60, 0.3);
+  const VecX b = VecX::LinSpaced(60, 1.0, 2.0);
+  int made = 0;
+  auto make_large = [&made] {
+    ++made;
+    return make_iterative_solver(SparseMatrix(), SparseMatrix(60, 0), make_direct_solver());
+  };
+  auto solver = make_auto_solver(
+      make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps, {1e9, 10.0}), make_large);
+  ASSERT_TRUE(solver->factorize(thin, false));
+  EXPECT_EQ(solver->last_method(), "mumps-lu");
+  EXPECT_EQ(made, 0);
+  EXPECT_EQ(solver->adaptive_state().at(1), 0.0);
+  ASSERT_TRUE(solver->factorize(full, false));
+  EXPECT_EQ(solver->last_method(), "gmres+ilut");
+  EXPECT_EQ(made, 1);
+  EXPECT_LT((full * solver->solve(b) - b).norm(), 1e-8 * b.norm());
+  // Never back: the thin matrix now goes to the iterative solver too.
+  ASSERT_TRUE(solver->factorize(thin, false));
+  EXPECT_EQ(solver->last_method(), "gmres+ilut");
+  EXPECT_EQ(made, 1);
+  const LinearSolverStats stats = solver->stats();
+  EXPECT_EQ(stats.factorizations, 3); // the direct one's LU, then the two ILUTs
+  const std::vector<double> state = solver->adaptive_state();
+  EXPECT_EQ(state.at(1), 1.0);
+
+  auto restored = make_auto_solver(
+      make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps, {1e9, 10.0}), make_large);
+  restored->restore_adaptive_state(state);
+  EXPECT_EQ(made, 2);
+  ASSERT_TRUE(restored->factorize(thin, false));
+  EXPECT_EQ(restored->last_method(), "gmres+ilut");
+  EXPECT_EQ(restored->stats().analyses, 0); // no direct analysis
+  // A state of another kind leaves it direct.
+  auto other = make_auto_solver(make_direct_solver(), make_large);
+  other->restore_adaptive_state({1.0, 2.0});
+  ASSERT_TRUE(other->factorize(thin, false));
+  EXPECT_EQ(other->last_method(), "mumps-lu");
+  EXPECT_EQ(made, 2);
 }
 
 // The default first level, an incomplete LU of the whole matrix (threshold dropping), holds
