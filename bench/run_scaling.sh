@@ -14,7 +14,8 @@
 # bench/results/scaling_<LINEAR>_L<L>. LIMIT (seconds, default 3600) stops a run that takes
 # longer (killed: the summary then says so and leaves its timings out).
 #
-# Run it on an otherwise idle machine; the 1000-fibre box needs about 2 GiB and a few minutes
+# Run it on an otherwise idle machine; the 1000-fibre box needs about 4 GiB (the direct solver
+# that `auto` takes there since session 37) and one to two minutes
 # per increment.
 set -euo pipefail
 cd "$(dirname "${BASH_SOURCE[0]}")/.."
