@@ -716,7 +716,7 @@ TEST_F(CliTest, CompressionRunWritesItsColumnsAndTheBox) {
 }
 
 // The linear solvers reach the same end, to the Krylov tolerance: `direct` (every tangent
-// factorized, LU with friction; what the default `auto` resolves to at this size),
+// factorized, LU with friction; what the default `auto` takes at this size),
 // `symmetric_part` (the friction tangents solved by GMRES around the Cholesky factorization
 // of their symmetric part), `reuse` (GMRES around an earlier factorization, with fewer
 // factorizations) and `iterative`.
@@ -734,11 +734,11 @@ TEST_F(CliTest, CompressionWithEachLinearSolver) {
   const Result i =
       run("run case.yaml -o iterative --threads 1 -q --set loading.linear_solver=iterative");
   ASSERT_EQ(i.exit_code, 0) << i.err;
-  // `auto` with a limit that every factorization passes: the iterative solver from the first.
+  // `auto` with a limit that every factorization exceeds: the iterative solver from the first.
   const Result s =
       run("run case.yaml -o switched --threads 1 --set loading.direct_operations_limit=1");
   ASSERT_EQ(s.exit_code, 0) << s.err;
-  EXPECT_NE(s.err.find("the direct one declined the LU"), std::string::npos) << s.err;
+  EXPECT_NE(s.err.find("the direct one declined the "), std::string::npos) << s.err;
   EXPECT_NE(s.err.find("the iterative one from here on"), std::string::npos) << s.err;
   const auto direct = nlohmann::json::parse(read_file(path("direct") / "metadata.json"));
   const auto automatic = nlohmann::json::parse(read_file(path("default") / "metadata.json"));
@@ -783,6 +783,30 @@ TEST_F(CliTest, CompressionWithEachLinearSolver) {
   EXPECT_EQ(no_memory.exit_code, 2);
   EXPECT_NE(no_memory.err.find("direct_memory_limit"), std::string::npos) << no_memory.err;
   EXPECT_FALSE(fs::exists(path("bad")));
+}
+
+// A run whose `auto` solver switched to the iterative one, stopped and restarted, goes on with
+// the iterative one without trying the direct one again, bit for bit as the run that did not
+// stop (the switch is in the checkpoint).
+TEST_F(CliTest, RestartAfterTheSwitchToTheIterativeSolverContinuesBitForBit) {
+  write("case.yaml", kCompressionCase + "loading: {direct_operations_limit: 1}\n");
+  const Result straight = run("run case.yaml -o straight --threads 1");
+  ASSERT_EQ(straight.exit_code, 0) << straight.err;
+  const std::string expected = read_file(path("straight") / "history.csv");
+  ASSERT_GE(lines_of(expected).size(), 4u) << "the case must go past the stop below";
+  const Result stopped = run("run case.yaml -o part --threads 1 --stop-after 2");
+  ASSERT_EQ(stopped.exit_code, 0) << stopped.err;
+  EXPECT_NE(stopped.err.find("the iterative one from here on"), std::string::npos) << stopped.err;
+  const Result restarted = run("run case.yaml --restart part --threads 1");
+  ASSERT_EQ(restarted.exit_code, 0) << restarted.err;
+  EXPECT_EQ(restarted.err.find("declined"), std::string::npos)
+      << "no direct factorization tried after the restart: " << restarted.err;
+  const auto meta = nlohmann::json::parse(read_file(path("part") / "metadata.json"));
+  EXPECT_EQ(meta.value("linear_solver", ""), "iterative");
+  EXPECT_EQ(meta["linear_solver_calls"].value("switched", -1), 1);
+  EXPECT_EQ(without_last_column(read_file(path("part") / "history.csv")),
+            without_last_column(expected))
+      << "the same rows, bit for bit (all but wall_time)";
 }
 
 // lateral: free is accepted and written back; the run writes the lateral lengths, which move,

@@ -14,6 +14,12 @@ namespace entangle::solver {
 
 namespace {
 
+/// Why `linear` could not factorize the tangent: singular, or declined beyond its limits.
+std::string factorization_failure(const LinearSolver& linear) {
+  const std::string why = linear.declined();
+  return why.empty() ? std::string("singular tangent") : "the linear solver declined " + why;
+}
+
 /// Rounds of a problem's adaptation of one increment before it is taken as it is.
 constexpr int kMaxRedo = 10;
 
@@ -151,7 +157,8 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
     EvaluationRequest predictor_request{true, &t_new};
     ev = problem.evaluate(u, t_old, predictor_request);
     if (!finite(ev.residual)) return {false, 0, NAN, "non-finite residual at the start"};
-    if (!linear.factorize(*ev.tangent, ev.symmetric)) return {false, 0, NAN, "singular tangent"};
+    if (!linear.factorize(*ev.tangent, ev.symmetric))
+      return {false, 0, NAN, factorization_failure(linear)};
     method = linear.last_method();
     linear.set_forcing(settings.linear_forcing);
     du = linear.solve(-(ev.residual + ev.load_change));
@@ -205,7 +212,7 @@ NewtonOutcome newton_increment(IncrementalProblem& problem, VecX& u, double t_ol
       return out;
     }
     if (!linear.factorize(*ev.tangent, ev.symmetric))
-      return {false, iteration, norm, "singular tangent"};
+      return {false, iteration, norm, factorization_failure(linear)};
     method = linear.last_method();
     // Inexact Newton: the correction to a relative residual of min(forcing, |r| / force scale),
     // so that the last iterations stay quadratic.

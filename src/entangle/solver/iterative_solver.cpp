@@ -133,6 +133,8 @@ public:
     fallback_->set_forcing(relative_residual);
   }
 
+  std::string declined() const override { return fallback_->declined(); }
+
   std::string last_method() const override {
     if (mode_ == Mode::fallback) return fallback_->last_method();
     if (settings_.first_level == IterativeSettings::FirstLevel::ilut) return "gmres+ilut";

@@ -20,6 +20,8 @@ namespace entangle::solver {
 
 namespace {
 
+constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
+
 class DirectSolver final : public LinearSolver {
 public:
   DirectSolver(UnsymmetricMethod unsymmetric, LuPackage lu, DirectLimits limits)
@@ -193,16 +195,16 @@ private:
     const double entries = std::max<double>(1.0, static_cast<double>(a.nonZeros()));
     if (stats_.analyses != logged_analyses_) {
       logged_analyses_ = stats_.analyses;
-      spdlog::debug("direct solver: {} analysed, {} unknowns, {} entries: {:.3g} GB and {:.3g} "
-                    "operations estimated, {:.0f} an entry",
-                    what, a.rows(), a.nonZeros(), 1e-9 * bytes, flops, flops / entries);
+      spdlog::debug("direct solver: {} analysed, {} unknowns, {} entries: {:.3g} GiB of factors "
+                    "and {:.3g} operations estimated, {:.0f} an entry",
+                    what, a.rows(), a.nonZeros(), bytes / kGiB, flops, flops / entries);
     }
     if (bytes <= limits_.memory_bytes && flops <= limits_.flops_per_entry * entries) return true;
-    declined_ = fmt::format("the {} of {} unknowns ({} entries): its analysis estimated {:.3g} GB "
-                            "and {:.3g} operations, {:.0f} an entry (limits: {:.3g} GB, {:.0f} an "
-                            "entry)",
-                            what, a.rows(), a.nonZeros(), 1e-9 * bytes, flops, flops / entries,
-                            1e-9 * limits_.memory_bytes, limits_.flops_per_entry);
+    declined_ = fmt::format("the {} of {} unknowns ({} entries): its analysis estimated {:.3g} GiB "
+                            "of factors and {:.3g} operations, {:.0f} an entry (limits: {:.3g} "
+                            "GiB, {:.0f} an entry)",
+                            what, a.rows(), a.nonZeros(), bytes / kGiB, flops, flops / entries,
+                            limits_.memory_bytes / kGiB, limits_.flops_per_entry);
     return false;
   }
 
@@ -292,7 +294,7 @@ private:
         detail::analyse_and_factorize(mumps_, lu_pattern_, m, pattern, stats_, [&] {
           return fits("LU", m, mumps_.estimated_bytes(), mumps_.estimated_flops());
         });
-    stats_.delayed_pivots += mumps_.delayed_pivots();
+    if (declined_.empty()) stats_.delayed_pivots += mumps_.delayed_pivots();
     return factorized;
   }
 
@@ -479,6 +481,12 @@ public:
     return state;
   }
   void restore_adaptive_state(const std::vector<double>& state) override {
+    if (!state.empty() && state[0] == kIterativeTag) {
+      // A checkpoint of a version whose `auto` had taken the iterative solver: it goes on.
+      if (!large_) switch_to_large();
+      large_->restore_adaptive_state(state);
+      return;
+    }
     if (state.size() < 2 || state[0] != kStateTag) {
       active().restore_adaptive_state(state); // of another kind: ignored there
       return;
@@ -492,14 +500,17 @@ public:
 private:
   /// The first entry of adaptive_state() (DirectSolver's is 1, the iterative solver's 3).
   static constexpr double kStateTag = 4.0;
+  static constexpr double kIterativeTag = 3.0; ///< the iterative solver's state
 
   LinearSolver& active() const { return large_ ? *large_ : *direct_; }
 
   void switch_to_large() {
+    // Made first: where it cannot be (out of memory), the direct solver stays, whole.
+    std::unique_ptr<LinearSolver> large = make_large_();
+    large->set_forcing(forcing_);
     direct_stats_ = direct_->stats();
     direct_.reset(); // its factors and analyses freed
-    large_ = make_large_();
-    large_->set_forcing(forcing_);
+    large_ = std::move(large);
   }
 
   std::unique_ptr<LinearSolver> direct_;

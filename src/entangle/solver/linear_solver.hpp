@@ -72,9 +72,9 @@ public:
 /// What a direct solver may take on (make_direct_solver): a factorization whose symbolic
 /// analysis estimates more memory, or more floating-point operations per entry of the matrix,
 /// is declined before its numeric phase (factorize() returns false, declined() says why). The
-/// estimates: MUMPS's of its data in core (INFOG(17)) and of the elimination's operations
-/// (RINFOG(1)); CHOLMOD's entries of L (8 bytes each) and operations. UMFPACK's LU is never
-/// declined. Counts, not timings: the same choices on every run.
+/// estimates: the factors' entries, 8 bytes each (MUMPS's INFOG(3), CHOLMOD's entries of L),
+/// and the operations (MUMPS's RINFOG(1), CHOLMOD's count). UMFPACK's LU is never declined.
+/// Counts, not timings: the same choices on every run, a restarted one included.
 struct DirectLimits {
   double memory_bytes = std::numeric_limits<double>::infinity();
   double flops_per_entry = std::numeric_limits<double>::infinity();

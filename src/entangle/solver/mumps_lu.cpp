@@ -105,7 +105,11 @@ void MumpsLu::analyzePattern(const SparseMatrix& a) {
   call(kJobAnalyse);
   if (out_of_memory(error_)) throw std::bad_alloc();
   analysed_ = error_ == 0;
-  estimated_bytes_ = analysed_ ? 1e6 * static_cast<double>(id.infog[16]) : 0.0;
+  // INFOG(3): the factors' entries (negative: in millions), which the workspace's relaxation
+  // ICNTL(14), raised after a retry (factorize), does not change.
+  const double factor_entries =
+      id.infog[2] < 0 ? -1e6 * static_cast<double>(id.infog[2]) : static_cast<double>(id.infog[2]);
+  estimated_bytes_ = analysed_ ? 8.0 * factor_entries : 0.0;
   estimated_flops_ = analysed_ ? static_cast<double>(id.rinfog[0]) : 0.0;
   if (analysed_) info_ = Eigen::Success; // as Eigen's: info() reports the last step
 }

@@ -52,9 +52,11 @@ public:
   /// Pivots of the last factorization that failed the threshold test where the ordering put
   /// them and were delayed to a later front (INFOG(13)).
   int delayed_pivots() const;
-  /// What the last successful analysis estimated for a factorization in core: the memory of
-  /// MUMPS's data in bytes (INFOG(17), in millions of bytes) and the floating-point operations
-  /// of the elimination (RINFOG(1)); 0 before an analysis succeeded.
+  /// What the last successful analysis estimated for a factorization: the memory of the
+  /// factors in bytes (INFOG(3) entries, 8 bytes each: unlike MUMPS's estimate of all its data,
+  /// INFOG(17), it does not depend on the relaxation ICNTL(14) raised after a workspace retry,
+  /// so a restarted run sees what the run that did not stop saw) and the floating-point
+  /// operations of the elimination (RINFOG(1)); 0 before an analysis succeeded.
   double estimated_bytes() const { return estimated_bytes_; }
   double estimated_flops() const { return estimated_flops_; }
 

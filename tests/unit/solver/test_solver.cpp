@@ -720,7 +720,7 @@ TEST(DirectSolver, DeclinesFactorizationsBeyondItsLimits) {
     const SparseMatrix large = dense_block(600, skew);
     auto small_memory = make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps, {1e6, 1e9});
     EXPECT_FALSE(small_memory->factorize(large, symmetric));
-    EXPECT_NE(small_memory->declined().find("GB"), std::string::npos);
+    EXPECT_NE(small_memory->declined().find("GiB of factors"), std::string::npos);
     ASSERT_TRUE(small_memory->factorize(thin, symmetric));
     auto large_memory = make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps, {1e9, 1e9});
     ASSERT_TRUE(large_memory->factorize(large, symmetric));
