@@ -19,8 +19,8 @@ void keep_freed_memory_for_reuse() {
   static std::once_flag once;
   std::call_once(once, [] {
 #if defined(__GLIBC__)
-    constexpr int kMmapThreshold = 256 << 20; // bytes
-    constexpr int kTrimThreshold = 1 << 30;
+    constexpr int kMmapThreshold = 1 << 30; // bytes
+    constexpr int kTrimThreshold = 2147483647;
     mallopt(M_MMAP_THRESHOLD, kMmapThreshold);
     mallopt(M_TRIM_THRESHOLD, kTrimThreshold);
 #endif

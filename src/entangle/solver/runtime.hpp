@@ -7,9 +7,10 @@
 
 namespace entangle::solver {
 
-/// Keeps freed blocks of up to 256 MiB in the process for the next allocation instead of
-/// giving them back to the system (glibc: a fixed mmap threshold of 256 MiB, a trim threshold
-/// of 1 GiB; elsewhere nothing). Every UMFPACK and CHOLMOD factorization allocates its
+/// Keeps freed blocks of up to 1 GiB in the process for the next allocation instead of
+/// giving them back to the system (glibc: a fixed mmap threshold of 1 GiB, a trim threshold
+/// of 2 GiB; elsewhere nothing; 256 MiB and 1 GiB until session 37, when MUMPS's workspace of
+/// about 0.6 GB at each factorization of a 1000-fibre box was mapped afresh each time). Every UMFPACK and CHOLMOD factorization allocates its
 /// workspace and factors afresh and frees them at the next; with glibc's defaults those blocks
 /// are mapped and unmapped each time, and the fresh pages' faults and zeroing took about 60%
 /// of the factorizations' time on the paper's sample (docs/performance.md, "Session 12").
