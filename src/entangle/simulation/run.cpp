@@ -277,8 +277,7 @@ std::unique_ptr<solver::LinearSolver> make_linear_solver(const solver::SolverSet
     return solver::make_iterative_solver(
         solver::SparseMatrix(), problem.coarse_basis(),
         solver::make_direct_solver(UnsymmetricMethod::symmetric_part, lu));
-  constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
-  const double memory = loading.direct_memory_limit * kGiB;
+  const double memory = loading.direct_memory_limit * solver::kBytesPerGiB;
   return solver::make_auto_solver(
       solver::make_direct_solver(UnsymmetricMethod::lu, lu,
                                  {memory, loading.direct_operations_limit}),

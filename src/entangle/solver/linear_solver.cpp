@@ -20,8 +20,6 @@ namespace entangle::solver {
 
 namespace {
 
-constexpr double kGiB = 1024.0 * 1024.0 * 1024.0;
-
 class DirectSolver final : public LinearSolver {
 public:
   DirectSolver(UnsymmetricMethod unsymmetric, LuPackage lu, DirectLimits limits)
@@ -197,14 +195,15 @@ private:
       logged_analyses_ = stats_.analyses;
       spdlog::debug("direct solver: {} analysed, {} unknowns, {} entries: {:.3g} GiB of factors "
                     "and {:.3g} operations estimated, {:.0f} an entry",
-                    what, a.rows(), a.nonZeros(), bytes / kGiB, flops, flops / entries);
+                    what, a.rows(), a.nonZeros(), bytes / kBytesPerGiB, flops, flops / entries);
     }
     if (bytes <= limits_.memory_bytes && flops <= limits_.flops_per_entry * entries) return true;
-    declined_ = fmt::format("the {} of {} unknowns ({} entries): its analysis estimated {:.3g} GiB "
-                            "of factors and {:.3g} operations, {:.0f} an entry (limits: {:.3g} "
-                            "GiB, {:.0f} an entry)",
-                            what, a.rows(), a.nonZeros(), bytes / kGiB, flops, flops / entries,
-                            limits_.memory_bytes / kGiB, limits_.flops_per_entry);
+    declined_ =
+        fmt::format("the {} of {} unknowns ({} entries): its analysis estimated {:.3g} GiB "
+                    "of factors and {:.3g} operations, {:.0f} an entry (limits: {:.3g} "
+                    "GiB, {:.0f} an entry)",
+                    what, a.rows(), a.nonZeros(), bytes / kBytesPerGiB, flops, flops / entries,
+                    limits_.memory_bytes / kBytesPerGiB, limits_.flops_per_entry);
     return false;
   }
 

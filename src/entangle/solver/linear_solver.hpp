@@ -75,6 +75,8 @@ public:
 /// estimates: the factors' entries, 8 bytes each (MUMPS's INFOG(3), CHOLMOD's entries of L),
 /// and the operations (MUMPS's RINFOG(1), CHOLMOD's count). UMFPACK's LU is never declined.
 /// Counts, not timings: the same choices on every run, a restarted one included.
+/// `loading.direct_memory_limit` is in GiB: this many bytes each.
+inline constexpr double kBytesPerGiB = 1024.0 * 1024.0 * 1024.0;
 struct DirectLimits {
   double memory_bytes = std::numeric_limits<double>::infinity();
   double flops_per_entry = std::numeric_limits<double>::infinity();

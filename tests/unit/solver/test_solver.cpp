@@ -765,12 +765,20 @@ TEST(LinearSolver, AutoSwitchesWhereTheDirectSolverDeclines) {
   ASSERT_TRUE(restored->factorize(thin, false));
   EXPECT_EQ(restored->last_method(), "gmres+ilut");
   EXPECT_EQ(restored->stats().analyses, 0); // no direct analysis
+  // The state of an iterative solver (a checkpoint of a version whose `auto` had taken it)
+  // goes on with the iterative one.
+  auto older = make_auto_solver(
+      make_direct_solver(UnsymmetricMethod::lu, LuPackage::mumps, {1e9, 10.0}), make_large);
+  older->restore_adaptive_state(make_large()->adaptive_state());
+  EXPECT_EQ(made, 4);
+  ASSERT_TRUE(older->factorize(thin, false));
+  EXPECT_EQ(older->last_method(), "gmres+ilut");
   // A state of another kind leaves it direct.
   auto other = make_auto_solver(make_direct_solver(), make_large);
   other->restore_adaptive_state({1.0, 2.0});
   ASSERT_TRUE(other->factorize(thin, false));
   EXPECT_EQ(other->last_method(), "mumps-lu");
-  EXPECT_EQ(made, 2);
+  EXPECT_EQ(made, 4);
 }
 
 // The default first level, an incomplete LU of the whole matrix (threshold dropping), holds
