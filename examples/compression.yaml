@@ -9,10 +9,11 @@
 #        go on with  entangle run examples/compression.yaml --restart out/compression
 # The test suite runs this case to 0.5% only (tests/CMakeLists.txt). This is the study's sample
 # crimp90_seed1 (a test checks that they are the same case). Its whole run to 90%, one thread,
-# with the defaults of session 35 (5a86b58): 299 increments, 4 416 Newton iterations, work
-# balance 0.9993 at 90%, stabilization 1.27% of the work, 73 s in the study with another
-# sample beside it. How that time went down from 12 minutes (session 17), and what each
-# change did to this sample's path: docs/performance.md, sections "Session 17" to "Session 35".
+# with the defaults of session 38: 266 increments, 4 334 Newton iterations, work balance 1.0048
+# at 90%, stabilization 0.73% of the work, 68 s in the study with another sample beside it
+# (with session 35's stabilization of 0.1: 299, 4 416, 0.9993, 1.27%). How that time went down
+# from 12 minutes (session 17), and what each change did to this sample's path:
+# docs/performance.md, sections "Session 17" to "Session 38".
 # The same case in SI units: examples/compression_si.yaml.
 material: {young_modulus: 1.0e4, poisson_ratio: 0.3}
 sample:
@@ -40,7 +41,8 @@ compression:
   strain: 0.9
   lateral: confined
   increments: 200
-  # 0.1 E I / H0^4 here: with the default (1e-3) the soft start of this sample takes steps of
-  # about 1e-5 in load factor (docs/theory.md section 6).
-  stabilization: 0.1
+  # 0.05 E I / H0^4 here (the study's since session 38; 0.1 before): with the case default
+  # (1e-3) the soft start of this sample takes steps of about 1e-5 in load factor (docs/theory.md
+  # section 6). At 0.1 the viscous term took 1.27% of the work to 90%, at 0.05 0.73%.
+  stabilization: 0.05
 output: {directory: out/compression, every: 5}

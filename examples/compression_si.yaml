@@ -4,7 +4,8 @@
 # per length of penetration, scales as E times a length: 1.5 times 1e2. The stabilization
 # (in E I / H0^4) and the contact lengths (in radii) need no change. The run is the paper's
 # sample's, its stress in pascals (1e5 times the paper's units' stress), its force in newtons
-# (1e-1 times). Both compressed to 50% (`--set compression.strain=0.5`): the first 37
+# (1e-1 times). Both compressed to 50% (`--set compression.strain=0.5`; measured in session 30,
+# with the stabilization of 0.1 both had then): the first 37
 # increments' stress / E agree to 3e-9, then the paths part as any two runs with other
 # round-off do (docs/performance.md, "Session 30"); 46.9 s against 37.3 s in the paper's units
 # (one thread each, other runs beside them); before session 30 the LU's pivoting made the SI
@@ -27,5 +28,5 @@ compression:
   strain: 0.9
   lateral: confined
   increments: 200
-  stabilization: 0.1
+  stabilization: 0.05
 output: {directory: out/compression_si, every: 5}

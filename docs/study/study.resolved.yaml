@@ -11,7 +11,7 @@ base:
     seed: 1
     element_length: 3
   contact: {friction: 0.2, penalty: 1.5, regularization: 0.04, point_spacing: 0.5}
-  compression: {axis: z, strain: 0.9, lateral: confined, increments: 200, stabilization: 0.1}
+  compression: {axis: z, strain: 0.9, lateral: confined, increments: 200, stabilization: 0.05}
   output: {every: 10}
   checkpoint: {every: 20}
 crimps_deg: [60, 90, 120]

@@ -5,7 +5,8 @@
 // the study's nine samples 0.9927 to 1.0077 in session 27, seven of the nine within 1% since
 // session 28's MUMPS LU on OpenBLAS, docs/performance.md "Session 28", and session 29's residual
 // tolerance of 1e-6, "Session 29"; this one: 0.9932 on that path, 0.99699 on session 28's,
-// 0.9931 on session 27's, 0.9878 with MUMPS on ATLAS), the stabilization reported and
+// 0.9931 on session 27's, 0.9878 with MUMPS on ATLAS; 1.0048 with the stabilization factor
+// 0.05 the example gives since session 38, 0.9993 with 0.1), the stabilization reported and
 // small against the work, the load grown with the compression. One path: which instabilities it
 // meets follows the round-off of the build (docs/theory.md, "Work balance, measured").
 #include <gtest/gtest.h>

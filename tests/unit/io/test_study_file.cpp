@@ -94,7 +94,7 @@ TEST(StudyFile, DefaultIsTheSeedsNineSamples) {
     ASSERT_TRUE(c.compression);
     EXPECT_EQ(c.compression->axis, 2);
     EXPECT_EQ(c.compression->strain, 0.9);
-    EXPECT_EQ(c.compression->stabilization, 0.1);
+    EXPECT_EQ(c.compression->stabilization, 0.05);
     EXPECT_EQ(c.loading.increments, 200);
     EXPECT_EQ(c.output.directory, ".");
   }

@@ -38,6 +38,8 @@ loading:
   step_recovery: 1
   linear_solver: auto
   lu: mumps
+  direct_memory_limit: 8
+  direct_operations_limit: 10000
   linear_forcing: 0
   rebuild_near: 0.01
 output:
@@ -50,7 +52,7 @@ compression:
   axis: z
   strain: 0.9
   lateral: confined
-  stabilization: 0.1
+  stabilization: 0.05
   max_energy_loss: 0.01
   energy_check_min_step: 1e-05
 contact:
