@@ -85,8 +85,10 @@ TEST(Compression, NoLoadUntilAContactActsAcrossTheFace) {
   // The work of the load is stored (no friction; the stabilization takes next to nothing).
   const auto& end = run.rows.back();
   EXPECT_LT(end.stabilization, 1e-4 * end.work);
-  EXPECT_NEAR(end.elastic / end.work, 1.0, 0.02);
-  std::printf("[ crossing ] contact rebuilds / work %.3e\n", end.rebuild / end.work);
+  // Issue 5's check, within 1% (measured in session 38: 1.0021 in 41 increments).
+  EXPECT_NEAR(end.elastic / end.work, 1.0, 1e-2);
+  std::printf("[ crossing ] contact rebuilds / work %.3e, elastic / work %.5f, increments %zu\n",
+              end.rebuild / end.work, end.elastic / end.work, run.rows.size());
 }
 
 sample::Sample small_sample() {
