@@ -10,7 +10,7 @@
 # The test suite runs this case to 0.5% only (tests/CMakeLists.txt). This is the study's sample
 # crimp90_seed1 (a test checks that they are the same case). Its whole run to 90%, one thread,
 # with the defaults of session 38: 266 increments, 4 334 Newton iterations, work balance 1.0048
-# at 90%, stabilization 0.73% of the work, 68 s in the study with another sample beside it
+# at 90%, stabilization 0.73% of the work, 68 to 72 s in the study with another sample beside it
 # (with session 35's stabilization of 0.1: 299, 4 416, 0.9993, 1.27%). How that time went down
 # from 12 minutes (session 17), and what each change did to this sample's path:
 # docs/performance.md, sections "Session 17" to "Session 38".
