@@ -91,6 +91,50 @@ TEST(Compression, NoLoadUntilAContactActsAcrossTheFace) {
               end.rebuild / end.work, end.elastic / end.work, run.rows.size());
 }
 
+// A line through the box that closes on itself (a ring) has a head where its arc length
+// starts again, nowhere on the fibre: a crossing there loads it as anywhere else. The crossing
+// lines as above (the y line 0.47 of the box above the x line, so that the inner contact
+// comes first), the x line started so that the crossing is 0.3 of an element after its head
+// or after its middle node: the same histories. Before the zones went round rings, the pairs
+// on both sides of the head gave two zones, each with a full set of points on the one
+// crossing: at 80.2% strain 8 contact elements active against 2, 2.6 times the load.
+TEST(Compression, ACrossingAtARingsHeadLoadsAsAnywhere) {
+  auto lines = [](double x_start) {
+    sample::Sample s;
+    s.box.lengths = Vec3(1, 1, 1);
+    auto add = [&](Vec3 a, Vec3 b, int elements) {
+      sample::SampleFibre f;
+      f.points = {a, b};
+      f.radius = 0.05;
+      f.elements = elements;
+      s.fibres.push_back(f);
+    };
+    add(Vec3(x_start, 0.5, 0.3), Vec3(x_start + 1, 0.5, 0.3), 30); // crosses y's at x = 0.5
+    add(Vec3(0.5, 0, 0.77), Vec3(0.5, 1, 0.77), 31);
+    s.pairs.push_back({{0, 1}, {0, 0}, 0});
+    s.pairs.push_back({{1, 1}, {1, 0}, 1});
+    return s;
+  };
+  const double delta = 0.3 / 30.0;
+  const auto middle = compress(lines(-delta), beam::Material{1e4, 0.3}, 0.815, 160, 0.0, 1e-3);
+  const auto head = compress(lines(0.5 - delta), beam::Material{1e4, 0.3}, 0.815, 160, 0.0, 1e-3);
+  ASSERT_EQ(head.rows.size(), middle.rows.size());
+  double largest = 0.0;
+  int touching = 0;
+  for (const auto& row : middle.rows) {
+    largest = std::max(largest, std::abs(row.force));
+    if (row.active_contacts > 0) ++touching;
+  }
+  EXPECT_GT(touching, 3);
+  ASSERT_GT(largest, 0.0);
+  for (std::size_t k = 0; k < middle.rows.size(); ++k) {
+    EXPECT_EQ(head.rows[k].active_contacts, middle.rows[k].active_contacts) << "increment " << k;
+    EXPECT_NEAR(head.rows[k].force, middle.rows[k].force, 1e-6 * largest) << "increment " << k;
+  }
+  std::printf("[ ring head ] %d increments in contact, load at the end %.6e and %.6e\n", touching,
+              middle.rows.back().force, head.rows.back().force);
+}
+
 sample::Sample small_sample() {
   sample::SampleParameters p;
   p.box = Vec3(0.5, 0.5, 0.5);

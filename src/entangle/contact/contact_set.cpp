@@ -56,8 +56,10 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
       detect_contacts(model, state, box, parameters_.detection, previous_zones());
   std::vector<ZoneState> zones;
   std::vector<int> matched(detection.zones.size(), -1);
+  // On rings, the old zone's arc lengths less these are the new one's (ZoneLoops).
+  std::vector<std::array<double, 2>> matched_shift(detection.zones.size(), {0.0, 0.0});
   const auto old_by_key =
-      zones_by_key(zones_, [](const ZoneState& z) -> const Zone& { return z.zone; });
+      zones_by_key(model, zones_, [](const ZoneState& z) -> const Zone& { return z.zone; });
   for (std::size_t k = 0; k < detection.zones.size(); ++k) {
     const Zone& z = detection.zones[k];
     ZoneState s;
@@ -66,14 +68,18 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
     // The zone of the last increment that shares the most with this one (two zones of a
     // pair of fibres can abut along one of them: the first that touches it may be the other).
     double shared = -1.0;
-    const auto same_key = old_by_key.find(zone_key(z));
+    const ZoneLoops loops = zone_loops(model, z);
+    const auto same_key = old_by_key.find(zone_key(z, loops.any()));
     if (same_key != old_by_key.end())
       for (const int p : same_key->second) {
-        const double overlap = zone_overlap(zones_[static_cast<std::size_t>(p)].zone, z);
+        std::array<int, 2> turns{0, 0};
+        const double overlap =
+            zone_overlap(zones_[static_cast<std::size_t>(p)].zone, z, loops, &turns);
         if (overlap > shared) {
           shared = overlap;
           s.penalty = zones_[static_cast<std::size_t>(p)].penalty;
           matched[k] = p;
+          matched_shift[k] = {turns[0] * loops.period_i, turns[1] * loops.period_j};
         }
       }
     zones.push_back(s);
@@ -96,13 +102,14 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
     // Friction history follows the material particle: the nearest element of the matching
     // zone of the last increment, if it was within a point spacing.
     const int old_zone = matched[static_cast<std::size_t>(g.zone)];
+    const auto& shift = matched_shift[static_cast<std::size_t>(g.zone)];
     if (old_zone >= 0) {
       double best = parameters_.detection.point_spacing * c.radius;
       for (const int o : old_contacts[static_cast<std::size_t>(old_zone)]) {
         const ActiveContact& old = contacts_[static_cast<std::size_t>(o)];
         // Nearest along both fibres (a wrap has all its points at one abscissa of one fibre).
-        const double d = std::abs(old.geometry.abscissa_i - g.abscissa_i) +
-                         std::abs(old.geometry.abscissa_j - g.abscissa_j);
+        const double d = std::abs(old.geometry.abscissa_i - (g.abscissa_i + shift[0])) +
+                         std::abs(old.geometry.abscissa_j - (g.abscissa_j + shift[1]));
         if (d <= best) {
           best = d;
           c.history = old.history;

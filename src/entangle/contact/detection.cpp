@@ -29,21 +29,38 @@ struct Curve {
   std::vector<Vec3> shifts;            ///< images times the box lengths
   std::vector<double> arc;             ///< elements + 1 arc lengths
 
+  /// A ring (a line that closes on itself through the box): the arc length and the shift of
+  /// one turn; x(sigma + period) = x(sigma) + loop_shift. Zero for an open line.
+  double period = 0.0;
+  Eigen::Vector3i loop = Eigen::Vector3i::Zero();
+  Vec3 loop_shift = Vec3::Zero();
+
   int elements() const { return static_cast<int>(element.size()); }
   double length() const { return arc.back(); }
+  bool ring() const { return period > 0.0; }
+  /// The turn round a ring that arc length sigma lies on (0 on [0, period); 0 on an open line).
+  int turns(double sigma) const {
+    return ring() ? static_cast<int>(std::floor((sigma - arc.front()) / period)) : 0;
+  }
   const Eigen::Vector3i& image(int k) const {
     return images[static_cast<std::size_t>(image_index[static_cast<std::size_t>(k)])];
   }
-  /// End 0 (first node) or 1 of element k, placed on the line (positions shifted).
-  Vec3 end(int k, int side, int component) const {
+  /// The image of element k on turn `turn` (its piece's image, plus the turns' shift).
+  Eigen::Vector3i image(int k, int turn) const { return image(k) + turn * loop; }
+  /// End 0 (first node) or 1 of element k, placed on the line (positions shifted), on turn
+  /// `turn` of a ring.
+  Vec3 end(int k, int side, int component, int turn = 0) const {
     const auto kk = static_cast<std::size_t>(k);
     const Vec3 v =
         state->segment<3>(model::dof_index(side == 0 ? node_a[kk] : node_b[kk], component));
-    return component == 0 ? Vec3(v + shifts[static_cast<std::size_t>(image_index[kk])]) : v;
+    if (component != 0) return v;
+    return v + shifts[static_cast<std::size_t>(image_index[kk])] + turn * loop_shift;
   }
   double arc_at(int k) const { return arc[static_cast<std::size_t>(k)]; }
-  /// Element and local coordinate of arc length sigma (clamped to the line).
+  /// Element and local coordinate of arc length sigma (clamped to an open line; on a ring,
+  /// of the turn sigma lies on: turns(sigma)).
   std::pair<int, double> locate(double sigma) const {
+    sigma -= turns(sigma) * period;
     sigma = std::clamp(sigma, 0.0, arc.back());
     int k = static_cast<int>(std::upper_bound(arc.begin(), arc.end(), sigma) - arc.begin()) - 1;
     k = std::clamp(k, 0, elements() - 1);
@@ -51,12 +68,34 @@ struct Curve {
   }
   Vec3 at(double sigma, int component = 0) const {
     const auto [k, s] = locate(sigma);
-    return (1.0 - s) * end(k, 0, component) + s * end(k, 1, component);
+    const int turn = component == 0 ? turns(sigma) : 0;
+    return (1.0 - s) * end(k, 0, component, turn) + s * end(k, 1, component, turn);
   }
   /// d x0 / d sigma (the element chord direction, scaled by its stretch).
   Vec3 derivative(double sigma) const {
     const int k = locate(sigma).first;
     return (end(k, 1, 0) - end(k, 0, 0)) / (arc_at(k + 1) - arc_at(k));
+  }
+  /// The elements of arc lengths [lo, hi] in order along the line (clamped to an open line,
+  /// at most one turn of a ring, centred on `centre`), as (element, turn) pairs.
+  std::vector<std::pair<int, int>> span(double lo, double hi, double centre) const {
+    if (!ring()) {
+      lo = std::max(lo, 0.0);
+      hi = std::min(hi, length());
+    } else if (hi - lo > period) {
+      lo = std::max(lo, centre - 0.5 * period);
+      hi = std::min(hi, lo + period);
+    }
+    std::vector<std::pair<int, int>> out;
+    if (!(hi >= lo)) return out;
+    const int n = elements();
+    const long first = static_cast<long>(turns(lo)) * n + locate(lo).first;
+    const long last = static_cast<long>(turns(hi)) * n + locate(hi).first;
+    for (long e = first; e <= last; ++e) {
+      const long turn = e >= 0 ? e / n : -((-e + n - 1) / n);
+      out.emplace_back(static_cast<int>(e - turn * n), static_cast<int>(turn));
+    }
+    return out;
   }
 };
 
@@ -65,19 +104,15 @@ struct Curve {
 /// plane, or does not cross it there, the point of the centreline nearest to c instead.
 double section_in_plane(const Curve& curve, const Vec3& shift, const Vec3& c, const Vec3& t,
                         double expected, double lo, double hi) {
-  lo = std::max(lo, 0.0);
-  hi = std::min(hi, curve.length());
-  const int k0 = curve.locate(lo).first;
-  const int k1 = curve.locate(hi).first;
   double best = NAN;
   double best_distance = INFINITY;
   double closest = expected;
   double closest_distance = INFINITY;
-  for (int k = k0; k <= k1; ++k) {
-    const Vec3 xa = curve.end(k, 0, 0) + shift;
-    const Vec3 xb = curve.end(k, 1, 0) + shift;
-    const double sa = curve.arc_at(k);
-    const double sb = curve.arc_at(k + 1);
+  for (const auto& [k, turn] : curve.span(lo, hi, expected)) {
+    const Vec3 xa = curve.end(k, 0, 0, turn) + shift;
+    const Vec3 xb = curve.end(k, 1, 0, turn) + shift;
+    const double sa = curve.arc_at(k) + turn * curve.period;
+    const double sb = curve.arc_at(k + 1) + turn * curve.period;
     const Vec3 chord = xb - xa;
     // Nearest point of the element to c (fallback).
     const double u = std::clamp((c - xa).dot(chord) / chord.squaredNorm(), 0.0, 1.0);
@@ -128,14 +163,24 @@ double smoothstep(double x) {
 /// nodes included. The same material points whatever sigma0 within an element's reach, so
 /// elements built on them again after a slide are the same elements.
 std::vector<double> lattice_near(const Curve& curve, double sigma0, int k, double spacing) {
-  const int e0 = curve.locate(sigma0).first;
   const double reach = (k + 0.5) * spacing;
   std::vector<double> out;
-  const int first = std::max(0, e0 - k - 1), last = std::min(curve.elements() - 1, e0 + k + 1);
-  for (int e = first; e <= last; ++e) {
-    const double a = curve.arc_at(e), b = curve.arc_at(e + 1);
+  // The elements within k + 1 of sigma0's (those within reach, and one more each way).
+  const int n = curve.elements();
+  const int e0 = curve.locate(sigma0).first;
+  const int t0 = curve.turns(sigma0);
+  for (int d = -k - 1; d <= k + 1; ++d) {
+    int e = e0 + d, turn = t0;
+    if (curve.ring()) {
+      if (e < 0) e += n, --turn;
+      if (e >= n) e -= n, ++turn;
+    } else if (e < 0 || e >= n) {
+      continue;
+    }
+    const double a = curve.arc_at(e) + turn * curve.period;
+    const double b = curve.arc_at(e + 1) + turn * curve.period;
     const int parts = std::max(1, static_cast<int>(std::lround((b - a) / spacing)));
-    for (int q = e == first ? 0 : 1; q <= parts; ++q) {
+    for (int q = out.empty() ? 0 : 1; q <= parts; ++q) {
       const double sigma = q == parts ? b : a + (b - a) * q / parts;
       if (std::abs(sigma - sigma0) <= reach) out.push_back(sigma);
     }
@@ -152,13 +197,60 @@ struct ClosePair {
 
 } // namespace
 
-double zone_overlap(const Zone& a, const Zone& b) {
-  if (a.fibre_i != b.fibre_i || a.fibre_j != b.fibre_j || a.image != b.image) return -1.0;
-  const double along_i = std::min(a.b_i, b.b_i) - std::max(a.a_i, b.a_i);
-  const double along_j = std::min(std::max(a.a_j, a.b_j), std::max(b.a_j, b.b_j)) -
-                         std::max(std::min(a.a_j, a.b_j), std::min(b.a_j, b.b_j));
-  if (along_i < 0.0 || along_j < 0.0) return -1.0;
-  return along_i + along_j;
+ZoneLoops zone_loops(const model::FibreModel& model, const Zone& z) {
+  const auto& fi = model.fibres()[static_cast<std::size_t>(z.fibre_i)];
+  const auto& fj = model.fibres()[static_cast<std::size_t>(z.fibre_j)];
+  ZoneLoops loops;
+  if (!fi.loop_image.isZero()) {
+    loops.period_i = fi.loop_length;
+    loops.loop_i = fi.loop_image;
+  }
+  if (!fj.loop_image.isZero()) {
+    loops.period_j = fj.loop_length;
+    loops.loop_j = fj.loop_image;
+  }
+  return loops;
+}
+
+bool on_a_ring(const model::FibreModel& model, const Zone& z) {
+  return zone_loops(model, z).any();
+}
+
+Zone turned(const Zone& z, const ZoneLoops& loops, int turns_i, int turns_j) {
+  Zone out = z;
+  out.a_i += turns_i * loops.period_i;
+  out.b_i += turns_i * loops.period_i;
+  out.a_j += turns_j * loops.period_j;
+  out.b_j += turns_j * loops.period_j;
+  // x_i(s + P_i) = x_i(s) + loop_i, x_j(s + P_j) = x_j(s) + loop_j (in box lengths).
+  out.image += turns_i * loops.loop_i - turns_j * loops.loop_j;
+  return out;
+}
+
+double zone_overlap(const Zone& a, const Zone& b, const ZoneLoops& loops,
+                    std::array<int, 2>* turns) {
+  const auto shared = [&a](const Zone& c) {
+    if (a.fibre_i != c.fibre_i || a.fibre_j != c.fibre_j || a.image != c.image) return -1.0;
+    const double along_i = std::min(a.b_i, c.b_i) - std::max(a.a_i, c.a_i);
+    const double along_j = std::min(std::max(a.a_j, a.b_j), std::max(c.a_j, c.b_j)) -
+                           std::max(std::min(a.a_j, a.b_j), std::min(c.a_j, c.b_j));
+    if (along_i < 0.0 || along_j < 0.0) return -1.0;
+    return along_i + along_j;
+  };
+  if (turns) *turns = {0, 0};
+  double best = shared(b);
+  const int reach_i = loops.period_i > 0.0 ? 1 : 0;
+  const int reach_j = loops.period_j > 0.0 ? 1 : 0;
+  for (int ti = -reach_i; ti <= reach_i; ++ti)
+    for (int tj = -reach_j; tj <= reach_j; ++tj) {
+      if (ti == 0 && tj == 0) continue;
+      const double s = shared(turned(b, loops, ti, tj));
+      if (s > best) {
+        best = s;
+        if (turns) *turns = {ti, tj};
+      }
+    }
+  return best;
 }
 
 Detection detect_contacts(const model::FibreModel& model, const VecX& state,
@@ -212,6 +304,11 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     c.state = &state;
     c.head = static_cast<int>(head);
     c.radius = fibres[head].radius;
+    if (box && !fibres[head].loop_image.isZero()) {
+      c.period = fibres[head].loop_length;
+      c.loop = fibres[head].loop_image;
+      c.loop_shift = c.loop.cast<double>().cwiseProduct(lengths);
+    }
     for (const int f : pieces) {
       const auto& fibre = fibres[static_cast<std::size_t>(f)];
       line_of[static_cast<std::size_t>(f)] = static_cast<int>(curves.size());
@@ -325,11 +422,12 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
 
   // Zones: clusters of close pairs of the same two fibres (and image) that are neighbours
   // along both fibres (union-find), in a deterministic order.
-  std::sort(pairs.begin(), pairs.end(), [](const ClosePair& a, const ClosePair& b) {
+  const auto pair_less = [](const ClosePair& a, const ClosePair& b) {
     return std::tie(a.fibre_p, a.fibre_q, a.image.x(), a.image.y(), a.image.z(), a.local_p,
                     a.local_q) < std::tie(b.fibre_p, b.fibre_q, b.image.x(), b.image.y(),
                                           b.image.z(), b.local_p, b.local_q);
-  });
+  };
+  std::sort(pairs.begin(), pairs.end(), pair_less);
   std::vector<int> parent(pairs.size());
   std::iota(parent.begin(), parent.end(), 0);
   const std::function<int(int)> root = [&](int i) {
@@ -348,24 +446,127 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
         parent[static_cast<std::size_t>(root(static_cast<int>(b)))] = root(static_cast<int>(a));
     }
   }
+  // Across a ring's head (its line closes on itself through the box), the pairs of its last
+  // and first elements are neighbours too, the image of the other line one turn apart.
+  const auto ring_step = [&](const Curve& c, int local, int step, int& wrapped) {
+    wrapped = 0;
+    int l = local + step;
+    if (c.ring() && l < 0) l += c.elements(), wrapped = -1;
+    if (c.ring() && l >= c.elements()) l -= c.elements(), wrapped = 1;
+    return l;
+  };
+  // The index of the pair of these lines, image and elements, -1 if none (ordered as stored).
+  const auto find_pair = [&](int fp, int fq, Eigen::Vector3i image, int lp, int lq) {
+    if (fp == fq && lp > lq) {
+      std::swap(lp, lq);
+      image = -image;
+    }
+    ClosePair key;
+    key.fibre_p = fp;
+    key.fibre_q = fq;
+    key.local_p = lp;
+    key.local_q = lq;
+    key.image = image;
+    const auto it = std::lower_bound(pairs.begin(), pairs.end(), key, pair_less);
+    if (it == pairs.end() || pair_less(key, *it)) return -1;
+    return static_cast<int>(it - pairs.begin());
+  };
+  const std::vector<int> open_parent = [&] {
+    std::vector<int> p(pairs.size());
+    for (std::size_t a = 0; a < pairs.size(); ++a) p[a] = root(static_cast<int>(a));
+    return p;
+  }();
+  bool any_ring = false;
+  for (std::size_t a = 0; a < pairs.size(); ++a) {
+    const ClosePair& x = pairs[a];
+    const Curve& cp = curves[static_cast<std::size_t>(x.fibre_p)];
+    const Curve& cq = curves[static_cast<std::size_t>(x.fibre_q)];
+    const bool at_head_p = cp.ring() && (x.local_p == 0 || x.local_p == cp.elements() - 1);
+    const bool at_head_q = cq.ring() && (x.local_q == 0 || x.local_q == cq.elements() - 1);
+    if (!at_head_p && !at_head_q) continue;
+    any_ring = true;
+    for (int dp = -1; dp <= 1; ++dp)
+      for (int dq = -1; dq <= 1; ++dq) {
+        int wp = 0, wq = 0;
+        const int lp = ring_step(cp, x.local_p, dp, wp);
+        const int lq = ring_step(cq, x.local_q, dq, wq);
+        if ((wp == 0 && wq == 0) || lp < 0 || lq < 0 || lp >= cp.elements() || lq >= cq.elements())
+          continue;
+        const int b =
+            find_pair(x.fibre_p, x.fibre_q, x.image + wq * cq.loop - wp * cp.loop, lp, lq);
+        if (b >= 0) parent[static_cast<std::size_t>(root(b))] = root(static_cast<int>(a));
+      }
+  }
+  // Each cluster's pairs, described on the turns of its closest pair: on a ring, the pairs
+  // a turn round from it are put back on its turn (their arc lengths and elements shifted by
+  // the ring's, the image by its shift), so that a zone across a ring's head is one interval.
+  // A cluster that would be longer than half a ring (fibres along each other all round it) is
+  // split at the head instead, as the lines' own clusters.
   std::map<int, std::vector<int>> clusters;
   for (std::size_t a = 0; a < pairs.size(); ++a)
     clusters[root(static_cast<int>(a))].push_back(static_cast<int>(a));
+  std::vector<std::vector<ClosePair>> zone_pairs;
+  const auto keep_as_found = [&](const std::vector<int>& members) {
+    std::vector<ClosePair> found;
+    for (int m : members) found.push_back(pairs[static_cast<std::size_t>(m)]);
+    zone_pairs.push_back(std::move(found));
+  };
+  for (const auto& [cluster_root, members] : clusters) {
+    if (!any_ring) {
+      keep_as_found(members);
+      continue;
+    }
+    const ClosePair* centre = &pairs[static_cast<std::size_t>(members.front())];
+    for (int m : members)
+      if (pairs[static_cast<std::size_t>(m)].distance < centre->distance)
+        centre = &pairs[static_cast<std::size_t>(m)];
+    const Curve& cp = curves[static_cast<std::size_t>(centre->fibre_p)];
+    const Curve& cq = curves[static_cast<std::size_t>(centre->fibre_q)];
+    std::vector<ClosePair> unwrapped;
+    bool consistent = true;
+    double lo_p = INFINITY, hi_p = -INFINITY, lo_q = INFINITY, hi_q = -INFINITY;
+    for (int m : members) {
+      ClosePair x = pairs[static_cast<std::size_t>(m)];
+      const int tp =
+          cp.ring() ? static_cast<int>(std::lround((centre->sigma_p - x.sigma_p) / cp.period)) : 0;
+      const int tq =
+          cq.ring() ? static_cast<int>(std::lround((centre->sigma_q - x.sigma_q) / cq.period)) : 0;
+      x.sigma_p += tp * cp.period;
+      x.sigma_q += tq * cq.period;
+      x.local_p += tp * cp.elements();
+      x.local_q += tq * cq.elements();
+      x.image += tp * cp.loop - tq * cq.loop;
+      consistent = consistent && x.image == centre->image;
+      lo_p = std::min(lo_p, x.sigma_p);
+      hi_p = std::max(hi_p, x.sigma_p);
+      lo_q = std::min(lo_q, x.sigma_q);
+      hi_q = std::max(hi_q, x.sigma_q);
+      unwrapped.push_back(x);
+    }
+    const bool short_enough = (!cp.ring() || hi_p - lo_p <= 0.5 * cp.period) &&
+                              (!cq.ring() || hi_q - lo_q <= 0.5 * cq.period);
+    if (consistent && short_enough) {
+      zone_pairs.push_back(std::move(unwrapped));
+      continue;
+    }
+    std::map<int, std::vector<int>> parts;
+    for (int m : members) parts[open_parent[static_cast<std::size_t>(m)]].push_back(m);
+    for (const auto& [part_root, part] : parts) keep_as_found(part);
+  }
 
   const auto previous_by_key =
-      zones_by_key(previous, [](const PreviousZone& pz) -> const Zone& { return pz.zone; });
+      zones_by_key(model, previous, [](const PreviousZone& pz) -> const Zone& { return pz.zone; });
   const std::vector<int> no_zones;
   const double cos_parallel = std::sin(settings.parallel_angle_deg * std::numbers::pi / 180.0);
   const double cos_crossing = std::sin(settings.crossing_angle_deg * std::numbers::pi / 180.0);
-  for (const auto& [cluster_root, members] : clusters) {
-    const ClosePair& first = pairs[static_cast<std::size_t>(members.front())];
+  for (const std::vector<ClosePair>& members : zone_pairs) {
+    const ClosePair& first = members.front();
     const Curve& ci = curves[static_cast<std::size_t>(first.fibre_p)];
     const Curve& cj = curves[static_cast<std::size_t>(first.fibre_q)];
     const Vec3 shift = first.image.cast<double>().cwiseProduct(lengths);
     const ClosePair* centre = &first;
     double lo_i = INFINITY, hi_i = -INFINITY, lo_j = INFINITY, hi_j = -INFINITY;
-    for (int m : members) {
-      const ClosePair& p = pairs[static_cast<std::size_t>(m)];
+    for (const ClosePair& p : members) {
       if (p.distance < centre->distance) centre = &p;
       lo_i = std::min(lo_i, p.sigma_p);
       hi_i = std::max(hi_i, p.sigma_p);
@@ -387,8 +588,9 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     zone.fibre_j = cj.head;
     zone.image = first.image;
     zone.min_distance = centre->distance;
-    zone.a_i = std::max(0.0, mid_i - half_i);
-    zone.b_i = std::min(ci.length(), mid_i + half_i);
+    // On a ring a zone may reach across the head (ZoneLoops).
+    zone.a_i = ci.ring() ? mid_i - half_i : std::max(0.0, mid_i - half_i);
+    zone.b_i = ci.ring() ? mid_i + half_i : std::min(ci.length(), mid_i + half_i);
     // Which way fibre j's part runs against fibre i's. Where the close part is long on both
     // fibres (fibres along each other, or one wrapped round the other), the way the close pairs
     // advance together along both: the tangents at the closest pair alone can point either
@@ -399,34 +601,40 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     bool same_direction = ci.derivative(centre->sigma_p).dot(cj.derivative(centre->sigma_q)) >= 0.0;
     if (hi_i - lo_i >= 2.0 * min_half && hi_j - lo_j >= 2.0 * min_half) {
       double mean_i = 0.0, mean_j = 0.0;
-      for (int m : members) {
-        mean_i += pairs[static_cast<std::size_t>(m)].sigma_p;
-        mean_j += pairs[static_cast<std::size_t>(m)].sigma_q;
+      for (const ClosePair& p : members) {
+        mean_i += p.sigma_p;
+        mean_j += p.sigma_q;
       }
       mean_i /= static_cast<double>(members.size());
       mean_j /= static_cast<double>(members.size());
       double covariance = 0.0;
-      for (int m : members) {
-        const ClosePair& p = pairs[static_cast<std::size_t>(m)];
+      for (const ClosePair& p : members) {
         covariance += (p.sigma_p - mean_i) * (p.sigma_q - mean_j);
       }
       if (covariance != 0.0) same_direction = covariance > 0.0;
     }
-    const double j_lo = std::max(0.0, mid_j - half_j);
-    const double j_hi = std::min(cj.length(), mid_j + half_j);
+    const double j_lo = cj.ring() ? mid_j - half_j : std::max(0.0, mid_j - half_j);
+    const double j_hi = cj.ring() ? mid_j + half_j : std::min(cj.length(), mid_j + half_j);
     zone.a_j = same_direction ? j_lo : j_hi;
     zone.b_j = same_direction ? j_hi : j_lo;
     // The previous normals of this zone, if it persists; its patches, if a zone it overlaps
     // had them.
     const PreviousZone* previous_zone = nullptr;
+    // On rings, the previous zone may be described a turn round from this one: its points'
+    // arc lengths less these periods are this zone's.
+    double previous_shift_i = 0.0, previous_shift_j = 0.0;
     double shared = -1.0;
-    const auto same_key = previous_by_key.find(zone_key(zone));
+    const ZoneLoops loops{ci.period, cj.period, ci.loop, cj.loop};
+    const auto same_key = previous_by_key.find(zone_key(zone, loops.any()));
     for (const int pk : same_key == previous_by_key.end() ? no_zones : same_key->second) {
       const PreviousZone& pz = previous[static_cast<std::size_t>(pk)];
-      const double overlap = zone_overlap(pz.zone, zone);
+      std::array<int, 2> turns{0, 0};
+      const double overlap = zone_overlap(pz.zone, zone, loops, &turns);
       if (overlap > shared && !pz.normals.empty()) {
         shared = overlap;
         previous_zone = &pz;
+        previous_shift_i = turns[0] * ci.period;
+        previous_shift_j = turns[1] * cj.period;
       }
       if (pz.zone.patched && overlap >= 0.0) zone.patched = true;
     }
@@ -480,12 +688,12 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     // points are inside both, the common perpendicular of seed 3.4; at a kink, the true one).
     const double reach = r_i + r_j + 0.1 * std::min(r_i, r_j);
     std::vector<const ClosePair*> minima;
-    for (int m : members) {
-      const ClosePair& p = pairs[static_cast<std::size_t>(m)];
+    for (std::size_t m = 0; m < members.size(); ++m) {
+      const ClosePair& p = members[m];
       if (p.distance > reach) continue;
       bool minimum = true;
-      for (int o : members) {
-        const ClosePair& q = pairs[static_cast<std::size_t>(o)];
+      for (std::size_t o = 0; o < members.size(); ++o) {
+        const ClosePair& q = members[o];
         if (o != m && std::abs(q.local_p - p.local_p) <= 1 &&
             std::abs(q.local_q - p.local_q) <= 1 &&
             (q.distance < p.distance || (q.distance == p.distance && o < m)))
@@ -558,7 +766,8 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       if (previous_zone) {
         double nearest = INFINITY;
         for (const auto& pn : previous_zone->normals) {
-          const double distance = std::abs(pn.abscissa_i - si) + std::abs(pn.abscissa_j - sj);
+          const double distance = std::abs(pn.abscissa_i - (si + previous_shift_i)) +
+                                  std::abs(pn.abscissa_j - (sj + previous_shift_j));
           if (distance < nearest) {
             nearest = distance;
             previous_normal = &pn.normal;
@@ -597,15 +806,17 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       // apart: there the normal is the direction of the elements' closest approach.
       const auto [ki, ui] = ci.locate(si);
       const auto [kj, uj] = cj.locate(sj);
+      const int turn_i = ci.turns(si), turn_j = cj.turns(sj);
       {
-        const auto closest = geometry::closest_points(
-            ci.end(ki, 0, 0), ci.end(ki, 1, 0), cj.end(kj, 0, 0) + shift, cj.end(kj, 1, 0) + shift);
+        const Vec3 ai = ci.end(ki, 0, 0, turn_i), bi = ci.end(ki, 1, 0, turn_i);
+        const Vec3 aj = cj.end(kj, 0, 0, turn_j) + shift, bj = cj.end(kj, 1, 0, turn_j) + shift;
+        const auto closest = geometry::closest_points(ai, bi, aj, bj);
         const double tolerance = 0.02 * std::min(r_i, r_j);
         if (!ambiguous && closest.distance > std::max(r_i, r_j) &&
             d.dot(normal) < closest.distance - tolerance) {
-          const Vec3 pi = ci.end(ki, 0, 0) + closest.s * (ci.end(ki, 1, 0) - ci.end(ki, 0, 0));
-          const Vec3 pj =
-              cj.end(kj, 0, 0) + shift + closest.t * (cj.end(kj, 1, 0) - cj.end(kj, 0, 0));
+          const Vec3 pi = ai + closest.s * (bi - ai);
+          const Vec3 pj = cj.end(kj, 0, 0, turn_j) + shift +
+                          closest.t * (cj.end(kj, 1, 0, turn_j) - cj.end(kj, 0, 0, turn_j));
           normal = (pi - pj) / closest.distance;
         }
       }
@@ -621,7 +832,7 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
       g.particle_j = {uj, pj.first, pj.second};
       g.normal = normal;
       // The kernel measures x_i - (x_j + offset_j) of the elements' own fibres.
-      g.image = zone.image + cj.image(kj) - ci.image(ki);
+      g.image = zone.image + cj.image(kj, turn_j) - ci.image(ki, turn_i);
       g.offset_j = g.image.cast<double>().cwiseProduct(lengths);
       g.abscissa_i = si;
       g.abscissa_j = sj;

@@ -71,26 +71,54 @@ struct Zone {
   bool patched = false;
 };
 
+/// One turn round each of a zone's lines where it closes on itself (a ring through the
+/// periodic box: model::Fibre::loop_length, loop_image of the line's first fibre); zero for
+/// an open line. A zone of a ring may reach across the ring's head: its arc lengths then run
+/// below 0 or beyond the period, the points there being those of the next or last turn.
+struct ZoneLoops {
+  double period_i = 0.0;
+  double period_j = 0.0;
+  Eigen::Vector3i loop_i = Eigen::Vector3i::Zero();
+  Eigen::Vector3i loop_j = Eigen::Vector3i::Zero();
+  bool any() const { return period_i > 0.0 || period_j > 0.0; }
+};
+ZoneLoops zone_loops(const model::FibreModel& model, const Zone& z);
+
+/// The same zone described `turns_i` turns further round ring i and `turns_j` round ring j:
+/// its intervals shifted by the periods, its image by what the turns shift the lines.
+Zone turned(const Zone& z, const ZoneLoops& loops, int turns_i, int turns_j);
+
 /// How much two zones share: the lengths their intervals overlap along fibre i plus along
 /// fibre j; negative when they are of other fibres or images, or apart along either fibre
 /// (the same zone one increment later shares the most with its former self: two zones of
-/// one pair of fibres can abut along one of them).
-double zone_overlap(const Zone& a, const Zone& b);
+/// one pair of fibres can abut along one of them). On rings (`loops`), `b` is compared as it
+/// is and a turn either way round each ring, and `turns` (if given) receives the turns of the
+/// description of `b` that shares the most with `a` (turned(b, loops, turns)).
+double zone_overlap(const Zone& a, const Zone& b, const ZoneLoops& loops = {},
+                    std::array<int, 2>* turns = nullptr);
 
 /// Zones by their lines and image: zone_overlap is negative between zones of two keys, so
 /// that matching a zone looks only at the zones of its key (a random sample is one line, and
-/// its zones are told apart by their images).
+/// its zones are told apart by their images). A zone on a ring is keyed by its lines alone:
+/// its image depends on the turn it is described on.
 using ZoneKey = std::array<int, 5>;
-inline ZoneKey zone_key(const Zone& z) {
+inline ZoneKey zone_key(const Zone& z, bool on_a_ring = false) {
+  if (on_a_ring) return {z.fibre_i, z.fibre_j, 0, 0, -1};
   return {z.fibre_i, z.fibre_j, z.image(0), z.image(1), z.image(2)};
 }
+/// Whether either line of `z` is a ring (model::Fibre::loop_image).
+bool on_a_ring(const model::FibreModel& model, const Zone& z);
 /// The indices of `zones` grouped by the key of the Zone that `get` gives of each, each group
 /// in the order of the zones.
 template <class Range, class Get>
-std::map<ZoneKey, std::vector<int>> zones_by_key(const Range& zones, Get get) {
+std::map<ZoneKey, std::vector<int>> zones_by_key(const model::FibreModel& model, const Range& zones,
+                                                 Get get) {
   std::map<ZoneKey, std::vector<int>> out;
   int k = 0;
-  for (const auto& z : zones) out[zone_key(get(z))].push_back(k++);
+  for (const auto& z : zones) {
+    const Zone& zone = get(z);
+    out[zone_key(zone, on_a_ring(model, zone))].push_back(k++);
+  }
   return out;
 }
 

@@ -447,6 +447,61 @@ TEST(Detection, AZoneGoesOnAcrossATie) {
   EXPECT_NEAR(at_tie.front(), gap, 1e-9);
 }
 
+// A ring (a line that closes on itself through the box: a straight fibre tied to itself, or
+// pieces tied round) has a head where its arc length starts again, nowhere on the fibre. A
+// fibre that crosses it there touches it as anywhere else: one zone, its interval reaching
+// across the head, whose points see the same gaps as the same crossing in the middle. Before
+// the zones went round rings, the pairs on both sides of the head were two zones, each with
+// a full set of points on the one crossing (compressed, twice the load: see
+// Compression.ACrossingAtARingsHeadLoadsAsAnywhere).
+TEST(Detection, AZoneGoesRoundARingsHead) {
+  const double r = 0.01, gap = 0.001;
+  const geometry::PeriodicBox box{Vec3(1, 1, 1)};
+  // `pieces` 1: line A is one fibre along x from x = 0.6, tied to itself across x; 2: from
+  // x = 0.6 to 1 (fibre 0) and on from 0 to 0.6 (fibre 1), tied round. Nodes every 1/90 on A,
+  // 0.4/37 on B (no point of a zone on a node, no pair on a zone's thresholds: there which
+  // of two elements takes a point is round-off). B crosses A at x_b, 2r + gap above it.
+  auto detect = [&](int pieces, double x_b) {
+    std::vector<model::FibreGeometry> geometries;
+    std::vector<model::FibreLink> links;
+    if (pieces == 1) {
+      geometries.push_back({{Vec3(0.6, 0.5, 0.5), Vec3(1.6, 0.5, 0.5)}, 90, r});
+      links.push_back({0, 0, Eigen::Vector3i(1, 0, 0)});
+    } else {
+      geometries.push_back({{Vec3(0.6, 0.5, 0.5), Vec3(1.0, 0.5, 0.5)}, 36, r});
+      geometries.push_back({{Vec3(0.0, 0.5, 0.5), Vec3(0.6, 0.5, 0.5)}, 54, r});
+      links.push_back({0, 1, Eigen::Vector3i(1, 0, 0)});
+      links.push_back({1, 0, Eigen::Vector3i(0, 0, 0)});
+    }
+    geometries.push_back(
+        {{Vec3(x_b, 0.3, 0.5 + 2 * r + gap), Vec3(x_b, 0.7, 0.5 + 2 * r + gap)}, 37, r});
+    const model::FibreModel model(geometries, beam::Material{}, links);
+    EXPECT_FALSE(model.fibres()[0].loop_image.isZero());
+    const Detection d = detect_contacts(model, model.reference(), box, DetectionSettings{});
+    expect_well_formed(model, d);
+    std::vector<double> gaps;
+    for (const auto& g : d.elements) gaps.push_back(gap_of(model, g));
+    std::sort(gaps.begin(), gaps.end());
+    return std::make_tuple(d.zones.size(), gaps, d.zones);
+  };
+  for (const int pieces : {1, 2})
+    // Just after the head, just before it; against the same offsets from a node half a turn
+    // round (x = 0.1).
+    for (const double offset : {0.003, -0.003, 0.0051}) {
+      const auto [zones_inside, inside, zi] = detect(pieces, 0.1 + offset);
+      const auto [zones_at_head, at_head, zones] = detect(pieces, 0.6 + offset);
+      EXPECT_EQ(zones_inside, 1u);
+      EXPECT_EQ(zones_at_head, 1u) << pieces << " piece(s), offset " << offset;
+      ASSERT_EQ(at_head.size(), inside.size()) << pieces << " piece(s), offset " << offset;
+      for (std::size_t k = 0; k < at_head.size(); ++k)
+        EXPECT_NEAR(at_head[k], inside[k], 1e-9) << pieces << " piece(s), offset " << offset;
+      EXPECT_NEAR(at_head.front(), gap, 1e-9);
+      // The zone reaches across the head (its arc lengths on A run below 0 or beyond 1).
+      ASSERT_FALSE(zones.empty());
+      EXPECT_TRUE(zones[0].a_i < 0.0 || zones[0].b_i > 1.0) << zones[0].a_i << " " << zones[0].b_i;
+    }
+}
+
 // A random periodic sample with its fibres moved rigidly at random (overlapping, as in a
 // compression step that went too far): in every zone some contact element sees the fibres as
 // close as the zone's closest element chords are, within a tenth of a radius. The points of
@@ -532,6 +587,26 @@ TEST(Detection, ZoneOverlapMatchesAZoneToItsFormerSelf) {
   Zone other = second;
   other.fibre_j = 33;
   EXPECT_LT(zone_overlap(second, other), 0.0);
+}
+
+// On a ring (ZoneLoops), a zone described a turn round (its arc lengths shifted by the
+// period, its image by the turn's) is the same zone: matched, with the turns that put it
+// back, and nothing matches it without the loops.
+TEST(Detection, ZoneOverlapMatchesAZoneAcrossARingsHead) {
+  const ZoneLoops loops{1.0, 0.0, Eigen::Vector3i(1, 0, 0), Eigen::Vector3i::Zero()};
+  const Zone before{0, 1, Eigen::Vector3i(0, 0, -1), -0.05, 0.05, 0.4, 0.6, 0.0};
+  const Zone later{0, 1, Eigen::Vector3i(1, 0, -1), 0.951, 1.051, 0.41, 0.61, 0.0};
+  std::array<int, 2> turns{0, 0};
+  EXPECT_LT(zone_overlap(before, later), 0.0);
+  EXPECT_NEAR(zone_overlap(before, later, loops, &turns), 0.099 + 0.19, 1e-12);
+  EXPECT_EQ(turns[0], -1);
+  EXPECT_EQ(turns[1], 0);
+  const Zone back = turned(later, loops, turns[0], turns[1]);
+  EXPECT_EQ(back.image, before.image);
+  EXPECT_NEAR(back.a_i, -0.049, 1e-12);
+  // Zones on rings are keyed by their lines alone.
+  EXPECT_EQ(zone_key(before, true), zone_key(later, true));
+  EXPECT_NE(zone_key(before), zone_key(later));
 }
 
 } // namespace
