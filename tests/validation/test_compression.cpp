@@ -369,7 +369,7 @@ TEST(Compression, IterativeSolverGivesTheDirectHistory) {
 // 226, 14, 2.1 times): the balance holds to the
 // difference of the rebuilds' energy and what the solves after them release (docs/theory.md,
 // "Work balance, measured"), and which instabilities a path meets decides it. That one is
-// DISABLED_RandomSampleWorkBalanceOnTheDirectPath below, not yet within 1%.
+// RandomSampleWorkBalanceOnTheDirectPath below (within 1% again since session 39).
 //
 // Session 23: with the seven-point section rule (beam::default_section_rule, the element the
 // same to round-off on a straight reference, within 1e-6 on a curved one) the path is another
@@ -382,9 +382,18 @@ TEST(Compression, IterativeSolverGivesTheDirectHistory) {
 // line search from the start, the energy check at 1e-2, stall_iterations 4, step_recovery 1),
 // seeds 3 to 10: 0.9850, 0.9870, 0.9908, 1.0240, 1.0118, 1.0039, 0.9813, 0.9767 (seeds 5, 6, 7
 // and 9 barely percolate by 60%: the stabilization takes 40 to 100% of the work at this
-// factor). So the test is disabled with the other two until the balance holds across samples;
+// factor). So the test was disabled with the other two until the balance holds across samples;
 // Compression.EnergyCheckCutsBackIncrementsThatLoseEnergy checks on this sample that the energy
 // check keeps the path from losing 1% of the work.
+//
+// Session 39: on the paths of now (MUMPS's LU on OpenBLAS, the zones along the lines) this
+// sample balances within 1% on both solvers' paths, `direct` 0.99863 (144 increments, 15
+// cut-backs, the rebuilds 2.29 times the work, the stabilization 0.87%) and `symmetric_part`
+// 0.99975 (143, 15, 2.66, 0.88%), so both tests run again: they keep this sample's path from
+// losing or gaining 1%. The spread across samples stays (this harness, seeds 3 to 10, direct):
+// 0.9986, 0.9807, 0.9737, 1.0479, 1.0118, 0.9388, 0.9930, 0.9492; seeds 5, 6, 7 and 9 barely
+// percolate by 60% (the stabilization 38 to 100% of the work), seeds 8 and 10 lose 5 to 6%
+// (this harness has no energy check, which the compression test has by default).
 void expect_random_sample_balance(const std::string& linear_solver) {
   const auto run = compress(small_sample(), beam::Material{1e4, 0.3}, 0.6, 60, 0.2, 1e-3, true,
                             false, linear_solver);
@@ -401,13 +410,13 @@ void expect_random_sample_balance(const std::string& linear_solver) {
               end.rebuild / end.work);
 }
 
-// Not within 1% on the seven-point rule's path (0.9865; above).
-TEST(Compression, DISABLED_RandomSampleWorkBalance) {
+// 0.99975 (session 39; 0.9865 on the seven-point rule's path of session 23, above).
+TEST(Compression, RandomSampleWorkBalance) {
   expect_random_sample_balance("symmetric_part");
 }
 
-// Not yet (see above): 0.9776 on the direct solver's path.
-TEST(Compression, DISABLED_RandomSampleWorkBalanceOnTheDirectPath) {
+// 0.99863 (session 39; 0.9776 on the direct solver's path of session 16, above).
+TEST(Compression, RandomSampleWorkBalanceOnTheDirectPath) {
   expect_random_sample_balance("direct");
 }
 
@@ -464,8 +473,8 @@ TEST(Compression, EnergyCheckCutsBackIncrementsThatLoseEnergy) {
       // gains is not the check's (it cuts back losses): the contact elements built again
       // bring it in (on the session 28 path, between 97.6% and 97.9% of the load path,
       // rebuilds adding 5.7 times the work done so far took the balance from 0.999 to
-      // 1.0095). No test that runs bounds the gain side on this sample: the two-sided 1% is
-      // DISABLED_RandomSampleWorkBalance's (other settings), disabled since session 23.
+      // 1.0095). The two-sided 1% on this sample is RandomSampleWorkBalance's (other
+      // settings: no energy check), disabled from session 23 to 38.
       EXPECT_GT((end.elastic + end.friction + end.stabilization) / end.work, 1.0 - 1e-2);
     } else {
       EXPECT_GT(losing, 0);
