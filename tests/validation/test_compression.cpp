@@ -525,7 +525,9 @@ TEST(Compression, FreeLateralSidesCarryNoLateralLoad) {
 // Not yet: at 60% (60 increments) the free sample balances to 0.968 (session 19, 420
 // increments, about 40 s in the developer build; session 17, before the zone rule of
 // 4622bce: 1.032; with `in_a_row` before: 21 cut-backs, 497 increments, 0.989), against 0.25%
-// confined (RandomSampleWorkBalance).
+// confined (RandomSampleWorkBalance). Session 39: 0.957 (342 increments), 0.984 with the
+// compression test's energy check; a sideways snap of the box at 88% of the path releases
+// what friction and the viscous term do not take (docs/theory.md §6).
 TEST(Compression, DISABLED_FreeLateralSidesWorkBalanceAt60) {
   expect_free_lateral_sides(0.6, 60, 1e-2);
 }
