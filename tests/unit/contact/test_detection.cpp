@@ -5,6 +5,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <map>
 #include <numbers>
 
@@ -500,6 +501,39 @@ TEST(Detection, AZoneGoesRoundARingsHead) {
       ASSERT_FALSE(zones.empty());
       EXPECT_TRUE(zones[0].a_i < 0.0 || zones[0].b_i > 1.0) << zones[0].a_i << " " << zones[0].b_i;
     }
+}
+
+// Two rings along each other all round (straight fibres along x, each tied to itself, their
+// heads together or apart): a zone longer than half a ring is not put on one turn (it would
+// cover the ring more than once); it is split at the heads as the lines' own clusters. Every
+// point sees the gap, and the zones cover the ring about once: measured 1.069 with the heads
+// together (two short zones of the pairs that meet diagonally across the heads, 0.04 each,
+// beside the main one; the same before the zones went round rings, then clamped at the head),
+// 1.033 with them apart (two zones, abutting at one head and overlapping by 0.033 at the
+// other). A zone all round a ring, one closed intermediate geometry, is not built.
+TEST(Detection, RingsAlongEachOtherAllRound) {
+  const double r = 0.01, gap = 0.001;
+  const geometry::PeriodicBox box{Vec3(1, 1, 1)};
+  for (const double head_b : {0.6, 0.37}) {
+    const model::FibreModel model(
+        {{{Vec3(0.6, 0.5, 0.5), Vec3(1.6, 0.5, 0.5)}, 90, r},
+         {{Vec3(head_b, 0.5, 0.5 + 2 * r + gap), Vec3(head_b + 1, 0.5, 0.5 + 2 * r + gap)}, 90, r}},
+        beam::Material{}, {{0, 0, Eigen::Vector3i(1, 0, 0)}, {1, 1, Eigen::Vector3i(1, 0, 0)}});
+    const Detection d = detect_contacts(model, model.reference(), box, DetectionSettings{});
+    expect_well_formed(model, d);
+    ASSERT_FALSE(d.elements.empty());
+    double covered = 0.0;
+    for (const Zone& z : d.zones) covered += z.b_i - z.a_i;
+    EXPECT_GT(covered, 1.0 - 1e-9) << "heads at 0.6 and " << head_b;
+    EXPECT_LT(covered, 1.1) << "heads at 0.6 and " << head_b;
+    for (const auto& g : d.elements)
+      EXPECT_NEAR(gap_of(model, g), gap, 1e-9) << "heads at 0.6 and " << head_b;
+    // About one point a radius (DetectionSettings::point_spacing) along the ring, not two.
+    EXPECT_LT(d.elements.size(), 1.2 / r) << "heads at 0.6 and " << head_b;
+    EXPECT_GT(d.elements.size(), 0.9 / r) << "heads at 0.6 and " << head_b;
+    std::printf("[ rings along ] heads at 0.6 and %.2f: %zu zones covering %.4f, %zu points\n",
+                head_b, d.zones.size(), covered, d.elements.size());
+  }
 }
 
 // A random periodic sample with its fibres moved rigidly at random (overlapping, as in a
