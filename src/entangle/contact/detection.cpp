@@ -471,13 +471,15 @@ Detection detect_contacts(const model::FibreModel& model, const VecX& state,
     if (it == pairs.end() || pair_less(key, *it)) return -1;
     return static_cast<int>(it - pairs.begin());
   };
-  const std::vector<int> open_parent = [&] {
-    std::vector<int> p(pairs.size());
-    for (std::size_t a = 0; a < pairs.size(); ++a) p[a] = root(static_cast<int>(a));
-    return p;
-  }();
+  // The clusters of the lines as they are (no ring: the only ones), kept where a cluster round
+  // a ring's head cannot be put on one turn.
+  const bool rings =
+      std::any_of(curves.begin(), curves.end(), [](const Curve& c) { return c.ring(); });
+  std::vector<int> open_parent;
+  if (rings)
+    for (std::size_t a = 0; a < pairs.size(); ++a) open_parent.push_back(root(static_cast<int>(a)));
   bool any_ring = false;
-  for (std::size_t a = 0; a < pairs.size(); ++a) {
+  for (std::size_t a = 0; rings && a < pairs.size(); ++a) {
     const ClosePair& x = pairs[a];
     const Curve& cp = curves[static_cast<std::size_t>(x.fibre_p)];
     const Curve& cq = curves[static_cast<std::size_t>(x.fibre_q)];
