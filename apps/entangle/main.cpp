@@ -26,6 +26,7 @@
 #include "entangle/io/fibre_output.hpp"
 #include "entangle/io/sample_file.hpp"
 #include "entangle/io/study_file.hpp"
+#include "entangle/simulation/remaining_time.hpp"
 #include "entangle/simulation/run.hpp"
 #include "entangle/simulation/study.hpp"
 #include "entangle/solver/runtime.hpp"
@@ -445,8 +446,13 @@ int main(int argc, char** argv) {
   options.interrupt = &g_stop_signal;
 
   const bool tty = isatty(fileno(stderr)) != 0 && !quiet;
+  // The time left at the pace of the last twentieth of the load, growing with the strain in a
+  // compression test (a restart's first increment has no pace yet).
+  entangle::simulation::RemainingTime remaining(options.restart ? -1.0 : 0.0,
+                                                spec.compression ? spec.compression->strain : 0.0);
   const auto progress = [&](const entangle::solver::IncrementReport& r, double elapsed) {
-    const double eta = r.load_factor > 0 ? elapsed * (1.0 - r.load_factor) / r.load_factor : -1.0;
+    remaining.add(elapsed, r.load_factor);
+    const double eta = remaining.seconds();
     const std::string line = fmt::format(
         "increment {:5d}  load {:7.4f}  newton {:2d}  residual {:9.3e}  ETA {}", r.increment,
         r.load_factor, r.iterations, r.residual, entangle::simulation::format_duration(eta));

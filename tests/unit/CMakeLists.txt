@@ -10,4 +10,4 @@ entangle_add_test(test_solver unit solver/test_solver.cpp)
 entangle_add_test(test_sample unit sample/test_sample.cpp)
 entangle_add_test(test_contact unit contact/test_contact_element.cpp contact/test_detection.cpp
   contact/test_contact_set.cpp)
-entangle_add_test(test_restart unit simulation/test_restart.cpp)
+entangle_add_test(test_restart unit simulation/test_restart.cpp simulation/test_remaining_time.cpp)

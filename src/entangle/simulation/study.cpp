@@ -22,6 +22,7 @@
 #include "entangle/core/error.hpp"
 #include "entangle/core/version.hpp"
 #include "entangle/io/fibre_output.hpp"
+#include "entangle/simulation/remaining_time.hpp"
 #include "entangle/simulation/restart.hpp"
 #include "entangle/simulation/run.hpp"
 
@@ -30,6 +31,11 @@ namespace entangle::simulation {
 namespace fs = std::filesystem;
 
 namespace {
+
+/// The compression strain of a sample's case; 0 without a compression test.
+double compression_strain(const io::StudySample& sample) {
+  return sample.spec.compression ? sample.spec.compression->strain : 0.0;
+}
 
 using Clock = std::chrono::steady_clock;
 
@@ -375,8 +381,9 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
     return std::chrono::duration<double>(Clock::now() - t).count();
   };
   const auto eta = [&]() -> double {
-    // Each running sample: its time so far over the load factor reached (or, before its
-    // first increment, the mean of the finished ones); the samples to come: that mean.
+    // Each running sample: its time so far carried to the end at a pace growing with the strain
+    // (remaining_from_start; before its first increment, the mean of the finished ones); the
+    // samples to come: that mean.
     double mean = 0.0;
     if (!times.empty()) {
       for (double t : times) mean += t;
@@ -390,8 +397,10 @@ StudySummary run_study(const io::StudySpec& study, const StudyOptions& options) 
       const double lf =
           last_load_factor(out / "samples" / study.samples[static_cast<std::size_t>(r.index)].name);
       if (lf > 0.0 && !r.restart) {
-        work += elapsed * (1.0 - lf) / lf;
-        estimates += elapsed / lf;
+        const double left = remaining_from_start(
+            elapsed, lf, compression_strain(study.samples[static_cast<std::size_t>(r.index)]));
+        work += left;
+        estimates += elapsed + left;
         ++n_estimates;
       } else if (!times.empty()) {
         work += std::max(0.0, mean - elapsed);
