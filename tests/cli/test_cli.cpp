@@ -809,6 +809,42 @@ TEST_F(CliTest, RestartAfterTheSwitchToTheIterativeSolverContinuesBitForBit) {
       << "the same rows, bit for bit (all but wall_time)";
 }
 
+// Zones at the penalty's ceiling pressed beyond the limit keep their contact elements from one
+// increment to the next (contact.ceiling_keep_slide): here every zone is at the ceiling (no
+// raise allowed) and the limit is 0.005 radius. The kept elements change the path,
+// and a run stopped and restarted keeps them as the one that did not stop (their slides are in
+// the checkpoint).
+TEST_F(CliTest, RestartWithZonesKeptAtTheCeilingContinuesBitForBit) {
+  std::string text = kCompressionCase;
+  const std::string contact = "contact: {friction: 0.2}";
+  text.replace(text.find(contact), contact.size(),
+               "contact: {friction: 0.2, max_penalty_raise: 1, max_penetration: 0.005}");
+  const std::string held = "compression: {axis: z, strain: 0.05, increments: 5}";
+  text.replace(text.find(held), held.size(), "compression: {axis: z, strain: 0.6, increments: 20}");
+  write("case.yaml", text);
+  const Result straight = run("-v run case.yaml -o straight --threads 1");
+  ASSERT_EQ(straight.exit_code, 0) << straight.err;
+  EXPECT_NE(straight.err.find("at the penalty's ceiling kept their contact elements"),
+            std::string::npos)
+      << "the case must keep some zone's elements";
+  const std::string expected = read_file(path("straight") / "history.csv");
+  const std::size_t rows = lines_of(expected).size();
+  ASSERT_GE(rows, 10u);
+  const Result off = run("run case.yaml -o off --threads 1 --set contact.ceiling_keep_slide=0");
+  ASSERT_EQ(off.exit_code, 0) << off.err;
+  EXPECT_NE(without_last_column(read_file(path("off") / "history.csv")),
+            without_last_column(expected))
+      << "keeping the elements changes the path";
+  const auto stop = std::to_string(rows - 9); // 8 increments after the restart
+  const Result stopped = run("run case.yaml -o part --threads 1 --stop-after " + stop);
+  ASSERT_EQ(stopped.exit_code, 0) << stopped.err;
+  const Result restarted = run("run case.yaml --restart part --threads 1");
+  ASSERT_EQ(restarted.exit_code, 0) << restarted.err;
+  EXPECT_EQ(without_last_column(read_file(path("part") / "history.csv")),
+            without_last_column(expected))
+      << "the same rows, bit for bit (all but wall_time)";
+}
+
 // lateral: free is accepted and written back; the run writes the lateral lengths, which move,
 // and lateral forces that vanish next to the load (the tolerance: 1e-5 of the axial one).
 TEST_F(CliTest, CompressionWithFreeLateralSides) {

@@ -33,12 +33,13 @@ void ContactSet::rebuild(const model::FibreModel& model, const VecX& state,
   // elements, normals and penalties).
   zones_ = committed_zones_;
   contacts_ = committed_contacts_;
-  build(model, state, box);
+  build(model, state, box, true);
 }
 
 void ContactSet::keep_committed() {
   zones_ = committed_zones_;
   contacts_ = committed_contacts_;
+  kept_zones_ = 0;
 }
 
 std::vector<PreviousZone> ContactSet::previous_zones() const {
@@ -52,6 +53,11 @@ std::vector<PreviousZone> ContactSet::previous_zones() const {
 
 void ContactSet::build(const model::FibreModel& model, const VecX& state,
                        const std::optional<geometry::PeriodicBox>& box) {
+  build(model, state, box, false);
+}
+
+void ContactSet::build(const model::FibreModel& model, const VecX& state,
+                       const std::optional<geometry::PeriodicBox>& box, bool keep_at_ceiling) {
   const Detection detection =
       detect_contacts(model, state, box, parameters_.detection, previous_zones());
   std::vector<ZoneState> zones;
@@ -90,9 +96,42 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
   for (std::size_t o = 0; o < contacts_.size(); ++o)
     old_contacts[static_cast<std::size_t>(contacts_[o].geometry.zone)].push_back(
         static_cast<int>(o));
+  // The zones at the ceiling that keep their elements (rebuild).
+  std::vector<bool> kept(detection.zones.size(), false);
+  const double keep_slide = parameters_.ceiling_keep_slide;
+  if (keep_at_ceiling && keep_slide > 0.0) {
+    const double ceiling = (1.0 - 1e-12) * parameters_.max_penalty_raise * default_penalty_;
+    std::vector<int> matches(zones_.size(), 0);
+    for (const int p : matched)
+      if (p >= 0) ++matches[static_cast<std::size_t>(p)];
+    for (std::size_t k = 0; k < detection.zones.size(); ++k) {
+      const int p = matched[k];
+      if (p < 0 || matches[static_cast<std::size_t>(p)] != 1 || matched_shift[k][0] != 0.0 ||
+          matched_shift[k][1] != 0.0)
+        continue;
+      const ZoneState& old = zones_[static_cast<std::size_t>(p)];
+      const auto& elements = old_contacts[static_cast<std::size_t>(p)];
+      if (!(old.penalty >= ceiling) || !(old.max_penetration > parameters_.max_penetration) ||
+          !(old.slide < keep_slide) || elements.empty())
+        continue;
+      const double reach = parameters_.detection.point_spacing *
+                           contacts_[static_cast<std::size_t>(elements.front())].radius;
+      const auto within = [reach](double a, double b, double old_a, double old_b) {
+        return std::min(a, b) >= std::min(old_a, old_b) - reach &&
+               std::max(a, b) <= std::max(old_a, old_b) + reach;
+      };
+      const Zone& z = detection.zones[k];
+      if (within(z.a_i, z.b_i, old.zone.a_i, old.zone.b_i) &&
+          within(z.a_j, z.b_j, old.zone.a_j, old.zone.b_j)) {
+        kept[k] = true;
+        zones[k].zone = old.zone; // the extent its elements were built on
+      }
+    }
+  }
   const auto& fibres = model.fibres();
   const auto& elements = model.elements();
   for (const auto& g : detection.elements) {
+    if (kept[static_cast<std::size_t>(g.zone)]) continue;
     ActiveContact c;
     c.geometry = g;
     const int fi = elements[static_cast<std::size_t>(g.element_i)].fibre;
@@ -119,6 +158,15 @@ void ContactSet::build(const model::FibreModel& model, const VecX& state,
     c.detected_separation = separation(model, state, g);
     contacts.push_back(c);
   }
+  for (std::size_t k = 0; k < detection.zones.size(); ++k) {
+    if (!kept[k]) continue;
+    for (const int o : old_contacts[static_cast<std::size_t>(matched[k])]) {
+      ActiveContact c = contacts_[static_cast<std::size_t>(o)];
+      c.geometry.zone = static_cast<int>(k);
+      contacts.push_back(c);
+    }
+  }
+  kept_zones_ = static_cast<int>(std::count(kept.begin(), kept.end(), true));
   zones_ = std::move(zones);
   contacts_ = std::move(contacts);
 }
@@ -219,11 +267,13 @@ void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
   active_contacts_ = 0;
   max_penetration_ = 0.0;
   std::vector<double> worst(zones_.size(), 0.0);
+  std::vector<double> slid(zones_.size(), 0.0);
   std::vector<bool> active(zones_.size(), false);
   for (std::size_t k = 0; k < contacts_.size(); ++k) {
+    const auto zone = static_cast<std::size_t>(contacts_[k].geometry.zone);
+    slid[zone] = std::max(slid[zone], slide(k, outputs[k]));
     contacts_[k].history = outputs[k].history;
     dissipation_ += outputs[k].dissipation;
-    const auto zone = static_cast<std::size_t>(contacts_[k].geometry.zone);
     const double penetration = std::max(0.0, -outputs[k].gap) / contacts_[k].radius;
     worst[zone] = std::max(worst[zone], penetration);
     max_penetration_ = std::max(max_penetration_, penetration);
@@ -235,6 +285,7 @@ void ContactSet::commit(const std::vector<ContactOutput>& outputs) {
   active_zones_ = static_cast<int>(std::count(active.begin(), active.end(), true));
   for (std::size_t z = 0; z < zones_.size(); ++z) {
     zones_[z].max_penetration = worst[z];
+    zones_[z].slide = slid[z];
     zones_[z].active = active[z];
     if (parameters_.adapt_penalty && worst[z] < 0.2 * parameters_.max_penetration)
       zones_[z].penalty = std::max(default_penalty_, 0.5 * zones_[z].penalty);

@@ -3,6 +3,7 @@
 /// The contact elements of an increment with their laws, per-zone adaptive penalties and
 /// friction history carried from one increment to the next (seed sections 3-4).
 
+#include <limits>
 #include <optional>
 #include <string>
 #include <vector>
@@ -46,6 +47,16 @@ struct ContactParameters {
   /// predictor, where it has one) rather than at the committed state: contacts that slide
   /// with the load then slide little past their elements (FibreProblem::begin_increment).
   bool predict_elements = false;
+  /// A zone whose penalty is at the ceiling (max_penalty_raise times the starting one) and
+  /// that pressed deeper than max_penetration at the last converged state keeps its elements
+  /// from one increment to the next while they slid less than this (radii, as largest_slide
+  /// measures) since they were built, and the detection finds it again one to one within its
+  /// extent (ContactSet::rebuild). There the adaptive penalty no longer holds the penetration,
+  /// and a fresh set of points measures it otherwise by the thousandths of a radius that the
+  /// discretization gives: with pressures that high every rebuild changed the contact energy
+  /// and forces by more than the increment's load did (docs/theory.md §5, "Zones at the
+  /// ceiling keep their elements"). 0: every zone built afresh at each increment.
+  double ceiling_keep_slide = 0.05;
   DetectionSettings detection;
 };
 
@@ -63,6 +74,9 @@ struct ZoneState {
   double penalty = 0.0;
   double max_penetration = 0.0; ///< at the last converged state, as a fraction of the radius
   bool active = false;
+  /// The largest slide (ContactSet::slide) of its elements at the last converged state, in
+  /// radii; infinite where not known (a checkpoint of an earlier version).
+  double slide = std::numeric_limits<double>::infinity();
 };
 
 /// What a contact set carries from one increment to the next (its committed elements, zones
@@ -86,8 +100,14 @@ public:
   void keep_committed();
   /// Detection from the converged state: new zones and elements; penalties, normals and
   /// friction histories inherited from the matching zones and elements of the last increment.
+  /// A zone at the penalty's ceiling, pressed beyond max_penetration, whose elements slid less
+  /// than ceiling_keep_slide keeps them (the same particles, normals and histories), where the
+  /// detection finds it again one to one (the only new zone that shares most with it, on the
+  /// same turn of a ring) within its extent (a point spacing either way).
   void rebuild(const model::FibreModel& model, const VecX& state,
                const std::optional<geometry::PeriodicBox>& box);
+  /// How many zones kept their elements at the last rebuild (at the penalty's ceiling).
+  int kept_zones() const { return kept_zones_; }
   const std::vector<ActiveContact>& contacts() const { return contacts_; }
   const std::vector<ZoneState>& zones() const { return zones_; }
   const ContactParameters& parameters() const { return parameters_; }
@@ -160,6 +180,10 @@ public:
 private:
   /// The zones and normals of the set, to orient a new detection like them.
   std::vector<PreviousZone> previous_zones() const;
+  int kept_zones_ = 0;
+  /// build, with the zones at the ceiling kept as rebuild says where `keep_at_ceiling`.
+  void build(const model::FibreModel& model, const VecX& state,
+             const std::optional<geometry::PeriodicBox>& box, bool keep_at_ceiling);
   ContactParameters parameters_;
   double default_penalty_;
   std::vector<ActiveContact> contacts_;

@@ -252,12 +252,12 @@ BoundaryEntry parse_boundary_entry(const CheckedNode& e, const CaseSpec& spec,
 void parse_contact(const CheckedNode& node, contact::ContactParameters& c,
                    double compression_penalty) {
   node.expect_keys(
-      {"enabled",           "friction",         "max_penetration",    "penalty",
-       "regularization",    "reversible_slip",  "adapt_penalty",      "follow_slip",
-       "max_slide",         "predict_elements", "proximity",          "point_spacing",
-       "min_points",        "self_exclusion",   "parallel_angle_deg", "crossing_angle_deg",
-       "closest_tolerance", "crossing_patch",   "lateral_reach",      "follow_normal",
-       "max_penalty_raise"});
+      {"enabled",           "friction",          "max_penetration",    "penalty",
+       "regularization",    "reversible_slip",   "adapt_penalty",      "follow_slip",
+       "max_slide",         "predict_elements",  "proximity",          "point_spacing",
+       "min_points",        "self_exclusion",    "parallel_angle_deg", "crossing_angle_deg",
+       "closest_tolerance", "crossing_patch",    "lateral_reach",      "follow_normal",
+       "max_penalty_raise", "ceiling_keep_slide"});
   c.enabled = node.get_bool("enabled", true);
   c.friction = node.get_double("friction", c.friction, Range::non_negative());
   c.max_penetration = node.get_double("max_penetration", c.max_penetration, Range::open(0.0, 1.0));
@@ -272,6 +272,8 @@ void parse_contact(const CheckedNode& node, contact::ContactParameters& c,
   c.max_penalty_raise =
       node.get_double("max_penalty_raise", c.max_penalty_raise, Range::closed(1.0, 1e12));
   c.follow_slip = node.get_double("follow_slip", c.follow_slip, Range::non_negative());
+  c.ceiling_keep_slide =
+      node.get_double("ceiling_keep_slide", c.ceiling_keep_slide, Range::closed(0.0, 10.0));
   c.max_slide = node.get_double("max_slide", c.max_slide, Range::non_negative());
   c.predict_elements = node.get_bool("predict_elements", c.predict_elements);
   auto& d = c.detection;
@@ -634,6 +636,7 @@ YAML::Node to_yaml(const CaseSpec& spec) {
     n["adapt_penalty"] = c.adapt_penalty;
     n["max_penalty_raise"] = number(c.max_penalty_raise);
     n["follow_slip"] = number(c.follow_slip);
+    n["ceiling_keep_slide"] = number(c.ceiling_keep_slide);
     n["max_slide"] = number(c.max_slide);
     n["predict_elements"] = c.predict_elements;
     n["proximity"] = number(c.detection.proximity);

@@ -189,6 +189,9 @@ void FibreProblem::begin_increment(const VecX& u, double t, const VecX* predicte
     else
       contact_->rebuild(model_, increment_start_, box(t));
   }
+  if (contact_->kept_zones() > 0)
+    spdlog::debug("    {} zone(s) at the penalty's ceiling kept their contact elements",
+                  contact_->kept_zones());
   build_assembler();
   // The new elements' energy at the committed state against the committed elements' (after
   // the penalties the commit lowered: rebuild() starts from them).

@@ -3,8 +3,9 @@
 /// The time a run has left, from its recent pace. A compression's increments grow dearer along
 /// its path (the paper's sample spends half its time beyond 70% strain, docs/performance.md,
 /// "Session 39"): the mean pace since the start (elapsed time over load factor) promised the
-/// study's nine samples 13 to 42% of the time they had left at a quarter, half and three
-/// quarters of their load, and a jammed sample crawls at steps a hundredth of its first ones.
+/// study's nine samples a tenth to a half of the time they had left, from 10 to 95% of their
+/// load (docs/performance.md, "Session 40"), and a jammed sample crawls at steps a hundredth of
+/// its first ones.
 
 #include <deque>
 #include <utility>
@@ -21,7 +22,8 @@ class RemainingTime {
 public:
   /// Measured on the study's nine samples (docs/performance.md, "Session 40"): with the window
   /// of a twentieth of the load the estimates at 10, 25, 50, 75, 90 and 95% of it were 0.43 to
-  /// 2.6 times the time left (median 1.10), against 0.14 to 0.83 with the pace held constant.
+  /// 2.6 times the time left (median 1.08), against 0.14 to 1.23 (median 0.34) with the pace
+  /// of the window held, 0.10 to 0.51 with the mean pace since the start.
   static constexpr double kPaceGrowth = 1.5;
 
   explicit RemainingTime(double origin = 0.0, double strain = 0.0, double window = 0.05,
@@ -42,7 +44,7 @@ private:
 /// The same from the whole path so far: `elapsed` seconds from load factor 0 to `load_factor`,
 /// the pace growing with the strain as in RemainingTime (held constant without a `strain`).
 /// On the study's nine samples 0.52 to 2.9 times the time left (median 1.26), where the mean
-/// pace said 0.13 to 0.42. Negative where unknown.
+/// pace said 0.10 to 0.51. Negative where unknown.
 double remaining_from_start(double elapsed, double load_factor, double strain);
 
 } // namespace entangle::simulation

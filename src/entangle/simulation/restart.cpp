@@ -211,6 +211,7 @@ io::Checkpoint to_checkpoint(const RunCheckpoint& run) {
                            z.zone.image(2), (z.active ? 1 : 0) | (z.zone.patched ? 2 : 0)});
       zr.insert(zr.end(), {z.zone.a_i, z.zone.b_i, z.zone.a_j, z.zone.b_j, z.zone.min_distance,
                            z.penalty, z.max_penetration});
+      c.reals["zone_slides"].push_back(z.slide);
     }
     c.integers["contact_statistics"] = {p.contact->active_contacts, p.contact->active_zones};
     c.scalars["contact_max_penetration"] = p.contact->max_penetration;
@@ -380,6 +381,16 @@ RunCheckpoint from_checkpoint(const io::Checkpoint& c) {
       z.penalty = r[5];
       z.max_penetration = r[6];
       set.zones.push_back(z);
+    }
+    // Each zone's slide at the committed state (ZoneState::slide); absent in the checkpoints
+    // of earlier versions: unknown, so that no zone keeps its elements at the first increment.
+    if (c.reals.count("zone_slides")) {
+      const auto& slides = reals(c, "zone_slides", set.zones.size());
+      for (std::size_t k = 0; k < set.zones.size(); ++k) {
+        if (!(slides[k] >= 0.0))
+          bad(c, fmt::format("reals/zone_slides: {} at zone {}, expected >= 0", slides[k], k));
+        set.zones[k].slide = slides[k];
+      }
     }
     if (!has_images)
       for (auto& a : set.contacts)

@@ -3,6 +3,7 @@
 // built again inherits from its former zones and elements.
 #include <gtest/gtest.h>
 
+#include <array>
 #include <vector>
 
 #include "entangle/geometry/periodic_box.hpp"
@@ -149,17 +150,23 @@ TEST(ContactSet, ZonesSlidPastArePatchedOnceAndKeepTheirFlagThroughACommit) {
   EXPECT_FALSE(set.committed_state().zones[2].zone.patched);
 }
 
+/// Three zones in a unit box (radius 0.01, pressed by a tenth of a radius): fibre A, 1.5
+/// boxes long along x, crosses fibre B and B's image one box along, and a third fibre.
+model::FibreModel three_zone_model() {
+  const double r = 0.01, z = 0.5 + 2 * r - 0.1 * r;
+  return model::FibreModel({{{Vec3(0.1, 0.2, 0.5), Vec3(1.6, 0.8, 0.5)}, 160, r},
+                            {{Vec3(0.3, 0.1, z), Vec3(0.3, 0.9, z)}, 80, r},
+                            {{Vec3(0.8, 0.7, z), Vec3(0.8, 0.3, z)}, 40, r}},
+                           beam::Material{});
+}
+
 // Built again, each zone takes the penalty of its former self and each element the friction
 // history of the former element of that zone at its abscissae: here two zones of one pair of
 // fibres, told apart only by the image (fibre A, 1.5 boxes long along x, crosses fibre B and
 // B's image one box along), and a third of A with another fibre.
 TEST(ContactSet, ABuiltAgainSetInheritsFromTheFormerZoneOfItsImage) {
-  const double r = 0.01, z = 0.5 + 2 * r - 0.1 * r; // pressed by a tenth of a radius
   const geometry::PeriodicBox box{Vec3(1, 1, 1)};
-  const model::FibreModel model({{{Vec3(0.1, 0.2, 0.5), Vec3(1.6, 0.8, 0.5)}, 160, r},
-                                 {{Vec3(0.3, 0.1, z), Vec3(0.3, 0.9, z)}, 80, r},
-                                 {{Vec3(0.8, 0.7, z), Vec3(0.8, 0.3, z)}, 40, r}},
-                                beam::Material{});
+  const model::FibreModel model = three_zone_model();
   ContactParameters parameters;
   parameters.enabled = true;
   ContactSet set(parameters, 1.0);
@@ -195,6 +202,107 @@ TEST(ContactSet, ABuiltAgainSetInheritsFromTheFormerZoneOfItsImage) {
     EXPECT_EQ(set.contacts()[k].history.elastic_slip.x(), 1e-6 * static_cast<double>(k + 1))
         << "element " << k;
   }
+}
+
+// At an increment's start (rebuild) a zone at the penalty's ceiling, pressed beyond the limit,
+// whose elements slid little keeps them; one that slid further, below the ceiling or within
+// the limit has its elements built afresh.
+TEST(ContactSet, AZoneAtTheCeilingThatSlidLittleKeepsItsElements) {
+  const geometry::PeriodicBox box{Vec3(1, 1, 1)};
+  const model::FibreModel model = three_zone_model();
+  ContactParameters parameters;
+  parameters.enabled = true;
+  ASSERT_EQ(parameters.ceiling_keep_slide, 0.05);
+  ContactSet set(parameters, 1.0);
+  set.build(model, model.reference(), box);
+  ASSERT_EQ(set.zones().size(), 3u);
+  const std::vector<ActiveContact> fresh = set.contacts();
+  const double ceiling = parameters.max_penalty_raise; // times the starting penalty, 1
+  // Zone 0 at the ceiling, slid 0.04 radius; zone 1 at the ceiling, slid 0.06; zone 2 just
+  // below the ceiling, slid 0.01; all pressed by 0.08 radius (the limit 0.05). Every element
+  // moved along its zone (marked: not where a detection would put it), a history of its own.
+  const std::array<double, 3> penalties{ceiling, ceiling, 0.99 * ceiling};
+  const std::array<double, 3> slides{0.04, 0.06, 0.01};
+  ContactSetState state;
+  for (std::size_t k = 0; k < 3; ++k) {
+    ZoneState zs = set.zones()[k];
+    zs.penalty = penalties[k];
+    zs.slide = slides[k];
+    zs.max_penetration = 0.08;
+    state.zones.push_back(zs);
+  }
+  for (std::size_t k = 0; k < fresh.size(); ++k) {
+    ActiveContact c = fresh[k];
+    c.geometry.particle_i.s = 0.5 * c.geometry.particle_i.s + 0.25;
+    c.history.elastic_slip = Vec3(1e-6 * static_cast<double>(k + 1), 0, 0);
+    state.contacts.push_back(c);
+  }
+  set.restore(state);
+  set.rebuild(model, model.reference(), box);
+  ASSERT_EQ(set.zones().size(), 3u);
+  ASSERT_EQ(set.contacts().size(), fresh.size());
+  // A kept element is one of the state's, as it was; a built one is the detection's.
+  const auto count = [&](const ContactSet& s, std::array<int, 3>& kept, std::array<int, 3>& built) {
+    for (const auto& c : s.contacts()) {
+      bool found = false;
+      for (const auto& old : state.contacts)
+        if (old.geometry.zone == c.geometry.zone &&
+            old.geometry.particle_i.s == c.geometry.particle_i.s &&
+            old.geometry.element_i == c.geometry.element_i) {
+          found = true;
+          EXPECT_EQ(old.history.elastic_slip, c.history.elastic_slip);
+          EXPECT_EQ(old.detected_separation, c.detected_separation);
+          EXPECT_EQ(old.geometry.normal, c.geometry.normal);
+        }
+      ++(found ? kept : built)[static_cast<std::size_t>(c.geometry.zone)];
+    }
+  };
+  std::array<int, 3> kept{0, 0, 0}, built{0, 0, 0};
+  count(set, kept, built);
+  EXPECT_GT(kept[0], 0);
+  EXPECT_EQ(built[0], 0);
+  EXPECT_EQ(kept[1], 0);
+  EXPECT_GT(built[1], 0);
+  EXPECT_EQ(kept[2], 0);
+  EXPECT_GT(built[2], 0);
+  // Zone 0 within the limit: built afresh.
+  ContactSetState within = state;
+  within.zones[0].max_penetration = 0.04;
+  set.restore(within);
+  set.rebuild(model, model.reference(), box);
+  std::array<int, 3> kept_within{0, 0, 0}, built_within{0, 0, 0};
+  count(set, kept_within, built_within);
+  EXPECT_EQ(kept_within, (std::array<int, 3>{0, 0, 0}));
+  // Within an increment (build: the elements built again after a slide) no zone keeps them.
+  set.restore(state);
+  set.build(model, model.reference(), box);
+  for (const auto& c : set.contacts())
+    for (const auto& old : state.contacts)
+      EXPECT_FALSE(old.geometry.zone == c.geometry.zone &&
+                   old.geometry.particle_i.s == c.geometry.particle_i.s &&
+                   old.geometry.element_i == c.geometry.element_i);
+  // Off (0): built afresh at the ceiling too.
+  parameters.ceiling_keep_slide = 0.0;
+  ContactSet off(parameters, 1.0);
+  off.restore(state);
+  off.rebuild(model, model.reference(), box);
+  ASSERT_EQ(off.contacts().size(), fresh.size());
+  for (std::size_t k = 0; k < fresh.size(); ++k)
+    EXPECT_EQ(off.contacts()[k].geometry.particle_i.s, fresh[k].geometry.particle_i.s);
+}
+
+// The slide of each zone is its elements' largest at the commit (ContactSet::slide).
+TEST(ContactSet, ACommitKeepsEachZonesLargestSlide) {
+  Fixture f({0.01, 0.01, 0.0});
+  f.outputs[0].separation = Vec3(0.02, 0.0, 0.0); // 0.04 radius along x, across the normal
+  f.outputs[1].separation = Vec3(0.0, 0.0, 0.02); // along the normal: no slide
+  f.outputs[2].separation = Vec3(0.05, 0.0, 0.0); // out of contact: no slide
+  ContactSet set = f.set();
+  set.commit(f.outputs);
+  EXPECT_NEAR(set.zones()[0].slide, 0.04, 1e-15);
+  EXPECT_EQ(set.zones()[1].slide, 0.0);
+  EXPECT_EQ(set.zones()[2].slide, 0.0);
+  EXPECT_EQ(set.committed_state().zones[0].slide, set.zones()[0].slide);
 }
 
 } // namespace

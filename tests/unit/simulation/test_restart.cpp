@@ -73,6 +73,8 @@ RunCheckpoint example() {
     zone.zone.min_distance = 0.03;
     zone.penalty = 123.0 + z;
     zone.max_penetration = 0.01 * z;
+    // A slide, none, and one not known (a checkpoint of an earlier version's zone).
+    zone.slide = z == 0 ? 0.037 : z == 1 ? 0.0 : std::numeric_limits<double>::infinity();
     zone.active = z >= 1;
     zone.zone.patched = z != 1; // one flag, the other, both
     set.zones.push_back(zone);
@@ -204,6 +206,7 @@ TEST(RunCheckpoint, RoundTripsBitForBitThroughAFile) {
     EXPECT_EQ(q.zone.min_distance, p.zone.min_distance);
     EXPECT_EQ(q.penalty, p.penalty);
     EXPECT_EQ(q.max_penetration, p.max_penetration);
+    EXPECT_EQ(q.slide, p.slide);
     EXPECT_EQ(q.active, p.active);
     EXPECT_EQ(q.zone.patched, p.zone.patched);
   }
@@ -286,6 +289,23 @@ TEST(RunCheckpoint, MissingOrMisshapenEntriesAreInputErrors) {
   eleven_counters.integers["solver_counters"].push_back(0);
   EXPECT_NE(message(eleven_counters).find("integers/solver_counters: 11 values"), std::string::npos)
       << message(eleven_counters);
+  // The zones' slides: absent in the checkpoints of earlier versions (not known: infinite, so
+  // that no zone keeps its elements at the first increment), one a zone, none negative.
+  io::Checkpoint no_slides = c;
+  no_slides.reals.erase("zone_slides");
+  const RunCheckpoint no_slides_restored = from_checkpoint(no_slides);
+  for (const auto& z : no_slides_restored.problem.contact->zones)
+    EXPECT_EQ(z.slide, std::numeric_limits<double>::infinity());
+  io::Checkpoint short_slides = c;
+  short_slides.reals["zone_slides"].pop_back();
+  EXPECT_NE(message(short_slides).find("reals/zone_slides: 2 values, expected 3"),
+            std::string::npos)
+      << message(short_slides);
+  io::Checkpoint negative_slide = c;
+  negative_slide.reals["zone_slides"][0] = -0.1;
+  EXPECT_NE(message(negative_slide).find("reals/zone_slides: -0.1 at zone 0, expected >= 0"),
+            std::string::npos)
+      << message(negative_slide);
   io::Checkpoint no_load = c;
   no_load.reals["contact_weights"][1] = 0.0;
   EXPECT_NE(message(no_load).find("reals/contact_weights: 0 at contact 1, expected in (0, 1]"),

@@ -65,6 +65,7 @@ contact:
   adapt_penalty: true
   max_penalty_raise: 100
   follow_slip: 0.1
+  ceiling_keep_slide: 0.05
   max_slide: 0
   predict_elements: false
   proximity: 1
