@@ -310,6 +310,17 @@ TEST(CaseFile, PenaltyCeilingDefaultsToAHundredTimesTheStart) {
             "case.yaml:11: contact.max_penalty_raise: must be in [1, 1e+12], got 0.5");
 }
 
+TEST(CaseFile, ZonesAtTheCeilingKeepTheirElementsBelowASlideOfATwentiethOfARadius) {
+  EXPECT_EQ(parse(kSmallCase).contact.ceiling_keep_slide, 0.05);
+  const CaseSpec spec = parse(kSmallCase, {"contact.ceiling_keep_slide=0"});
+  EXPECT_EQ(spec.contact.ceiling_keep_slide, 0.0);
+  const YAML::Node resolved = to_yaml(spec);
+  ASSERT_TRUE(resolved["contact"]["ceiling_keep_slide"]);
+  EXPECT_EQ(resolved["contact"]["ceiling_keep_slide"].as<double>(), 0.0);
+  EXPECT_EQ(error_of(kSmallCase + "contact: {ceiling_keep_slide: -0.1}\n"),
+            "case.yaml:11: contact.ceiling_keep_slide: must be in [0, 10], got -0.1");
+}
+
 TEST(CaseFile, FollowedNormalsAreAnOption) {
   EXPECT_FALSE(parse(kSmallCase).contact.detection.follow_normal);
   const CaseSpec spec = parse(kSmallCase, {"contact.follow_normal=true"});
