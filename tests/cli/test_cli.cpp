@@ -874,6 +874,22 @@ TEST_F(CliTest, CompressionWithFreeLateralSides) {
   EXPECT_EQ(run("check out/case.resolved.yaml").exit_code, 0);
 }
 
+// A compression test without a contact: block runs, but says that the fibres will pass
+// through one another; with contact it says nothing of the kind.
+TEST_F(CliTest, CompressionWithoutContactWarns) {
+  std::string text = kCompressionCase;
+  const std::string contact = "contact: {friction: 0.2}\n";
+  text.erase(text.find(contact), contact.size());
+  write("case.yaml", text);
+  const Result r = run("run case.yaml -o out --threads 1");
+  ASSERT_EQ(r.exit_code, 0) << r.err;
+  EXPECT_NE(r.err.find("a compression test without contact"), std::string::npos) << r.err;
+  write("contact.yaml", kCompressionCase);
+  const Result with = run("run contact.yaml -o with --threads 1");
+  ASSERT_EQ(with.exit_code, 0) << with.err;
+  EXPECT_EQ(with.err.find("without contact"), std::string::npos) << with.err;
+}
+
 TEST_F(CliTest, CompressionNeedsASample) {
   write("case.yaml", std::string(kTinyCase) + "compression: {strain: 0.5}\n");
   const Result r = run("run case.yaml -o out");

@@ -411,6 +411,15 @@ RunSummary run_case(const io::CaseSpec& spec, const RunOptions& options,
                    restart_file, restart->version, version());
   }
 
+  // A compression without contact presses fibres through one another: allowed (a test of the
+  // beams and ties alone), but rarely meant.
+  if (spec.compression && !spec.contact.enabled)
+    spdlog::warn(
+        "warning: {}: a compression test without contact (no contact: block, or "
+        "contact.enabled false): the fibres pass through one another; give `contact: {{}}` "
+        "for contact with its defaults",
+        spec.file.empty() ? std::string("the case") : spec.file);
+
   // A sample's fibres continue one another across the box faces: tied there.
   const sample::Sample* sample = spec.sample ? &spec.sample->sample : nullptr;
   const model::FibreModel model(spec.fibres, spec.material,
